@@ -1,0 +1,176 @@
+"""Shortest paths, geodesic distance fields and smoothed reference paths.
+
+- ``geodesic_field``: distance (m) from every navigable cell to a goal, by the fast marching method
+  (scikit-fmm), so that it is nearly free of the grid's direction bias.
+- ``PathPlanner``: Dijkstra on the waypoint graph from any point to any point, then string-pulling and spline
+  smoothing that keeps the agent's clearance, resampled every 0.25 m: the reference path of an episode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import skfmm
+from scipy import interpolate, sparse
+from scipy.sparse import csgraph
+
+from signnav.geometry import polyline_length, resample_polyline
+from signnav.navigation.graph import WaypointGraph
+from signnav.navigation.grid import NavGrid
+
+
+def geodesic_field(grid: NavGrid, goal: np.ndarray) -> np.ndarray:
+    """Geodesic distance (m) from each grid cell centre to ``goal`` through navigable cells.
+
+    Returns a float32 (rows, cols) array; non-navigable or unreachable cells are ``inf``. Raises ValueError if
+    the goal is not on a navigable cell.
+    """
+    goal = np.asarray(goal, dtype=np.float64)
+    if not grid.is_navigable(goal):
+        raise ValueError(f"goal {goal.tolist()} is not navigable")
+    centres = grid.to_world(np.indices(grid.shape).transpose(1, 2, 0))
+    radius = grid.resolution
+    phi = np.hypot(centres[..., 0] - goal[0], centres[..., 1] - goal[1]) - radius
+    field = skfmm.distance(np.ma.MaskedArray(phi, ~grid.navigable), dx=grid.resolution)
+    out = np.where(np.ma.getmaskarray(field), np.inf, np.ma.getdata(field) + radius).astype(np.float32)
+    out[~grid.navigable] = np.inf
+    return out
+
+
+def field_value(grid: NavGrid, field: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Geodesic distance at world points (..., 2), from the nearest cell (inf off the navigable space)."""
+    return grid.sample(field, xy, outside=np.inf)
+
+
+@dataclass(frozen=True)
+class SmoothingConfig:
+    """How graph paths become reference paths.
+
+    Attributes:
+        spacing: distance between consecutive points of the reference path, metres.
+        comfort: extra clearance (m) beyond the agent radius that string-pulling keeps where it can, so that
+            paths do not shave corners as a robot would not.
+        smoothing: spline smoothing factor per point (m^2); larger is smoother. Lowered until clearance holds.
+    """
+
+    spacing: float = 0.25
+    comfort: float = 0.3
+    smoothing: float = 0.02
+
+
+class PathPlanner:
+    """Shortest and smoothed paths on one scene's waypoint graph. Caches one Dijkstra tree per goal."""
+
+    def __init__(self, grid: NavGrid, graph: WaypointGraph, config: SmoothingConfig | None = None) -> None:
+        self.grid = grid
+        self.graph = graph
+        self.config = config or SmoothingConfig()
+        self._trees: dict[tuple[float, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+
+    def graph_path(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        """Polyline start -> graph nodes -> goal of least length, or None if no path exists."""
+        start, goal = np.asarray(start, dtype=np.float64), np.asarray(goal, dtype=np.float64)
+        if self.grid.segment_clear(start, goal):
+            return np.stack([start, goal])
+        dist, pred, _ = self._tree(goal)
+        near, link = self._links(start)
+        if len(near) == 0:
+            return None
+        total = link + dist[near]
+        best = int(np.argmin(total))
+        if not np.isfinite(total[best]):
+            return None
+        node = int(near[best])
+        points = [start]
+        while node >= 0:
+            points.append(self.graph.nodes[node])
+            node = int(pred[node])
+        points.append(goal)
+        return np.array(points)
+
+    def reference_path(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray | None:
+        """The smoothed shortest path from ``start`` to ``goal``, points ``config.spacing`` apart, or None."""
+        raw = self.graph_path(start, goal)
+        if raw is None:
+            return None
+        pulled = self.string_pull(raw)
+        return self.smooth(pulled)
+
+    def string_pull(self, path: np.ndarray) -> np.ndarray:
+        """Drop waypoints that a straight line can skip, keeping ``comfort`` clearance where the graph did."""
+        want = self.grid.agent_radius + self.config.comfort
+        out, i = [path[0]], 0
+        while i < len(path) - 1:
+            j = len(path) - 1
+            while j > i + 1 and not self.grid.segment_clear(path[i], path[j], want):
+                j -= 1
+            out.append(path[j])
+            i = j
+        return np.array(out)
+
+    def smooth(self, path: np.ndarray) -> np.ndarray:
+        """Spline-smooth a polyline and resample it; the smoothing is lowered until clearance holds.
+
+        Falls back to the polyline itself (which is clear) if no spline keeps the agent's clearance.
+        """
+        spacing = self.config.spacing
+        dense = resample_polyline(path, spacing)
+        if len(dense) < 4:
+            return dense
+        s = self.config.smoothing * len(dense)
+        weights = np.ones(len(dense))
+        weights[[0, -1]] = 100.0  # pin the start and the goal
+        for _ in range(4):
+            candidate = _fit_spline(dense, weights, s, spacing)
+            if candidate is not None and self.path_clear(candidate):
+                return candidate
+            s *= 0.2
+        return dense
+
+    def path_clear(self, path: np.ndarray) -> bool:
+        """True if every segment of ``path`` stays navigable (clearance >= agent radius)."""
+        return bool(self.grid.segments_clear(path[:-1], path[1:]).all()) if len(path) > 1 else True
+
+    def _tree(self, goal: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        key = (round(float(goal[0]), 4), round(float(goal[1]), 4))
+        if key not in self._trees:
+            near, link = self._links(goal)
+            n = len(self.graph.nodes)
+            base = self.graph.matrix.tocoo()
+            link = np.maximum(link, 1e-6)
+            matrix = sparse.coo_matrix(
+                (
+                    np.concatenate([base.data, link, link]),
+                    (np.concatenate([base.row, np.full(len(near), n), near]),
+                     np.concatenate([base.col, near, np.full(len(near), n)])),
+                ),
+                shape=(n + 1, n + 1),
+            )
+            dist, pred = csgraph.dijkstra(matrix.tocsr(), directed=False, indices=n, return_predecessors=True)
+            pred = np.where(pred == n, -1, pred)  # the virtual goal node ends the walk
+            self._trees[key] = (dist[:n], pred[:n], near)
+        return self._trees[key]
+
+    def _links(self, point: np.ndarray, k: int = 12) -> tuple[np.ndarray, np.ndarray]:
+        """Graph nodes that ``point`` sees in a straight navigable line, and their distances."""
+        k = min(k, len(self.graph.nodes))
+        dist, idx = self.graph.tree.query(point, k=k)
+        dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
+        ok = self.grid.segments_clear(np.repeat(point[None], len(idx), axis=0), self.graph.nodes[idx])
+        if not ok.any():  # a point in a tight spot: look further
+            dist, idx = self.graph.tree.query(point, k=min(64, len(self.graph.nodes)))
+            ok = self.grid.segments_clear(np.repeat(point[None], len(idx), axis=0), self.graph.nodes[idx])
+        return idx[ok], dist[ok]
+
+
+def _fit_spline(points: np.ndarray, weights: np.ndarray, s: float, spacing: float) -> np.ndarray | None:
+    try:
+        tck, _ = interpolate.splprep([points[:, 0], points[:, 1]], w=weights, s=s, k=3)
+    except (ValueError, TypeError):
+        return None
+    fine = np.column_stack(interpolate.splev(np.linspace(0.0, 1.0, 8 * len(points)), tck))
+    fine[0], fine[-1] = points[0], points[-1]
+    if not np.isfinite(fine).all() or polyline_length(fine) > 1.5 * polyline_length(points):
+        return None
+    return resample_polyline(fine, spacing)
