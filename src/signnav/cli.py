@@ -1,0 +1,135 @@
+"""The ``signnav`` command: one subcommand per job, each parsing its flags and calling one library function.
+
+A user's mistake (a bad file, flag or folder) prints one line, ``signnav: error: ...``, and exits 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not hasattr(args, "run"):
+        parser.print_help()
+        return 2
+    from signnav.errors import SignnavError
+
+    try:
+        return int(args.run(args) or 0)
+    except SignnavError as exc:
+        print(f"signnav: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("signnav: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="signnav", description="Signage-driven robot navigation in large buildings.")
+    parser.add_argument("--version", action="version", version=_version())
+    commands = parser.add_subparsers(title="commands")
+
+    dataset = commands.add_parser("dataset", help="build and check datasets").add_subparsers(title="dataset commands")
+    build = dataset.add_parser("build", help="build a dataset of buildings with signs and episodes")
+    build.add_argument("--preset", required=True, help="lsi (the paper's LSI-Dataset) or tiny (test size)")
+    build.add_argument("--out", required=True, type=Path, help="output folder")
+    build.add_argument("--seed", type=int, default=0)
+    build.add_argument("--workers", type=int, default=2, help="processes building scenes in parallel")
+    build.add_argument("--overwrite", action="store_true", help="replace whatever the output folder holds")
+    build.add_argument("--no-pictures", action="store_true", help="do not write top-down pictures")
+    build.add_argument("--quiet", action="store_true", help="no progress bar")
+    build.set_defaults(run=_dataset_build)
+    check = dataset.add_parser("check", help="verify a dataset's files and episodes")
+    check.add_argument("data", type=Path)
+    check.add_argument("--episodes", type=int, default=None, help="check only the first N episodes of each split")
+    check.set_defaults(run=_dataset_check)
+
+    scenes = commands.add_parser("scenes", help="make, import and look at buildings").add_subparsers(
+        title="scenes commands"
+    )
+    gen = scenes.add_parser("generate", help="generate one procedural building with signs")
+    gen.add_argument("--kind", required=True, choices=["hospital", "airport", "office"])
+    gen.add_argument("--area", type=float, default=1000.0, help="target floor area, m2 (300 to 10000)")
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--name", default="", help="scene id (default KIND-sSEED)")
+    gen.add_argument("--labels", action="store_true", help="draw place names beside the arrows")
+    gen.add_argument("--out", required=True, type=Path, help="output folder")
+    gen.set_defaults(run=_scenes_generate)
+    imp = scenes.add_parser("import-map", help="import a ROS map_server map (.yaml with .pgm/.png) as a building")
+    imp.add_argument("map", type=Path, help="the map's .yaml file")
+    imp.add_argument("--places", type=Path, default=None, help="YAML/JSON file of named points")
+    imp.add_argument("--agent-radius", type=float, default=0.2)
+    imp.add_argument("--name", default="")
+    imp.add_argument("--seed", type=int, default=0)
+    imp.add_argument("--out", required=True, type=Path)
+    imp.set_defaults(run=_scenes_import)
+    show = scenes.add_parser("show", help="draw a saved scene from above (PNG)")
+    show.add_argument("scene", type=Path, help="the scene's .json (or .glb)")
+    show.add_argument("--out", required=True, type=Path, help="PNG file to write")
+    show.add_argument("--paths", type=int, default=6, help="sample reference paths to draw")
+    show.add_argument("--seed", type=int, default=0)
+    show.set_defaults(run=_scenes_show)
+    return parser
+
+
+def _version() -> str:
+    from signnav import __version__
+
+    return f"signnav {__version__}"
+
+
+def _dataset_build(args: argparse.Namespace) -> int:
+    from signnav.episodes.dataset import BuildOptions, build_dataset
+    from signnav.errors import SignnavError
+
+    if args.workers < 1:
+        raise SignnavError(f"--workers must be at least 1, got {args.workers}")
+    options = BuildOptions(
+        preset=args.preset, out=args.out, seed=args.seed, overwrite=args.overwrite, workers=args.workers,
+        pictures=not args.no_pictures, progress=not args.quiet,
+    )
+    manifest = build_dataset(options)
+    summary = {k: v for k, v in manifest.items() if k not in ("files", "scenes", "coverage_failures")}
+    summary["scenes"] = len(manifest["scenes"])
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+def _dataset_check(args: argparse.Namespace) -> int:
+    from signnav.episodes.check import check_dataset
+
+    report = check_dataset(args.data, args.episodes)
+    print(report.summary())
+    return 0 if report.ok else 1
+
+
+def _scenes_generate(args: argparse.Namespace) -> int:
+    from signnav.episodes.scenes import generate_scene
+
+    print(json.dumps(generate_scene(args.kind, args.area, args.seed, args.out, args.name, args.labels), indent=1))
+    return 0
+
+
+def _scenes_import(args: argparse.Namespace) -> int:
+    from signnav.episodes.scenes import import_map_scene
+
+    summary = import_map_scene(args.map, args.out, args.places, args.agent_radius, args.name, args.seed)
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+def _scenes_show(args: argparse.Namespace) -> int:
+    from signnav.episodes.scenes import show_scene
+
+    print(json.dumps(show_scene(args.scene, args.out, args.paths, args.seed)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,97 @@
+"""Single-scene workflows behind ``signnav scenes ...``: generate, import a map, show."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from signnav.episodes.presets import EpisodeSamplingConfig
+from signnav.episodes.sampling import EpisodeSampler
+from signnav.errors import SignnavError
+from signnav.scenes.floorplan import FloorPlan
+
+
+def generate_scene(kind: str, area_m2: float, seed: int, out: Path, name: str = "", labels: bool = False):
+    """Generate one procedural building with signs; write ``{name}.glb``, ``.json`` and ``.png`` into ``out``."""
+    from signnav.scenes.procedural import ProceduralConfig, generate_floor_plan
+
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
+    try:
+        config = ProceduralConfig(kind=kind, target_area_m2=area_m2, name=name or f"{kind}-s{seed}")
+    except ValueError as exc:
+        raise SignnavError(str(exc)) from None
+    plan = generate_floor_plan(config, rng)
+    return _sign_and_save(plan, out, rng, labels)
+
+
+def import_map_scene(
+    yaml_path: Path, out: Path, places: Path | None = None, agent_radius: float = 0.2, name: str = "", seed: int = 0
+) -> dict[str, Any]:
+    """Import a ROS map_server map as a signed scene; write it into ``out`` and report its signage coverage."""
+    from signnav.scenes.mapimport import MapImportConfig, import_map
+
+    try:
+        config = MapImportConfig(agent_radius=agent_radius, name=name)
+    except ValueError as exc:
+        raise SignnavError(str(exc)) from None
+    plan = import_map(yaml_path, config, places)
+    if len(plan.places) < 2:
+        raise SignnavError(f"{yaml_path}: found {len(plan.places)} place(s); a scene needs at least 2 (give a places file)")
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))
+    return _sign_and_save(plan, out, rng, labels=False, agent_radius=agent_radius)
+
+
+def show_scene(scene_path: Path, out: Path, paths: int = 6, seed: int = 0) -> dict[str, Any]:
+    """Draw a saved scene from above with ``paths`` sample reference paths."""
+    from signnav.scenes.io import load_scene
+    from signnav.signage.world import load_world
+    from signnav.viz.topdown import save_topdown
+
+    world = load_world(load_scene(scene_path))
+    episodes = _sample(world, paths, np.random.default_rng(seed))
+    save_topdown(world, out, episodes=episodes)
+    return {"picture": str(out), "scene": world.scene.scene_id}
+
+
+def _sign_and_save(plan: FloorPlan, out: Path, rng, labels: bool, agent_radius: float = 0.2) -> dict[str, Any]:
+    from signnav.navigation.grid import NavGridConfig
+    from signnav.scenes.io import save_scene
+    from signnav.signage.coverage import CoverageReport, path_coverage
+    from signnav.signage.placement import SignageConfig
+    from signnav.signage.world import WorldConfig, build_world
+    from signnav.viz.topdown import save_topdown
+
+    config = WorldConfig(nav=NavGridConfig(agent_radius=agent_radius), signage=SignageConfig(labels=labels))
+    try:
+        world = build_world(plan, config, graph_seed=int(rng.integers(2**31)))
+    except ValueError as exc:
+        raise SignnavError(str(exc)) from None
+    episodes = _sample(world, 200, rng)
+    coverage = CoverageReport()
+    for episode in episodes:
+        coverage.add(path_coverage(world.scene, world.grid, episode.reference_path, episode.goal.place))
+    glb, semantics = save_scene(world.scene, out, labels=labels)
+    picture = save_topdown(world, Path(out) / f"{plan.name}.png", episodes=episodes[:6])
+    return {
+        "scene": plan.name,
+        "kind": plan.kind,
+        "floor_area_m2": round(plan.floor_area_m2, 1),
+        "navigable_area_m2": round(world.grid.navigable_area_m2, 1),
+        "places": len(plan.places),
+        "decision_points": len(world.scene.decision_points),
+        "sign_faces": len(world.scene.sign_faces),
+        "signage_coverage": round(coverage.ratio, 4),
+        "coverage_sample_paths": len(episodes),
+        "files": [str(glb), str(semantics), str(picture)],
+    }
+
+
+def _sample(world, count: int, rng: np.random.Generator):
+    sampler = EpisodeSampler(world.scene.scene_id, world.scene.plan.places, world.grid, world.planner)
+    config = EpisodeSamplingConfig(min_geodesic=3.0, max_geodesic=20.0)
+    try:
+        return sampler.sample(count, config, rng)
+    except RuntimeError:
+        return sampler.sample(max(1, count // 10), EpisodeSamplingConfig(min_geodesic=1.0, max_geodesic=8.0), rng)

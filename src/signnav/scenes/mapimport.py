@@ -1,0 +1,407 @@
+"""Import a robot owner's map, a ROS ``map_server`` occupancy map (YAML + PGM/PNG), as a :class:`FloorPlan`.
+
+The map is read as ``map_server`` reads it (:func:`signnav.scenes.occupancy.load_occupancy_map`). Then :func:`occupancy_to_floor_plan`
+cleans it the way a laser map needs and polygonises what is left:
+
+1. free pixels are those with occupancy 0; unknown (-1) and occupied (100) count as not free;
+2. enclosed specks (occupied or unknown blobs smaller than ``min_obstacle_area_m2`` with free space all round)
+   become free: they are sensor noise, not furniture;
+3. the free mask is opened by a disk about ``min_passage_m`` across, which removes laser streaks into the
+   unknown and any free feature narrower than that, and keeps doors (0.7 m and wider);
+4. only the largest 4-connected free part is kept (the main connected free space);
+5. the mask is traced by marching squares along the pixel edges, in world coordinates, and simplified by
+   ``simplify_m``. Enclosed non-free blobs up to ``max_clutter_area_m2`` (furniture, pillars, a laser's view of
+   chair legs) become :class:`Obstacle` s of kind "clutter", ``clutter_height`` tall; larger ones (courtyards,
+   unmapped blocks) stay holes of the free space, that is walls up to the ceiling.
+
+Places come from a places file (:func:`load_places_file`) or are found automatically
+(:mod:`signnav.scenes.placefinding`), and the room segmentation fills ``regions``.
+The map frame (row 0 north, ``origin`` at the lower-left corner) is that of :mod:`signnav.scenes.occupancy`.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import shapely
+from scipy import ndimage
+from shapely.geometry import MultiPolygon, Point, Polygon
+from skimage import measure
+
+from signnav.errors import SignnavError
+from signnav.scenes import placefinding
+from signnav.scenes.floorplan import FloorPlan, Obstacle, Place, Region, Style
+from signnav.scenes.occupancy import FREE, OccupancyMap, is_number, load_occupancy_map, read_yaml_mapping
+
+__all__ = [
+    "MapImportConfig",
+    "OccupancyMap",
+    "clean_free_mask",
+    "import_map",
+    "load_occupancy_map",
+    "load_places_file",
+    "mask_to_polygon",
+    "occupancy_to_floor_plan",
+]
+
+
+@dataclass(frozen=True)
+class MapImportConfig:
+    """How an occupancy map becomes a floor plan.
+
+    Attributes:
+        agent_radius: radius of the robot, metres; ``min_passage_m`` must be at least its diameter and
+            ``goal_clearance_m`` at least the radius.
+        min_passage_m: free features narrower than about this are dropped (laser streaks, slivers).
+        min_obstacle_area_m2: enclosed occupied or unknown specks smaller than this become free.
+        max_clutter_area_m2: enclosed blobs up to this area become clutter obstacles; larger ones stay walls.
+        clutter_height: height of clutter obstacles, metres.
+        wall_height: height of walls and ceiling, metres.
+        simplify_m: tolerance of the polygon simplification, metres (0 keeps every traced vertex).
+        goal_clearance_m: least distance from an automatic place's goal to a wall or obstacle.
+        place_spacing_m: least distance between two automatic places.
+        wall_margin_m: a given place closer than this to a wall is moved to the nearest point this clear.
+        name: the floor plan's name; default the YAML file's stem.
+    """
+
+    agent_radius: float = 0.2
+    min_passage_m: float = 0.6
+    min_obstacle_area_m2: float = 0.05
+    max_clutter_area_m2: float = 2.0
+    clutter_height: float = 1.0
+    wall_height: float = 3.0
+    simplify_m: float = 0.05
+    goal_clearance_m: float = 0.6
+    place_spacing_m: float = 3.0
+    wall_margin_m: float = 0.5
+    name: str = ""
+
+    def __post_init__(self) -> None:
+        positive = ("agent_radius", "min_passage_m", "clutter_height", "wall_height", "goal_clearance_m")
+        non_negative = (
+            "min_obstacle_area_m2",
+            "max_clutter_area_m2",
+            "simplify_m",
+            "place_spacing_m",
+            "wall_margin_m",
+        )
+        for name in positive + non_negative:
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value):
+                raise ValueError(f"MapImportConfig.{name} must be a finite number, got {value!r}")
+            if name in positive and value <= 0:
+                raise ValueError(f"MapImportConfig.{name} must be positive, got {value}")
+            if value < 0:
+                raise ValueError(f"MapImportConfig.{name} must be >= 0, got {value}")
+        if self.min_passage_m < 2 * self.agent_radius:
+            raise ValueError(
+                f"MapImportConfig.min_passage_m ({self.min_passage_m}) must be at least the robot's diameter "
+                f"2 * agent_radius ({2 * self.agent_radius})"
+            )
+        if self.goal_clearance_m < self.agent_radius:
+            raise ValueError("MapImportConfig.goal_clearance_m must be at least agent_radius")
+        if self.max_clutter_area_m2 < self.min_obstacle_area_m2:
+            raise ValueError("MapImportConfig.max_clutter_area_m2 must be at least min_obstacle_area_m2")
+
+
+def occupancy_to_floor_plan(
+    occ: OccupancyMap, config: MapImportConfig, places: list[tuple[str, float, float]] | None = None
+) -> FloorPlan:
+    """Clean an occupancy map and turn it into a floor plan (see the module docstring for the steps).
+
+    Args:
+        occ: the map.
+        config: cleaning and place-finding settings.
+        places: named goal points (name, x, y) in world metres; None finds places automatically.
+
+    Raises:
+        SignnavError: no free space (before or after cleaning), or a given place outside the free space.
+    """
+    name = config.name or (Path(occ.source).stem if occ.source else "imported-map")
+    where = occ.source or name
+    free_before = occ.occupancy == FREE
+    if not free_before.any():
+        raise SignnavError(f"{where}: the map has no free pixels (check negate and the thresholds)")
+    free = clean_free_mask(free_before, occ.resolution, config)
+    if not free.any():
+        raise SignnavError(
+            f"{where}: no free space is left after cleaning: every free area is narrower than "
+            f"min_passage_m={config.min_passage_m} m"
+        )
+    _warn_if_free_reaches_border(free, where)
+    free_space, clutter = _free_space_and_clutter(free, occ, config)
+    walkable = (
+        free_space.difference(shapely.union_all([o.polygon for o in clutter])) if clutter else free_space
+    )
+
+    clearance = placefinding.clearance_field(free, occ.resolution)
+    labels, segments = placefinding.segment_free_space(free, clearance, occ.resolution)
+    named = _goals(occ, config, free, clearance, labels, segments, walkable, places)
+    regions, region_names = _regions(labels, segments, named, occ, free_space)
+    plan_places = tuple(
+        Place(n, cat, (float(xy[0]), float(xy[1])), region_names.get(_label_at(labels, occ, xy)))
+        for n, cat, xy in named
+    )
+    pixel_m2 = occ.resolution**2
+    metadata = {
+        "source": Path(occ.source).name if occ.source else "",
+        "resolution": occ.resolution,
+        "origin": list(occ.origin),
+        "image_shape": list(occ.occupancy.shape),
+        "free_pixels_before": int(free_before.sum()),
+        "free_pixels_after": int(free.sum()),
+        "free_area_m2_before": round(float(free_before.sum()) * pixel_m2, 2),
+        "free_area_m2_after": round(float(free.sum()) * pixel_m2, 2),
+        "places_from": "automatic" if places is None else "given",
+    }
+    return FloorPlan(
+        name=name,
+        kind="imported",
+        free_space=free_space,
+        obstacles=tuple(clutter),
+        regions=tuple(regions),
+        places=plan_places,
+        wall_height=config.wall_height,
+        style=Style(),
+        metadata=metadata,
+    )
+
+
+def _goals(
+    occ: OccupancyMap,
+    config: MapImportConfig,
+    free: np.ndarray,
+    clearance: np.ndarray,
+    labels: np.ndarray,
+    segments: list[placefinding.Segment],
+    walkable: shapely.Geometry,
+    places: list[tuple[str, float, float]] | None,
+) -> list[tuple[str, str, tuple[float, float]]]:
+    """(name, category, (x, y)) of every place: the given ones settled clear of walls, or those found."""
+    if places is not None:
+        names = [n for n, _, _ in places]
+        repeated = sorted({n for n in names if names.count(n) > 1})
+        if repeated:
+            raise SignnavError(f"places must have unique names; repeated: {', '.join(repeated)}")
+        return [
+            (n, "named", _settle_place(n, x, y, occ, free, clearance, walkable, config)) for n, x, y in places
+        ]
+    found = placefinding.find_places(
+        free, clearance, labels, segments, occ.resolution, config.goal_clearance_m, config.place_spacing_m
+    )
+    named = [(n, cat, tuple(float(v) for v in occ.pixel_to_world([r], [c])[0])) for n, cat, r, c in found]
+    # The polygon is simplified, the mask is not: a goal on the mask's edge of clearance may fall just outside.
+    return [(n, cat, xy) for n, cat, xy in named if walkable.contains(Point(xy))]
+
+
+def load_places_file(path: str | Path) -> list[tuple[str, float, float]]:
+    """Read named points, YAML or JSON: ``{"places": [{"name": "Kitchen", "x": 12.3, "y": 4.5}, ...]}``.
+
+    Raises:
+        SignnavError: a missing file, bad syntax, a missing field, a non-numeric coordinate or a repeated name.
+    """
+    path = Path(path)
+    doc = read_yaml_mapping(path)  # JSON is YAML
+    entries = doc.get("places")
+    if not isinstance(entries, list):
+        raise SignnavError(f"{path}: expected a list under 'places' of {{name, x, y}} entries")
+    places: list[tuple[str, float, float]] = []
+    for i, entry in enumerate(entries):
+        if not isinstance(entry, dict) or not {"name", "x", "y"} <= set(entry):
+            raise SignnavError(f"{path}: place {i + 1} must have name, x and y, got {entry!r}")
+        name = entry["name"]
+        if (
+            not isinstance(name, str)
+            or not name.strip()
+            or not is_number(entry["x"])
+            or not is_number(entry["y"])
+        ):
+            raise SignnavError(f"{path}: place {i + 1} needs a text name and numeric x and y, got {entry!r}")
+        if any(name == p[0] for p in places):
+            raise SignnavError(f"{path}: place {name!r} appears twice")
+        places.append((name, float(entry["x"]), float(entry["y"])))
+    return places
+
+
+def import_map(
+    yaml_path: str | Path, config: MapImportConfig, places_path: str | Path | None = None
+) -> FloorPlan:
+    """Load a ``map_server`` map (and optionally a places file) and make a floor plan: the CLI's one call."""
+    places = load_places_file(places_path) if places_path is not None else None
+    return occupancy_to_floor_plan(load_occupancy_map(yaml_path), config, places)
+
+
+def clean_free_mask(free: np.ndarray, resolution: float, config: MapImportConfig) -> np.ndarray:
+    """Steps 2-4 of the module docstring on a (H, W) bool free mask; returns a new mask."""
+    speck_px = config.min_obstacle_area_m2 / resolution**2
+    free = _fill_enclosed_specks(free, speck_px)
+    # A disk that fits where clearance (distance to the nearest non-free pixel centre) >= r: r = 3 px at 0.1 m
+    # keeps passages of 5 px and more, drops 1-4 px streaks, and a 0.7 m door (7 px) keeps 1 px to spare.
+    radius_px = max(1, math.ceil(round(config.min_passage_m / (2.0 * resolution), 6)))
+    free = _open_by_disk(free, radius_px)
+    free = _largest_component(free)
+    return _fill_enclosed_specks(free, speck_px)
+
+
+def _fill_enclosed_specks(free: np.ndarray, max_px: float) -> np.ndarray:
+    # Non-free blobs are 8-connected, the complement of a 4-connected free space.
+    blobs, count = ndimage.label(~free, structure=np.ones((3, 3), dtype=bool))
+    if count == 0:
+        return free.copy()
+    sizes = np.bincount(blobs.ravel(), minlength=count + 1)
+    small = sizes < max_px
+    border = np.unique(np.concatenate([blobs[0], blobs[-1], blobs[:, 0], blobs[:, -1]]))
+    small[border] = False
+    small[0] = False
+    return free | small[blobs]
+
+
+def _open_by_disk(free: np.ndarray, radius_px: int) -> np.ndarray:
+    clearance_px = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1]
+    seeds = clearance_px >= radius_px
+    if not seeds.any():
+        return np.zeros_like(free)
+    return (ndimage.distance_transform_edt(~seeds) < radius_px) & free
+
+
+def _largest_component(free: np.ndarray) -> np.ndarray:
+    labels, count = ndimage.label(free)
+    if count <= 1:
+        return free.copy()
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    return labels == int(np.argmax(sizes))
+
+
+def mask_to_polygon(mask: np.ndarray, occ: OccupancyMap, simplify_m: float = 0.0) -> Polygon:
+    """Trace the largest 4-connected part of a (H, W) bool mask into a world Polygon with holes, along pixel
+    edges with corners cut by half a pixel, simplified by ``simplify_m``."""
+    padded = np.pad(mask, 1).astype(np.float64)
+    contours = measure.find_contours(padded, 0.5, fully_connected="low")
+    rings = [occ.pixel_to_world(c[:, 0] - 1.0, c[:, 1] - 1.0) for c in contours if len(c) >= 4]
+    if not rings:
+        return Polygon()
+    outer_ring = max(rings, key=lambda r: Polygon(r).area)
+    outer = Polygon(outer_ring)
+    # Rings outside the largest one belong to other parts of the mask: they are left out.
+    holes = [r for r in rings if r is not outer_ring and outer.contains(Point(r[0]))]
+    polygon = Polygon(outer.exterior, holes)
+    if simplify_m > 0:
+        polygon = polygon.simplify(simplify_m, preserve_topology=True)
+    if not polygon.is_valid:
+        polygon = shapely.make_valid(polygon)
+    return _largest_polygon(polygon)
+
+
+def _free_space_and_clutter(
+    free: np.ndarray, occ: OccupancyMap, config: MapImportConfig
+) -> tuple[MultiPolygon, list[Obstacle]]:
+    polygon = mask_to_polygon(free, occ, config.simplify_m)
+    walls, clutter = [], []
+    for ring in polygon.interiors:
+        footprint = Polygon(ring)
+        if footprint.area <= config.max_clutter_area_m2:
+            clutter.append(Obstacle("clutter", footprint, config.clutter_height))
+        else:
+            walls.append(ring)
+    return MultiPolygon([Polygon(polygon.exterior, walls)]), clutter
+
+
+def _largest_polygon(geometry: shapely.Geometry) -> Polygon:
+    parts = [g for g in shapely.get_parts(geometry) if isinstance(g, Polygon) and not g.is_empty]
+    return max(parts, key=lambda p: p.area) if parts else Polygon()
+
+
+def _settle_place(
+    name: str,
+    x: float,
+    y: float,
+    occ: OccupancyMap,
+    free: np.ndarray,
+    clearance: np.ndarray,
+    walkable: shapely.Geometry,
+    config: MapImportConfig,
+) -> tuple[float, float]:
+    """A given place's goal: where it is, or the nearest point ``wall_margin_m`` clear when it is too close."""
+    if not walkable.contains(Point(x, y)):
+        raise SignnavError(f"place {name!r} at ({x:.2f}, {y:.2f}) is not in the map's free space")
+    if walkable.boundary.distance(Point(x, y)) >= config.wall_margin_m:
+        return (x, y)
+    rc = occ.world_to_pixel(x, y)
+    # The polygon may stand up to simplify_m nearer than the pixels: search with that much to spare.
+    wanted = config.wall_margin_m + config.simplify_m
+    moved = placefinding.nearest_clear_pixel(free, clearance, rc, wanted, occ.resolution)
+    if moved is None:
+        raise SignnavError(
+            f"place {name!r} at ({x:.2f}, {y:.2f}) is within {config.wall_margin_m} m of a wall and no point "
+            "near it has that clearance"
+        )
+    wx, wy = occ.pixel_to_world([moved[0]], [moved[1]])[0]
+    return (float(wx), float(wy))
+
+
+def _regions(
+    labels: np.ndarray,
+    segments: list[placefinding.Segment],
+    named: list[tuple[str, str, tuple[float, float]]],
+    occ: OccupancyMap,
+    free_space: MultiPolygon,
+) -> tuple[list[Region], dict[int, str]]:
+    """Region polygons, named after the place of their kind they hold ("Room 3"), the others numbered on."""
+    # The first place of a region names it: iterate backwards so that the first one written wins.
+    holder = {_label_at(labels, occ, xy): n for n, cat, xy in reversed(named) if cat in ("room", "hall")}
+    used: dict[str, int] = {}
+    for n in holder.values():
+        kind, _, number = n.rpartition(" ")
+        used[kind] = max(used.get(kind, 0), int(number))
+    boxes = ndimage.find_objects(labels)
+    regions, names = [], {}
+    for seg in sorted(segments, key=lambda s: s.peak_rc):
+        title = seg.kind.capitalize()
+        name = holder.get(seg.label)
+        if name is None or not name.startswith(title):
+            used[title] = used.get(title, 0) + 1
+            name = f"{title} {used[title]}"
+        box = boxes[seg.label - 1]
+        polygon = _region_polygon(labels[box] == seg.label, box, occ).intersection(free_space)
+        polygon = _largest_polygon(polygon)
+        if polygon.is_empty:
+            continue
+        regions.append(Region(name, seg.kind, polygon))
+        names[seg.label] = name
+    return regions, names
+
+
+def _region_polygon(mask: np.ndarray, box: tuple[slice, slice], occ: OccupancyMap) -> Polygon:
+    """Trace a crop of the label image: a map whose lower-left corner is the crop's, in the same frame."""
+    r0, c0 = box[0].start, box[1].start
+    ox, oy, yaw = occ.origin
+    dx, dy = c0 * occ.resolution, (occ.occupancy.shape[0] - r0 - mask.shape[0]) * occ.resolution
+    cos, sin = math.cos(yaw), math.sin(yaw)
+    crop_origin = (ox + cos * dx - sin * dy, oy + sin * dx + cos * dy, yaw)
+    crop = OccupancyMap(np.zeros(mask.shape, np.int8), occ.resolution, crop_origin)
+    return mask_to_polygon(mask, crop, 0.5 * occ.resolution)
+
+
+def _label_at(labels: np.ndarray, occ: OccupancyMap, xy: tuple[float, float]) -> int:
+    r, c = occ.world_to_pixel(*xy)
+    r, c = int(round(r)), int(round(c))
+    if 0 <= r < labels.shape[0] and 0 <= c < labels.shape[1]:
+        return int(labels[r, c])
+    return 0
+
+
+def _warn_if_free_reaches_border(free: np.ndarray, where: str) -> None:
+    # A SLAM map has unknown all round; free space along the image edge usually means the unknown grey was read
+    # as free (a grey of 206 is free under free_thresh 0.196, for example).
+    edge = np.concatenate([free[0], free[-1], free[:, 0], free[:, -1]])
+    if edge.mean() > 0.1:
+        warnings.warn(
+            f"{where}: the free space runs along {edge.mean():.0%} of the image border; if unknown grey was read "
+            "as free, lower free_thresh",
+            stacklevel=3,
+        )

@@ -1,0 +1,82 @@
+"""Which arrow a path takes at a decision point: the turn of the smoothed path, relative to the approach.
+
+A walker comes into decision point ``d`` by branch ``i``, so along heading ``h_in = d.approaches[i] + pi``, the
+heading a sign face turned towards that approach is read with. The path's turn is the heading from the
+decision point's centre to where the path leaves the decision area, relative to ``h_in``: the curvature of
+the path integrated over the decision area. Its angle picks the class.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from signnav.geometry import heading_of, wrap_angle
+
+# Upper bounds (degrees) of |turn| for each class; turns beyond the last are "back".
+STRAIGHT_MAX_DEG = 30.0
+DIAGONAL_MAX_DEG = 65.0
+TURN_MAX_DEG = 150.0
+# Order of rows on a face, top to bottom, as real wayfinding signs list them.
+ROW_ORDER = ("straight", "straight_left", "left", "straight_right", "right", "back", "arrival")
+
+
+def arrow_class(turn: float) -> str:
+    """Arrow class of a turn angle (radians, counter-clockwise positive, so positive turns are to the left)."""
+    degrees = math.degrees(abs(float(wrap_angle(turn))))
+    side = "left" if turn > 0 else "right"
+    if degrees <= STRAIGHT_MAX_DEG:
+        return "straight"
+    if degrees <= DIAGONAL_MAX_DEG:
+        return f"straight_{side}"
+    if degrees <= TURN_MAX_DEG:
+        return side
+    return "back"
+
+
+def path_turn(
+    path: np.ndarray, centre: np.ndarray, radius: float, heading_in: float, exit_margin: float = 1.0
+) -> float:
+    """Turn (radians) that ``path`` takes at a decision point of ``centre`` and ``radius``, arriving along
+    ``heading_in``.
+
+    If the path enters the decision area, the turn is measured to the first point after it that is
+    ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it
+    (the destination is before the decision point, or behind), to the point 3 m along the path.
+    """
+    path = np.asarray(path, dtype=np.float64)[:, :2]
+    centre = np.asarray(centre, dtype=np.float64)
+    d = np.linalg.norm(path - centre, axis=1)
+    inside = np.flatnonzero(d <= radius)
+    if len(inside) == 0:
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        target = path[min(int(np.searchsorted(arc, 3.0)), len(path) - 1)]
+        return float(wrap_angle(heading_of(target - path[0]) - heading_in))
+    after = np.flatnonzero((np.arange(len(path)) > inside[0]) & (d >= radius + exit_margin))
+    target = path[after[0]] if len(after) else path[-1]
+    if np.linalg.norm(target - centre) < 0.3:  # the goal is at the centre: keep going straight on
+        return 0.0
+    return float(wrap_angle(heading_of(target - centre) - heading_in))
+
+
+def entry_index(path: np.ndarray, centre: np.ndarray, radius: float) -> int | None:
+    """Index of the first point of ``path`` inside the decision area, or None if it never enters."""
+    d = np.linalg.norm(np.asarray(path)[:, :2] - np.asarray(centre), axis=1)
+    inside = np.flatnonzero(d <= radius)
+    return int(inside[0]) if len(inside) else None
+
+
+def approach_of(path: np.ndarray, entry: int, centre: np.ndarray, approaches: tuple[float, ...], radius: float):
+    """Index of the approach branch by which ``path`` comes into the decision area, or None if unclear.
+
+    The branch is the one whose heading is nearest the heading from the centre to the last point of the path
+    before it enters the area (``entry`` is the index of the first point inside).
+    """
+    path = np.asarray(path)[:, :2]
+    if entry < 1:
+        return None
+    heading = heading_of(path[entry - 1] - centre)
+    gaps = [abs(float(wrap_angle(heading - a))) for a in approaches]
+    best = int(np.argmin(gaps))
+    return best if gaps[best] <= math.radians(60.0) else None

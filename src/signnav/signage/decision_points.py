@@ -1,0 +1,257 @@
+"""Decision points found from the geometry: junctions, corners and halls, from the medial axis of the floor.
+
+The medial axis (skeleton) of the space an agent's centre can reach, walls only (furniture does not change
+which way a corridor goes), is turned into a graph of junctions, ends and branches. Spurs that run into the
+corners of a room or hall are pruned, junctions whose inscribed circles overlap are merged (a wide crossing,
+a hall), and each remaining junction of three or more branches is a decision point. A junction in a space
+much wider than a corridor is a hall: its faces stand where each branch enters it. A node of two branches
+that turn sharply is a corner.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import networkx as nx
+import numpy as np
+from scipy import ndimage
+from skimage.morphology import skeletonize
+
+from signnav.geometry import heading_of, wrap_angle
+from signnav.navigation.grid import NavGrid, largest_component
+from signnav.scenes.semantics import DecisionPoint
+
+# A decision area reaches this many times the clearance at its centre, so that paths that cut the inner
+# corner of a junction still pass through it.
+RADIUS_FACTOR = 1.3
+
+
+@dataclass(frozen=True)
+class DecisionPointConfig:
+    """How decision points are found.
+
+    Attributes:
+        skeleton_resolution: cell size (m) of the grid the medial axis is computed on.
+        spur_factor: leaf branches shorter than spur_factor * clearance at their junction (+ 0.5 m) are pruned.
+        hall_clearance: a junction whose clearance exceeds this (m) is a hall.
+        corner_turn_deg: two-branch nodes turning more than this are corners.
+        approach_distance: how far (m) beyond the decision area a branch is followed to find its heading.
+    """
+
+    skeleton_resolution: float = 0.1
+    spur_factor: float = 2.0
+    hall_clearance: float = 2.5
+    corner_turn_deg: float = 55.0
+    approach_distance: float = 1.5
+
+
+def find_decision_points(grid: NavGrid, config: DecisionPointConfig | None = None) -> tuple[DecisionPoint, ...]:
+    """Junctions, corners and halls of the floor in ``grid``, ordered by position (x, then y)."""
+    config = config or DecisionPointConfig()
+    skeleton, clearance, res, origin = _skeleton(grid, config.skeleton_resolution)
+    graph = _skeleton_graph(skeleton, clearance, res, origin)
+    _prune_spurs(graph, config.spur_factor)
+    clusters = _merge_junctions(graph)
+    points = []
+    for members in clusters:
+        point = _decision_point(graph, members, config)
+        if point is not None:
+            points.append(point)
+    points.extend(_branch_corners(graph, config))
+    points.sort(key=lambda p: (round(p[1][0], 2), round(p[1][1], 2)))
+    return tuple(
+        DecisionPoint(i, kind, (round(pos[0], 3), round(pos[1], 3)), round(radius, 3), approaches)
+        for i, (kind, pos, radius, approaches) in enumerate(points)
+    )
+
+
+def _skeleton(grid: NavGrid, resolution: float) -> tuple[np.ndarray, np.ndarray, float, tuple[float, float]]:
+    """Medial axis of the walls-only reachable space, on a coarser grid; clearance in metres on that grid."""
+    factor = max(1, int(round(resolution / grid.resolution)))
+    floor = grid.floor
+    rows, cols = (floor.shape[0] // factor) * factor, (floor.shape[1] // factor) * factor
+    coarse = floor[:rows, :cols].reshape(rows // factor, factor, cols // factor, factor).all(axis=(1, 3))
+    res = grid.resolution * factor
+    clearance = ndimage.distance_transform_edt(coarse) * res
+    reach = largest_component(clearance >= grid.agent_radius + 0.5 * res)
+    skeleton = skeletonize(reach)
+    return skeleton, clearance, res, grid.origin
+
+
+def _skeleton_graph(skeleton: np.ndarray, clearance: np.ndarray, res: float, origin) -> nx.MultiGraph:
+    """Nodes: junction pixel clusters and end pixels; edges: the branches between them, with their pixels."""
+    neighbours = ndimage.convolve(skeleton.astype(np.int32), np.ones((3, 3), np.int32), mode="constant") - 1
+    neighbours[~skeleton] = 0
+    node_mask = skeleton & (neighbours != 2)
+    node_labels, node_count = ndimage.label(node_mask, structure=np.ones((3, 3)))
+    branch_labels, branch_count = ndimage.label(skeleton & ~node_mask, structure=np.ones((3, 3)))
+
+    def to_world(cells: np.ndarray) -> np.ndarray:
+        return np.column_stack([origin[0] + (cells[:, 1] + 0.5) * res, origin[1] + (cells[:, 0] + 0.5) * res])
+
+    graph = nx.MultiGraph()
+    node_cells = ndimage.find_objects(node_labels)
+    for label in range(1, node_count + 1):
+        cells = np.argwhere(node_labels[node_cells[label - 1]] == label) + [s.start for s in node_cells[label - 1]]
+        centre = cells[np.argmax(clearance[cells[:, 0], cells[:, 1]])]
+        graph.add_node(label, xy=to_world(centre[None])[0], clearance=float(clearance[tuple(centre)]))
+    grown = ndimage.grey_dilation(node_labels, size=(3, 3))
+    for label, window in enumerate(ndimage.find_objects(branch_labels), start=1):
+        cells = np.argwhere(branch_labels[window] == label) + [s.start for s in window]
+        ends = sorted(set(grown[cells[:, 0], cells[:, 1]].tolist()) - {0})
+        xy = to_world(cells)
+        clear = clearance[cells[:, 0], cells[:, 1]]
+        length = len(cells) * res * 1.12  # diagonal steps are longer than a cell
+        if len(ends) == 2:
+            graph.add_edge(ends[0], ends[1], xy=xy, clear=clear, length=length)
+        elif len(ends) == 1:  # a loop that leaves and comes back to one node
+            graph.add_edge(ends[0], ends[0], xy=xy, clear=clear, length=length)
+    return graph
+
+
+def _prune_spurs(graph: nx.MultiGraph, spur_factor: float) -> None:
+    """Remove short dead-end branches (into corners) until none is left; merge nodes left with two branches."""
+    changed = True
+    while changed:
+        changed = False
+        for node in list(graph.nodes):
+            if not graph.has_node(node) or graph.degree(node) != 1:
+                continue
+            (_, other, key), = graph.edges(node, keys=True)
+            if graph.degree(other) < 3:
+                continue
+            length = graph.edges[node, other, key]["length"]
+            if length < spur_factor * graph.nodes[other]["clearance"] + 0.5:
+                graph.remove_node(node)
+                changed = True
+    for node in [n for n in graph.nodes if graph.degree(n) == 0]:
+        graph.remove_node(node)
+
+
+def _merge_junctions(graph: nx.MultiGraph) -> list[list[int]]:
+    """Clusters of nodes (degree >= 2) whose inscribed circles hold each other's centres."""
+    nodes = [n for n in graph.nodes if graph.degree(n) >= 2]
+    merged = nx.Graph()
+    merged.add_nodes_from(nodes)
+    for a, b, data in graph.edges(data=True):
+        if a == b or a not in merged or b not in merged:
+            continue
+        reach = max(graph.nodes[a]["clearance"], graph.nodes[b]["clearance"])
+        if np.linalg.norm(graph.nodes[a]["xy"] - graph.nodes[b]["xy"]) <= reach and data["length"] <= 1.5 * reach:
+            merged.add_edge(a, b)
+    return [sorted(c) for c in nx.connected_components(merged)]
+
+
+def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPointConfig):
+    """(kind, position, radius, approach headings) of one cluster, or None if it is no decision point."""
+    inside = set(members)
+    best = max(members, key=lambda n: graph.nodes[n]["clearance"])
+    centre = graph.nodes[best]["xy"]
+    clearance = graph.nodes[best]["clearance"]
+    spread = max(np.linalg.norm(graph.nodes[n]["xy"] - centre) for n in members)
+    radius = max(RADIUS_FACTOR * clearance, spread + 0.5 * clearance, 0.8)
+    headings = []
+    for a, b, data in graph.edges(members, data=True):
+        if a in inside and b in inside and a != b:
+            continue
+        headings.extend(_branch_headings(data["xy"], centre, radius + config.approach_distance, a == b))
+    headings = _distinct(headings)
+    if len(headings) >= 3:
+        kind = "hall_entrance" if clearance >= config.hall_clearance else "junction"
+    elif len(headings) == 2 and clearance < config.hall_clearance and not _has_short_leaf(graph, members):
+        turn = math.pi - abs(float(wrap_angle(headings[0] - headings[1])))
+        if math.degrees(turn) < config.corner_turn_deg:
+            return None
+        kind = "corner"
+    else:
+        return None
+    return kind, (float(centre[0]), float(centre[1])), float(radius), tuple(round(h, 4) for h in headings)
+
+
+def _has_short_leaf(graph: nx.MultiGraph, members: list[int], min_length: float = 3.0) -> bool:
+    """True if a branch of the cluster ends nearby in a dead end (a room's inside, not a way on)."""
+    for a, b, data in graph.edges(members, data=True):
+        far = b if a in members else a
+        if graph.degree(far) == 1 and data["length"] < min_length:
+            return True
+    return False
+
+
+def _branch_corners(graph: nx.MultiGraph, config: DecisionPointConfig) -> list:
+    """Sharp turns inside long corridor branches (an L-shaped corridor has no junction at its corner)."""
+    found = []
+    window = 1.5
+    for a, b, data in graph.edges(data=True):
+        if data["length"] < 2 * window + 1.0 or a == b:
+            continue
+        chain, clear = _order_chain(data["xy"], data["clear"], graph.nodes[a]["xy"])
+        steps = np.linalg.norm(np.diff(chain, axis=0), axis=1)
+        arc = np.concatenate([[0.0], np.cumsum(steps)])
+        lo, hi = np.searchsorted(arc, arc - window), np.searchsorted(arc, arc + window)
+        hi = np.minimum(hi, len(chain) - 1)
+        valid = (arc >= window + 0.5) & (arc <= arc[-1] - window - 0.5)
+        back, ahead = chain - chain[lo], chain[hi] - chain
+        turn = np.abs(wrap_angle(np.arctan2(ahead[:, 1], ahead[:, 0]) - np.arctan2(back[:, 1], back[:, 0])))
+        turn[~valid] = 0.0
+        while turn.max(initial=0.0) > math.radians(config.corner_turn_deg):
+            i = int(np.argmax(turn))
+            centre = chain[i]
+            radius = max(0.8, RADIUS_FACTOR * float(clear[i]))
+            headings = [
+                _branch_headings(chain[: i + 1], centre, radius + config.approach_distance, False)[0],
+                _branch_headings(chain[i:], centre, radius + config.approach_distance, False)[0],
+            ]
+            found.append(("corner", (float(centre[0]), float(centre[1])), radius, tuple(round(h, 4) for h in headings)))
+            turn[np.abs(arc - arc[i]) < 2 * window] = 0.0
+    return found
+
+
+def _order_chain(xy: np.ndarray, clear: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Order the pixels of one branch into a chain, from the end nearest ``start``."""
+    remaining = list(range(len(xy)))
+    tree_xy = xy.copy()
+    current = int(np.argmin(np.linalg.norm(tree_xy - start, axis=1)))
+    order = [current]
+    used = np.zeros(len(xy), dtype=bool)
+    used[current] = True
+    step = 1.5 * float(np.min(np.linalg.norm(np.diff(xy[:2], axis=0), axis=1))) if len(xy) > 1 else 0.0
+    for _ in range(len(remaining) - 1):
+        d = np.linalg.norm(tree_xy - tree_xy[current], axis=1)
+        d[used] = np.inf
+        nxt = int(np.argmin(d))
+        if not np.isfinite(d[nxt]) or (step and d[nxt] > 10 * step):
+            break
+        used[nxt] = True
+        order.append(nxt)
+        current = nxt
+    return xy[order], clear[order]
+
+
+def _branch_headings(xy: np.ndarray, centre: np.ndarray, reach: float, loop: bool) -> list[float]:
+    """Heading from the centre to where the branch crosses the circle of radius ``reach`` (both ends if a loop)."""
+    d = np.linalg.norm(xy - centre, axis=1)
+    ring = np.abs(d - reach) < 0.35
+    if not ring.any():  # a branch shorter than the reach: aim at its far end
+        ring = d >= d.max() - 0.2
+    points = xy[ring]
+    if not loop:
+        mean = points.mean(axis=0) - centre
+        return [heading_of(mean)]
+    # A loop leaves and comes back: cluster its ring points into two directions.
+    angles = np.arctan2(points[:, 1] - centre[1], points[:, 0] - centre[0])
+    first = angles[0]
+    near = np.abs(wrap_angle(angles - first)) < 0.5
+    out = [heading_of(np.mean(points[near] - centre, axis=0))]
+    if (~near).any():
+        out.append(heading_of(np.mean(points[~near] - centre, axis=0)))
+    return out
+
+
+def _distinct(headings: list[float], min_separation: float = math.radians(25.0)) -> list[float]:
+    """Headings with near-duplicates removed (two branches leaving the same way are one way out)."""
+    out: list[float] = []
+    for h in sorted(headings):
+        if all(abs(float(wrap_angle(h - o))) >= min_separation for o in out):
+            out.append(float(h))
+    return out

@@ -1,0 +1,173 @@
+"""Where sign faces go and what they show.
+
+Every decision point gets one face per approach branch, turned towards walkers who arrive by that branch:
+on the wall that closes the junction ahead of them when there is one (the far wall of a T seen from its stem,
+the wall of a corner), else hanging from the ceiling inside the decision area, on the approach's side. A
+face has a row per arrow class; each place of the building is served by the row of the arrow that the
+smoothed shortest path from the face's approach to that place takes at the decision point. Each place also
+gets an arrival mark at its goal, where a walker arriving there sees it ahead.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from shapely.geometry import LineString
+
+from signnav.geometry import heading_of, heading_vector
+from signnav.navigation.grid import NavGrid
+from signnav.navigation.paths import PathPlanner
+from signnav.scenes.floorplan import FloorPlan
+from signnav.scenes.semantics import DecisionPoint, SignFace, SignRow
+from signnav.scenes.textures import sign_face_size
+from signnav.signage.arrows import ROW_ORDER, arrow_class, path_turn
+
+
+@dataclass(frozen=True)
+class SignageConfig:
+    """How signs are placed.
+
+    Attributes:
+        reading_distance: a face is meant to be read from up to this far, metres.
+        hanging_center_z: height (m) of a hanging face's centre (kept clear of the ceiling).
+        wall_center_z: height (m) of a wall-mounted face's centre.
+        hanging_inset: a hanging face hangs this fraction of the decision radius from the centre.
+        approach_distance: arrows are computed from a start this far (m) beyond the decision area.
+        labels: draw place names beside the arrows (the paper's signs carry arrows only).
+        corners: put signs at corners too (they have no choice, but tell the walker which way the corridor goes).
+    """
+
+    reading_distance: float = 10.0
+    hanging_center_z: float = 2.3
+    wall_center_z: float = 1.9
+    hanging_inset: float = 0.6
+    approach_distance: float = 1.5
+    labels: bool = False
+    corners: bool = True
+
+    def __post_init__(self) -> None:
+        if self.reading_distance <= 0:
+            raise ValueError(f"SignageConfig.reading_distance must be positive, got {self.reading_distance}")
+        if not 0.0 <= self.hanging_inset <= 1.0:
+            raise ValueError(f"SignageConfig.hanging_inset must be in [0, 1], got {self.hanging_inset}")
+
+
+def place_signs(
+    plan: FloorPlan,
+    grid: NavGrid,
+    planner: PathPlanner,
+    decision_points: tuple[DecisionPoint, ...],
+    config: SignageConfig | None = None,
+) -> tuple[SignFace, ...]:
+    """Sign faces for every approach of every decision point, and an arrival mark for every place."""
+    config = config or SignageConfig()
+    faces: list[SignFace] = []
+    for point in decision_points:
+        if point.kind == "corner" and not config.corners:
+            continue
+        for branch, heading in enumerate(point.approaches):
+            rows = _rows_for_approach(plan, grid, planner, point, heading, config)
+            if rows:
+                faces.append(_mount_face(plan, grid, point, branch, heading, rows, len(faces), config))
+    for place in plan.places:
+        faces.append(_arrival_face(plan, grid, planner, decision_points, place, len(faces), config))
+    return tuple(faces)
+
+
+def approach_start(grid: NavGrid, point: DecisionPoint, heading: float, distance: float) -> np.ndarray:
+    """The navigable point on the approach line ``heading`` nearest ``distance`` m from the centre."""
+    centre = np.asarray(point.position)
+    direction = heading_vector(heading)
+    for d in np.arange(distance, 0.0, -0.1):
+        candidate = centre + d * direction
+        if grid.is_navigable(candidate) and grid.segment_clear(centre, candidate):
+            return candidate
+    return centre + 0.0 * direction
+
+
+def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[SignRow, ...]:
+    start = approach_start(grid, point, heading, point.radius + config.approach_distance)
+    heading_in = heading + math.pi
+    served: dict[str, list[str]] = {}
+    for place in plan.places:
+        goal = np.asarray(place.position)
+        path = planner.reference_path(start, goal)
+        if path is None:
+            continue
+        arrow = arrow_class(path_turn(path, np.asarray(point.position), point.radius, heading_in))
+        served.setdefault(arrow, []).append(place.name)
+    return tuple(SignRow(arrow, tuple(served[arrow])) for arrow in ROW_ORDER if arrow in served)
+
+
+def _mount_face(plan, grid, point, branch, heading, rows, index, config) -> SignFace:
+    width, height = sign_face_size(len(rows), config.labels)
+    centre = np.asarray(point.position)
+    heading_in = heading + math.pi
+    wall = _ray_to_wall(plan, centre, heading_in, point.radius + 1.0)
+    if wall is not None:
+        xy = wall - 0.03 * heading_vector(heading_in)
+        z = min(config.wall_center_z, plan.wall_height - 0.15 - height / 2)
+        mount = "wall"
+    else:
+        xy = approach_start(grid, point, heading, config.hanging_inset * point.radius)
+        z = min(config.hanging_center_z, plan.wall_height - 0.1 - height / 2)
+        mount = "hanging"
+        width = min(width, max(0.3, 2.0 * float(grid.clearance_at(xy)) - 0.1))
+    return SignFace(
+        index=index,
+        decision_point=point.index,
+        approach=branch,
+        mount=mount,
+        center=(round(float(xy[0]), 3), round(float(xy[1]), 3), round(float(z), 3)),
+        normal_heading=round(float(heading), 4),
+        width=round(float(width), 3),
+        height=round(float(height), 3),
+        rows=rows,
+    )
+
+
+def _arrival_face(plan, grid, planner, decision_points, place, index, config) -> SignFace:
+    goal = np.asarray(place.position)
+    heading = _arrival_heading(grid, planner, decision_points, goal)
+    width, height = sign_face_size(1, config.labels)
+    wall = _ray_to_wall(plan, goal, heading, 4.0)
+    if wall is not None and np.linalg.norm(wall - goal) >= 0.5:
+        xy, z, mount = wall - 0.03 * heading_vector(heading), 1.6, "wall"
+    else:
+        xy, z, mount = goal + 1.5 * heading_vector(heading), min(2.2, plan.wall_height - 0.1 - height / 2), "hanging"
+    return SignFace(
+        index=index,
+        decision_point=None,
+        approach=None,
+        mount=mount,
+        center=(round(float(xy[0]), 3), round(float(xy[1]), 3), round(float(z), 3)),
+        normal_heading=round(float(heading + math.pi), 4),
+        width=round(float(width), 3),
+        height=round(float(height), 3),
+        rows=(SignRow("arrival", (place.name,)),),
+    )
+
+
+def _arrival_heading(grid, planner, decision_points, goal) -> float:
+    """Heading in which walkers arrive at ``goal``: the end of the path from the nearest decision point."""
+    far = [p for p in decision_points if np.linalg.norm(np.asarray(p.position) - goal) > p.radius + 2.0]
+    far.sort(key=lambda p: float(np.linalg.norm(np.asarray(p.position) - goal)))
+    sources = [np.asarray(p.position) for p in far[:1]]
+    sources += [planner.graph.nodes[i] for i in np.argsort(-np.linalg.norm(planner.graph.nodes - goal, axis=1))[:1]]
+    for source in sources:
+        path = planner.reference_path(source, goal)
+        if path is not None and len(path) >= 3:
+            return heading_of(path[-1] - path[max(0, len(path) - 7)])
+    return 0.0
+
+
+def _ray_to_wall(plan: FloorPlan, origin: np.ndarray, heading: float, max_range: float) -> np.ndarray | None:
+    """First point along ``heading`` from ``origin`` on a wall face (the free space's boundary), or None."""
+    ray = LineString([origin, origin + max_range * heading_vector(heading)])
+    hits = ray.intersection(plan.free_space.boundary)
+    if hits.is_empty:
+        return None
+    points = [np.asarray(g.coords[0]) for g in getattr(hits, "geoms", [hits])]
+    return min(points, key=lambda q: float(np.linalg.norm(q - origin)))
