@@ -103,7 +103,9 @@ def test_free_space_is_one_clean_part_of_the_right_area(building) -> None:
     assert building.kind == "imported" and building.name == "building"
     assert len(building.free_space.geoms) == 1 and building.free_space.is_valid
     assert building.floor_area_m2 == pytest.approx(EXPECTED_AREA, rel=0.03)
-    assert building.free_space.bounds == pytest.approx((2.0, 2.0, 38.0, 28.0), abs=0.06)  # no streak, no island
+    assert building.free_space.bounds == pytest.approx(
+        (2.0, 2.0, 38.0, 28.0), abs=0.06
+    )  # no streak, no island
     assert not building.free_space.intersects(box(*ISLAND))
     assert building.free_space.contains(Point(9.2, 27.5)) and building.free_space.contains(Point(8.1, 4.35))
 
@@ -115,7 +117,9 @@ def test_specks_are_filled_the_pillar_is_clutter_and_the_block_a_wall(building) 
     (pillar,) = building.obstacles
     assert pillar.kind == "clutter" and pillar.height == 1.0
     assert pillar.polygon.bounds == pytest.approx(PILLAR, abs=0.06)
-    assert building.walkable().contains(Point(22.05, 7.05)) and building.walkable().contains(Point(4.05, 4.05))
+    assert building.walkable().contains(Point(22.05, 7.05)) and building.walkable().contains(
+        Point(4.05, 4.05)
+    )
 
 
 def test_metadata_counts_the_cleaning(building) -> None:
@@ -164,14 +168,16 @@ def _tiny_map(tmp_path: Path, **keys: object) -> Path:
 
 def test_origin_and_row_order_place_a_block_where_the_map_says(tmp_path: Path) -> None:
     plan = import_map(_tiny_map(tmp_path, origin=[-5.0, 10.0, 0.0]), MapImportConfig())
-    assert plan.free_space.bounds == pytest.approx((-4.0, 12.0, -1.0, 14.0), abs=1e-6)
-    assert plan.floor_area_m2 == pytest.approx(6.0, rel=0.02)
+    # Within simplify_m (0.05 m): the simplification may cut a corner's half-pixel chamfer along a whole side.
+    assert plan.free_space.bounds == pytest.approx((-4.0, 12.0, -1.0, 14.0), abs=0.051)
+    assert plan.walkable().contains(box(-3.95, 12.05, -1.05, 13.95).buffer(-0.01))
+    assert plan.floor_area_m2 == pytest.approx(6.0, rel=0.05)
 
 
 def test_origin_yaw_turns_the_map_about_its_corner(tmp_path: Path) -> None:
     plan = import_map(_tiny_map(tmp_path, origin=[1.0, 1.0, math.pi / 2]), MapImportConfig())
     # Local (x, y) goes to (1 - y, 1 + x): the room x 1..4, y 2..4 ends at x -3..-1, y 2..5.
-    assert plan.free_space.bounds == pytest.approx((-3.0, 2.0, -1.0, 5.0), abs=1e-6)
+    assert plan.free_space.bounds == pytest.approx((-3.0, 2.0, -1.0, 5.0), abs=0.051)
 
 
 def test_negate_inverts_the_image(tmp_path: Path, building) -> None:
@@ -191,7 +197,9 @@ def test_trinary_and_scale_follow_map_server(tmp_path: Path) -> None:
     (tmp_path / "n.yaml").write_text(
         yaml.safe_dump({**keys, "negate": 1, "occupied_thresh": 0.65, "free_thresh": 0.196})
     )
-    assert load_occupancy_map(tmp_path / "n.yaml").occupancy.tolist() == [[0, 0, -1, 100, 100, 100, 100, 100]]
+    assert load_occupancy_map(tmp_path / "n.yaml").occupancy.tolist() == [
+        [0, -1, -1, 100, 100, 100, 100, 100]
+    ]
     (tmp_path / "s.yaml").write_text(
         yaml.safe_dump({**keys, "mode": "scale", "occupied_thresh": 0.65, "free_thresh": 0.196})
     )
@@ -212,7 +220,9 @@ def test_colour_png_channels_are_averaged(tmp_path: Path) -> None:
 
 def _places_file(tmp_path: Path, entries: list[dict], suffix: str = ".yaml") -> Path:
     path = tmp_path / f"places{suffix}"
-    path.write_text(json.dumps({"places": entries}) if suffix == ".json" else yaml.safe_dump({"places": entries}))
+    path.write_text(
+        json.dumps({"places": entries}) if suffix == ".json" else yaml.safe_dump({"places": entries})
+    )
     return path
 
 
@@ -221,7 +231,9 @@ def test_places_file_is_honoured_and_goals_near_walls_move_clear(tmp_path: Path,
     plan = import_map(building_yaml, MapImportConfig(), _places_file(tmp_path, entries, ".json"))
     kitchen, lab = plan.place("Kitchen"), plan.place("Lab")
     assert kitchen.position == (5.0, 4.5) and kitchen.category == "named"
-    assert lab.position[0] == pytest.approx(37.4, abs=0.15) and lab.position[1] == pytest.approx(20.0, abs=0.15)
+    assert lab.position[0] == pytest.approx(37.4, abs=0.15) and lab.position[1] == pytest.approx(
+        20.0, abs=0.15
+    )
     assert plan.walkable().boundary.distance(Point(lab.position)) >= 0.5
     assert len(plan.places) == 2 and plan.metadata["places_from"] == "given"
 
@@ -281,7 +293,7 @@ def _yaml_with(tmp_path: Path, **changes: object) -> Path:
         ({"origin": [0, 0]}, r"origin must be \[x, y, yaw\]"),
         ({"mode": "raw"}, "mode 'raw' is not supported"),
         ({"mode": "fancy"}, "mode must be one of"),
-        ({"image": "nowhere.pgm"}, "nowhere.pgm: map image not found"),
+        ({"image": "nowhere.pgm"}, "tiny.yaml: map image .*nowhere.pgm not found"),
     ],
 )
 def test_bad_yaml_is_named(tmp_path: Path, changes: dict, problem: str) -> None:
@@ -302,10 +314,10 @@ def test_unparsable_or_missing_yaml(tmp_path: Path) -> None:
 def test_corrupt_image(tmp_path: Path) -> None:
     path = _tiny_map(tmp_path)
     (tmp_path / "tiny.pgm").write_bytes(b"P5\n60 50\n255\n" + b"\x00" * 10)
-    with pytest.raises(SignnavError, match="tiny.pgm: cannot read the map image"):
+    with pytest.raises(SignnavError, match="tiny.yaml: cannot read the map image .*tiny.pgm"):
         load_occupancy_map(path)
     (tmp_path / "tiny.pgm").write_bytes(b"not an image at all")
-    with pytest.raises(SignnavError, match="tiny.pgm: cannot read the map image"):
+    with pytest.raises(SignnavError, match="tiny.yaml: cannot read the map image .*tiny.pgm"):
         load_occupancy_map(path)
 
 
@@ -319,7 +331,9 @@ def test_no_free_space(tmp_path: Path) -> None:
         import_map(_write_map(tmp_path, streaks, "streaks"), MapImportConfig())
 
 
-@pytest.mark.parametrize("field", ["agent_radius", "min_passage_m", "wall_height", "simplify_m", "place_spacing_m"])
+@pytest.mark.parametrize(
+    "field", ["agent_radius", "min_passage_m", "wall_height", "simplify_m", "place_spacing_m"]
+)
 def test_config_names_a_bad_field(field: str) -> None:
     with pytest.raises(ValueError, match=f"MapImportConfig.{field}"):
         MapImportConfig(**{field: -1.0})

@@ -20,7 +20,14 @@ from signnav.scenes.textures import (
 )
 
 # Direction each arrow points, degrees counter-clockwise from image right (image up is 90).
-ARROW_DIRECTION_DEG = {"straight": 90, "left": 180, "right": 0, "straight_left": 135, "straight_right": 45, "back": -90}
+ARROW_DIRECTION_DEG = {
+    "straight": 90,
+    "left": 180,
+    "right": 0,
+    "straight_left": 135,
+    "straight_right": 45,
+    "back": -90,
+}
 
 
 def _whiteness(image: np.ndarray) -> np.ndarray:
@@ -126,7 +133,11 @@ def test_sign_face_sizes():
 
 @pytest.mark.parametrize("labels", [False, True])
 def test_glyph_box_holds_the_rows_glyph(labels):
-    rows = (SignRow("left", ("Radiology",)), SignRow("straight_right", ("Exit", "Cafe")), SignRow("back", ("Lifts",)))
+    rows = (
+        SignRow("left", ("Radiology",)),
+        SignRow("straight_right", ("Exit", "Cafe")),
+        SignRow("back", ("Lifts",)),
+    )
     face = _face(rows, labels)
     image = sign_face_image(face, px_per_m=256, labels=labels)
     assert image.shape == (round(face.height * 256), round(face.width * 256), 3)
@@ -155,5 +166,7 @@ def test_labels_draw_place_names_right_of_the_glyph():
         height, width = image.shape[:2]
         u0, v0, u1, v1 = glyph_box_in_face(face, 0, labels=labels)
         # the row right of the glyph box, inside the margins
-        bright = image[int(v0 * height) : int(v1 * height), int(u1 * width) + 2 : width - 10].min(axis=2) > 200
+        bright = (
+            image[int(v0 * height) : int(v1 * height), int(u1 * width) + 2 : width - 10].min(axis=2) > 200
+        )
         assert bright.sum() > 100 if labels else bright.sum() == 0

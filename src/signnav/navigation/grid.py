@@ -116,11 +116,12 @@ class NavGrid:
     def line_of_sight(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """True where nothing tall (wall, pillar) stands between points a and b; (N, 2) inputs give (N,)."""
         a, b = np.atleast_2d(np.asarray(a, dtype=np.float64)), np.atleast_2d(np.asarray(b, dtype=np.float64))
-        length = np.linalg.norm(b - a, axis=1)
-        steps = max(2, int(np.ceil(length.max(initial=0.0) / (0.5 * self.resolution))) + 1)
-        t = np.linspace(0.0, 1.0, steps)
-        points = a[:, None, :] + (b - a)[:, None, :] * t[None, :, None]
-        return self.sample(self.sight, points, outside=False).all(axis=1)
+        return self._all_along(self.sight, a, b)
+
+    def wall_line_of_sight(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """True where no wall stands between points a and b (furniture ignored); (N, 2) inputs give (N,)."""
+        a, b = np.atleast_2d(np.asarray(a, dtype=np.float64)), np.atleast_2d(np.asarray(b, dtype=np.float64))
+        return self._all_along(self.floor, np.broadcast_to(a, b.shape).copy(), b)
 
     def segment_clear(self, a: np.ndarray, b: np.ndarray, min_clearance: float | None = None) -> bool:
         """True if every point of segment a-b is navigable (and has at least ``min_clearance``, if given)."""
@@ -131,14 +132,29 @@ class NavGrid:
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
         if len(a) == 0:
             return np.zeros(0, dtype=bool)
+        return self._all_along(self._mask(min_clearance), a, b)
+
+    def _mask(self, min_clearance: float | None) -> np.ndarray:
+        """Navigable cells with at least ``min_clearance``, cached per value (a path planner asks often)."""
+        if min_clearance is None:
+            return self.navigable
+        cache = self.__dict__.setdefault("_clearance_masks", {})
+        key = round(float(min_clearance), 4)
+        if key not in cache:
+            cache[key] = self.navigable & (self.clearance >= key)
+        return cache[key]
+
+    def _all_along(self, mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """True for each segment a[i]-b[i] whose sample points, half a cell apart, all fall on ``mask``."""
         length = np.linalg.norm(b - a, axis=1)
-        steps = max(2, int(np.ceil(length.max() / (0.5 * self.resolution))) + 1)
+        steps = max(2, int(np.ceil(length.max(initial=0.0) / (0.5 * self.resolution))) + 1)
         t = np.linspace(0.0, 1.0, steps)
-        points = a[:, None, :] + (b - a)[:, None, :] * t[None, :, None]
-        ok = self.is_navigable(points).all(axis=1)
-        if min_clearance is not None:
-            ok &= (self.sample(self.clearance, points) >= min_clearance).all(axis=1)
-        return ok
+        inv = 1.0 / self.resolution
+        cols = np.floor((a[:, None, 0] + (b - a)[:, None, 0] * t - self.origin[0]) * inv).astype(np.int64)
+        rows = np.floor((a[:, None, 1] + (b - a)[:, None, 1] * t - self.origin[1]) * inv).astype(np.int64)
+        inside = (rows >= 0) & (rows < mask.shape[0]) & (cols >= 0) & (cols < mask.shape[1])
+        hit = mask[np.clip(rows, 0, mask.shape[0] - 1), np.clip(cols, 0, mask.shape[1] - 1)] & inside
+        return hit.all(axis=1)
 
 
 def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavGrid:

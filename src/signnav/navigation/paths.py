@@ -102,11 +102,11 @@ class PathPlanner:
         want = self.grid.agent_radius + self.config.comfort
         out, i = [path[0]], 0
         while i < len(path) - 1:
-            j = len(path) - 1
-            while j > i + 1 and not self.grid.segment_clear(path[i], path[j], want):
-                j -= 1
-            out.append(path[j])
-            i = j
+            ahead = path[i + 1 :]
+            ok = self.grid.segments_clear(np.repeat(path[i][None], len(ahead), axis=0), ahead, want)
+            ok[0] = True  # the next waypoint is always reachable: graph edges are navigable
+            i = i + 1 + int(np.flatnonzero(ok)[-1])
+            out.append(path[i])
         return np.array(out)
 
     def smooth(self, path: np.ndarray) -> np.ndarray:

@@ -276,7 +276,9 @@ def _round(values: Any, ndigits: int = 3) -> list[float]:
 
 
 def _geom_to_json(geometry: shapely.Geometry) -> dict[str, Any]:
-    geometry = shapely.set_precision(geometry, 0.001) if not geometry.is_empty else geometry
+    if not geometry.is_empty:
+        # normalize() fixes ring start points and order, so that a saved and reloaded plan saves to the same bytes.
+        geometry = shapely.normalize(shapely.set_precision(geometry, 0.001))
     return mapping(geometry)  # type: ignore[return-value]
 
 

@@ -58,7 +58,11 @@ def save_scene(scene: Scene, directory: str | os.PathLike[str], labels: bool = F
     document = {
         "format": SCENE_FORMAT,
         "version": SCENE_FORMAT_VERSION,
-        "mesh": {"file": glb_path.name, "axes": "gltf y-up: world (x, y, z) stored as (x, z, -y)", "labels": labels},
+        "mesh": {
+            "file": glb_path.name,
+            "axes": "gltf y-up: world (x, y, z) stored as (x, z, -y)",
+            "labels": labels,
+        },
         **scene.to_dict(),
     }
     text = json.dumps(document, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False)
@@ -131,15 +135,17 @@ def _read_json(path: Path) -> Any:
     try:
         return json.loads(raw)
     except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise SignnavError(f"{path}: not a signnav scene file (not valid JSON: {_one_line(error)})") from error
+        raise SignnavError(
+            f"{path}: not a signnav scene file (not valid JSON: {_one_line(error)})"
+        ) from error
 
 
 def load_scene_mesh(path: str | os.PathLike[str]) -> trimesh.Trimesh:
     """All triangles of a saved scene's ``.glb`` (or of the ``.glb`` beside a ``.json``), in the world frame.
 
     Returns:
-        one Trimesh, z up, vertices not merged; ``metadata["parts"]`` maps each part name ("walls",
-        "floor", ...) to its [first, last + 1) face range.
+        one Trimesh, z up, vertices not merged; ``metadata["parts"]`` maps each part (the GLB's node
+        names: "walls", "floor", ... as in ``MESH_PARTS``) to its [first, last + 1) face range.
 
     Raises:
         SignnavError: the file is missing, not a GLB, or holds no triangles.
@@ -154,16 +160,21 @@ def load_scene_mesh(path: str | os.PathLike[str]) -> trimesh.Trimesh:
     except Exception as error:  # trimesh raises many kinds on a damaged file
         raise SignnavError(f"{path}: not a readable GLB mesh ({_one_line(error)})") from error
     gltf_to_world = np.linalg.inv(WORLD_TO_GLTF)
-    vertices, faces, parts, count = [], [], {}, 0
-    for node in loaded.graph.nodes_geometry:
+    order = list(loaded.geometry)
+    nodes = sorted(
+        loaded.graph.nodes_geometry, key=lambda node: (order.index(loaded.graph[node][1]), str(node))
+    )
+    vertices, faces, parts, vertex_count, face_count = [], [], {}, 0, 0
+    for node in nodes:
         transform, geometry_name = loaded.graph[node]
         geometry = loaded.geometry[geometry_name]
         if not isinstance(geometry, trimesh.Trimesh) or len(geometry.faces) == 0:
             continue
         vertices.append(trimesh.transform_points(geometry.vertices, gltf_to_world @ transform))
-        faces.append(geometry.faces + sum(len(v) for v in vertices[:-1]))
-        parts[str(geometry_name)] = [count, count + len(geometry.faces)]
-        count += len(geometry.faces)
+        faces.append(geometry.faces + vertex_count)
+        parts[str(node)] = [face_count, face_count + len(geometry.faces)]
+        vertex_count += len(geometry.vertices)
+        face_count += len(geometry.faces)
     if not faces:
         raise SignnavError(f"{path}: the GLB mesh holds no triangles")
     mesh = trimesh.Trimesh(vertices=np.concatenate(vertices), faces=np.concatenate(faces), process=False)

@@ -120,6 +120,9 @@ def occupancy_to_floor_plan(
 
     Raises:
         SignnavError: no free space (before or after cleaning), or a given place outside the free space.
+
+    Warns:
+        UserWarning: when the free space runs along the image border (unknown grey read as free, likely).
     """
     name = config.name or (Path(occ.source).stem if occ.source else "imported-map")
     where = occ.source or name
@@ -186,7 +189,9 @@ def _goals(
         names = [n for n, _, _ in places]
         repeated = sorted({n for n in names if names.count(n) > 1})
         if repeated:
-            raise SignnavError(f"places must have unique names; repeated: {', '.join(repeated)}")
+            raise SignnavError(
+                f"{_where(occ)}: places must have unique names; repeated: {', '.join(repeated)}"
+            )
         return [
             (n, "named", _settle_place(n, x, y, occ, free, clearance, walkable, config)) for n, x, y in places
         ]
@@ -328,7 +333,9 @@ def _settle_place(
 ) -> tuple[float, float]:
     """A given place's goal: where it is, or the nearest point ``wall_margin_m`` clear when it is too close."""
     if not walkable.contains(Point(x, y)):
-        raise SignnavError(f"place {name!r} at ({x:.2f}, {y:.2f}) is not in the map's free space")
+        raise SignnavError(
+            f"{_where(occ)}: place {name!r} at ({x:.2f}, {y:.2f}) is not in the map's free space"
+        )
     if walkable.boundary.distance(Point(x, y)) >= config.wall_margin_m:
         return (x, y)
     rc = occ.world_to_pixel(x, y)
@@ -337,8 +344,8 @@ def _settle_place(
     moved = placefinding.nearest_clear_pixel(free, clearance, rc, wanted, occ.resolution)
     if moved is None:
         raise SignnavError(
-            f"place {name!r} at ({x:.2f}, {y:.2f}) is within {config.wall_margin_m} m of a wall and no point "
-            "near it has that clearance"
+            f"{_where(occ)}: place {name!r} at ({x:.2f}, {y:.2f}) is within {config.wall_margin_m} m of a wall "
+            "and no point near it has that clearance"
         )
     wx, wy = occ.pixel_to_world([moved[0]], [moved[1]])[0]
     return (float(wx), float(wy))
@@ -354,10 +361,11 @@ def _regions(
     """Region polygons, named after the place of their kind they hold ("Room 3"), the others numbered on."""
     # The first place of a region names it: iterate backwards so that the first one written wins.
     holder = {_label_at(labels, occ, xy): n for n, cat, xy in reversed(named) if cat in ("room", "hall")}
-    used: dict[str, int] = {}
-    for n in holder.values():
-        kind, _, number = n.rpartition(" ")
-        used[kind] = max(used.get(kind, 0), int(number))
+    used: dict[str, int] = {}  # the highest number of each kind that a place's name already takes
+    for n, cat, _ in named:
+        if cat in ("room", "hall"):
+            kind, _, number = n.rpartition(" ")
+            used[kind] = max(used.get(kind, 0), int(number))
     boxes = ndimage.find_objects(labels)
     regions, names = [], {}
     for seg in sorted(segments, key=lambda s: s.peak_rc):
@@ -385,6 +393,10 @@ def _region_polygon(mask: np.ndarray, box: tuple[slice, slice], occ: OccupancyMa
     crop_origin = (ox + cos * dx - sin * dy, oy + sin * dx + cos * dy, yaw)
     crop = OccupancyMap(np.zeros(mask.shape, np.int8), occ.resolution, crop_origin)
     return mask_to_polygon(mask, crop, 0.5 * occ.resolution)
+
+
+def _where(occ: OccupancyMap) -> str:
+    return Path(occ.source).name if occ.source else "map"
 
 
 def _label_at(labels: np.ndarray, occ: OccupancyMap, xy: tuple[float, float]) -> int:

@@ -36,7 +36,14 @@ from signnav.scenes.semantics import Scene, SignFace
 from signnav.scenes.textures import SIGN_COLOR_RGB, material_texture, material_tile_m, sign_face_image
 
 MESH_PARTS: tuple[str, ...] = (
-    "walls", "door_frames", "floor", "ceiling", "obstacles", "doors", "signs", "sign_backs",
+    "walls",
+    "door_frames",
+    "floor",
+    "ceiling",
+    "obstacles",
+    "doors",
+    "signs",
+    "sign_backs",
 )
 SIGN_ATLAS_PX_PER_M = 128.0
 DOOR_LEAF_HEIGHT_M = 2.1
@@ -64,7 +71,10 @@ def build_scene_mesh(scene: Scene, labels: bool = False) -> trimesh.Scene:
         "walls": (walls, "wall"),
         "door_frames": (frames, "door_frame"),
         "floor": (_flat(plan.free_space, 0.0, True, material_tile_m("floor", plan.style)), "floor"),
-        "ceiling": (_flat(plan.free_space, plan.wall_height, False, material_tile_m("ceiling", plan.style)), "ceiling"),
+        "ceiling": (
+            _flat(plan.free_space, plan.wall_height, False, material_tile_m("ceiling", plan.style)),
+            "ceiling",
+        ),
         "obstacles": (_obstacles(plan), "obstacle"),
         "doors": (_door_leaves(plan), "door"),
         "signs": (signs, "sign_atlas"),
@@ -87,7 +97,10 @@ def build_scene_mesh(scene: Scene, labels: bool = False) -> trimesh.Scene:
             roughnessFactor=0.6 if part == "signs" else 0.9,
         )
         mesh = trimesh.Trimesh(
-            vertices=vertices, faces=faces, visual=trimesh.visual.TextureVisuals(uv=uv, material=pbr), process=False
+            vertices=vertices,
+            faces=faces,
+            visual=trimesh.visual.TextureVisuals(uv=uv, material=pbr),
+            process=False,
         )
         result.add_geometry(mesh, geom_name=part, node_name=part)
     return result
@@ -98,7 +111,11 @@ def _quads(corners: np.ndarray, uv: np.ndarray) -> Part:
     n = len(corners)
     base = 4 * np.arange(n)[:, None]
     faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]], axis=1).reshape(-1, 3)
-    return corners.reshape(-1, 3).astype(np.float64), faces.astype(np.int64), uv.reshape(-1, 2).astype(np.float64)
+    return (
+        corners.reshape(-1, 3).astype(np.float64),
+        faces.astype(np.int64),
+        uv.reshape(-1, 2).astype(np.float64),
+    )
 
 
 def _merge(parts: list[Part]) -> Part:
@@ -113,7 +130,9 @@ def _merge(parts: list[Part]) -> Part:
     )
 
 
-def _extrude(segments: np.ndarray, along_m: np.ndarray, z0: float, z1: float, tile: tuple[float, float]) -> Part:
+def _extrude(
+    segments: np.ndarray, along_m: np.ndarray, z0: float, z1: float, tile: tuple[float, float]
+) -> Part:
     """Vertical quads over segments (N, 4) facing the right of each segment (from x0, y0 to x1, y1).
 
     ``along_m`` is the distance along the ring at each segment's start, for continuous texture coordinates.
@@ -145,15 +164,25 @@ def _walls(plan: FloorPlan) -> tuple[Part, Part]:
     along = _along_ring(segments)
     keep = np.hypot(*(segments[:, 2:] - segments[:, :2]).T) > 1e-9
     segments, along = segments[keep], along[keep]
-    # Reversed segments face their right, i.e. the free space; negated distances keep u running left to right.
-    reversed_segments = segments[:, [2, 3, 0, 1]]
     lengths = np.hypot(*(segments[:, 2:] - segments[:, :2]).T)
+    # Reversed segments face their right, i.e. the free space; negated distances keep u running left to right.
+    reversed_segments, reversed_along = segments[:, [2, 3, 0, 1]], -(along + lengths)
     jamb = _jamb_mask(segments, plan.doors)
-    tiles = (material_tile_m("wall", plan.style), material_tile_m("door_frame", plan.style))
-    return tuple(  # type: ignore[return-value]
-        _extrude(reversed_segments[mask], -(along + lengths)[mask], 0.0, plan.wall_height, tile)
-        for mask, tile in ((~jamb, tiles[0]), (jamb, tiles[1]))
+    walls = _extrude(
+        reversed_segments[~jamb],
+        reversed_along[~jamb],
+        0.0,
+        plan.wall_height,
+        material_tile_m("wall", plan.style),
     )
+    frames = _extrude(
+        reversed_segments[jamb],
+        reversed_along[jamb],
+        0.0,
+        plan.wall_height,
+        material_tile_m("door_frame", plan.style),
+    )
+    return walls, frames
 
 
 def _jamb_mask(segments: np.ndarray, doors: tuple[Door, ...]) -> np.ndarray:
@@ -187,7 +216,11 @@ def _triangulate(polygon: Polygon) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _polygons(geometry: shapely.Geometry) -> list[Polygon]:
-    return [orient(g, sign=1.0) for g in getattr(geometry, "geoms", [geometry]) if isinstance(g, Polygon) and g.area > 0]
+    return [
+        orient(g, sign=1.0)
+        for g in getattr(geometry, "geoms", [geometry])
+        if isinstance(g, Polygon) and g.area > 0
+    ]
 
 
 def _flat(geometry: shapely.Geometry, z: float, up: bool, tile: tuple[float, float]) -> Part:
@@ -196,7 +229,9 @@ def _flat(geometry: shapely.Geometry, z: float, up: bool, tile: tuple[float, flo
     for polygon in _polygons(geometry):
         vertices, faces = _triangulate(polygon)
         faces = faces if up else faces[:, [0, 2, 1]]
-        parts.append((np.column_stack([vertices, np.full(len(vertices), z)]), faces, vertices / np.asarray(tile)))
+        parts.append(
+            (np.column_stack([vertices, np.full(len(vertices), z)]), faces, vertices / np.asarray(tile))
+        )
     return _merge(parts)
 
 
@@ -218,7 +253,9 @@ def _obstacles(plan: FloorPlan) -> Part:
     return _merge(parts)
 
 
-def _vertical_quad(center: np.ndarray, normal_heading: float, width: float, z0: float, z1: float) -> np.ndarray:
+def _vertical_quad(
+    center: np.ndarray, normal_heading: float, width: float, z0: float, z1: float
+) -> np.ndarray:
     """Corners (4, 3) of a vertical rectangle facing ``normal_heading``: left-bottom, right-bottom, right-top,
     left-top as a reader in front of it sees them (counter-clockwise from the front)."""
     right = np.append(heading_vector(face_right_heading(normal_heading)), 0.0) * (width / 2.0)
@@ -269,8 +306,13 @@ def _signs(faces: tuple[SignFace, ...], labels: bool) -> tuple[Part, np.ndarray]
     for face, image, (x0, y0) in zip(faces, images, offsets, strict=True):
         half = face.height / 2.0
         corners.append(
-            _vertical_quad(np.asarray(face.center), face.normal_heading, face.width, face.center[2] - half,
-                           face.center[2] + half)
+            _vertical_quad(
+                np.asarray(face.center),
+                face.normal_heading,
+                face.width,
+                face.center[2] - half,
+                face.center[2] + half,
+            )
         )
         u0, u1 = x0 / atlas_w, (x0 + image.shape[1]) / atlas_w
         v_top, v_bottom = 1.0 - y0 / atlas_h, 1.0 - (y0 + image.shape[0]) / atlas_h
@@ -312,8 +354,13 @@ def _sign_backs(faces: tuple[SignFace, ...]) -> Part:
         center = np.asarray(face.center[:2]) - normal * SIGN_BACK_OFFSET_M
         half = face.height / 2.0
         corners.append(
-            _vertical_quad(center, face.normal_heading + math.pi, face.width, face.center[2] - half,
-                           face.center[2] + half)
+            _vertical_quad(
+                center,
+                face.normal_heading + math.pi,
+                face.width,
+                face.center[2] - half,
+                face.center[2] + half,
+            )
         )
     if not corners:
         return _merge([])

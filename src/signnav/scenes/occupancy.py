@@ -46,6 +46,14 @@ class OccupancyMap:
     origin: tuple[float, float, float]
     source: str = ""
 
+    def __post_init__(self) -> None:
+        if np.ndim(self.occupancy) != 2:
+            raise ValueError(f"OccupancyMap.occupancy must be (H, W), got shape {np.shape(self.occupancy)}")
+        if not self.resolution > 0:
+            raise ValueError(f"OccupancyMap.resolution must be positive, got {self.resolution}")
+        if len(self.origin) != 3:
+            raise ValueError(f"OccupancyMap.origin must be (x, y, yaw), got {self.origin!r}")
+
     def pixel_to_world(self, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
         """World (x, y) of (fractional) pixel positions; integer (r, c) is a pixel's centre. Returns (N, 2)."""
         height = self.occupancy.shape[0]
@@ -110,7 +118,7 @@ def load_occupancy_map(yaml_path: str | Path) -> OccupancyMap:
         raise SignnavError(f"{path}: mode must be one of {', '.join(MAP_MODES)}, got {mode!r}")
     if not isinstance(doc["image"], str) or not doc["image"]:
         raise SignnavError(f"{path}: image must be a file name, got {doc['image']!r}")
-    value, alpha = _read_image(path.parent / doc["image"])
+    value, alpha = _read_image(path.parent / doc["image"], path)
     p = value / 255.0 if negate else (255.0 - value) / 255.0
     occupancy = np.full(value.shape, UNKNOWN, dtype=np.int8)
     if mode == "scale":
@@ -138,22 +146,25 @@ def read_yaml_mapping(path: Path) -> dict:
     return doc
 
 
-def _read_image(path: Path) -> tuple[np.ndarray, np.ndarray | None]:
+def _read_image(path: Path, yaml_path: Path) -> tuple[np.ndarray, np.ndarray | None]:
     """(H, W) channel average (float, 0..255, rounded down as map_server) and the alpha channel or None."""
     if not path.is_file():
-        raise SignnavError(f"{path}: map image not found")
+        raise SignnavError(f"{yaml_path}: map image {path} not found")
     try:
         with Image.open(path) as image:
             image.load()
             if image.mode in ("I;16", "I;16B", "I;16L", "I", "F"):
-                raise SignnavError(f"{path}: {image.mode} images are not supported; save the map as 8-bit")
+                raise SignnavError(
+                    f"{path}: {image.mode} images are not supported; save the map as 8-bit grey"
+                )
             if image.mode == "P":
                 image = image.convert("RGBA" if "transparency" in image.info else "RGB")
             elif image.mode not in ("1", "L", "LA", "RGB", "RGBA"):
                 image = image.convert("RGB")
             pixels = np.asarray(image.convert("L") if image.mode == "1" else image, dtype=np.int32)
     except (OSError, UnidentifiedImageError, ValueError, Image.DecompressionBombError) as error:
-        raise SignnavError(f"{path}: cannot read the map image ({' '.join(str(error).split())})") from None
+        detail = " ".join(str(error).split())
+        raise SignnavError(f"{yaml_path}: cannot read the map image {path} ({detail})") from None
     if pixels.ndim == 2:
         return pixels.astype(np.float64), None
     has_alpha = pixels.shape[2] in (2, 4)

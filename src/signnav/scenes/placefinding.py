@@ -6,8 +6,9 @@ caller turns pixels into world coordinates. Used by :mod:`signnav.scenes.mapimpo
 Segmentation: a watershed of the clearance field (distance to the nearest wall) from its maxima splits the
 free space at its narrow passages. Two neighbouring basins are one space when the clearance at the passage
 between them is at least ``MERGE_RATIO`` of the larger basin's peak (a corridor cut by noise into pieces, a room
-cut by a desk), and tiny basins join their widest neighbour. A door, a fraction of both rooms' widths, keeps
-them apart. Each segment is then a hall (wide and large), a corridor (long and narrow) or a room.
+cut by a desk), or when the passage is wider than any corridor and nearly as wide as the smaller basin (a
+hall's corner behind a pillar); tiny basins join their widest neighbour. A door, a fraction of both rooms'
+widths, keeps them apart, and so does a corridor's end opening into a hall. Each segment is then a hall (wide and large), a corridor (long and narrow) or a room.
 
 Places: one at the clearance maximum of each sizeable room and hall, and one at each dead end (the tip of a
 long skeleton branch of a corridor), kept greedily (halls, then rooms by area, then dead ends) at least
@@ -27,6 +28,8 @@ from skimage.morphology import h_maxima, skeletonize
 from skimage.segmentation import watershed
 
 MERGE_RATIO = 0.6
+OPEN_PASSAGE_M = 1.5
+OPEN_RATIO = 0.75
 MIN_SEGMENT_M2 = 3.0
 MIN_ROOM_M2 = 5.0
 HALL_CLEARANCE_M = 2.0
@@ -34,8 +37,9 @@ HALL_MIN_M2 = 40.0
 CORRIDOR_MAX_WIDTH_M = 3.0
 CORRIDOR_ELONGATION = 3.0
 MIN_DEAD_END_BRANCH_M = 3.0
+SPUR_M = 0.5
 PEAK_DYNAMIC_M = 0.1
-KIND_ORDER = {"hall": 0, "dead_end": 1, "room": 2, "hall_centre": 3}
+KIND_ORDER = {"hall": 0, "dead_end": 1, "room": 2}
 M2_PER_PLACE = 70.0
 MIN_PLACES = 8
 CATEGORY_TITLES = {"hall": "Hall", "room": "Room", "dead_end": "Dead end"}
@@ -101,7 +105,7 @@ def _merge_basins(basins: np.ndarray, clearance: np.ndarray, resolution: float) 
 
     for a, b, saddle in pairs:  # widest passages first
         ra, rb = root(a), root(b)
-        if ra != rb and saddle >= MERGE_RATIO * max(peak[ra], peak[rb]):
+        if ra != rb and _one_space(saddle, peak[ra], peak[rb]):
             join(ra, rb)
     for a, b, _ in pairs:
         ra, rb = root(a), root(b)
@@ -110,6 +114,15 @@ def _merge_basins(basins: np.ndarray, clearance: np.ndarray, resolution: float) 
     roots = np.array([root(k) for k in range(count + 1)])
     _, compact = np.unique(roots, return_inverse=True)  # root 0 (outside) stays 0: it is the smallest
     return compact[basins].astype(np.int32)
+
+
+def _one_space(saddle: float, peak_a: float, peak_b: float) -> bool:
+    """Whether a passage of half-width ``saddle`` joins two basins into one space rather than parting them."""
+    if saddle >= MERGE_RATIO * max(peak_a, peak_b):
+        return True  # pieces of one corridor, or of one room
+    # Wider than any corridor or door, and nearly as wide as the smaller basin: a corner of a hall, say,
+    # behind a pillar.
+    return saddle >= OPEN_PASSAGE_M and saddle >= OPEN_RATIO * min(peak_a, peak_b)
 
 
 def _passages(labels: np.ndarray, clearance: np.ndarray) -> list[tuple[int, int, float]]:
@@ -169,21 +182,22 @@ def find_places(
         ):
             candidates.append(((KIND_ORDER[seg.kind], -seg.area_m2), seg.kind, *seg.peak_rc))
     corridors = {s.label for s in segments if s.kind == "corridor"}
-    for (r, c), branch_px in _dead_ends(clearance >= goal_clearance_m):
+    for (r, c), branch_px in _dead_ends(clearance >= goal_clearance_m, resolution):
         if labels[r, c] in corridors and branch_px * resolution >= MIN_DEAD_END_BRANCH_M:
             candidates.append(((KIND_ORDER["dead_end"], -branch_px), "dead_end", r, c))
-    for r, c in peak_local_max(
-        clearance, min_distance=max(1, round(spacing_m / resolution)), threshold_abs=HALL_CLEARANCE_M
-    ).tolist():
-        candidates.append(((KIND_ORDER["hall_centre"], -float(clearance[r, c])), "hall", r, c))
     candidates.sort()
-    # Widen the spacing until the count fits the target density, so that the places spread over the building.
     most = max(MIN_PLACES, round(float(free.sum()) * resolution**2 / M2_PER_PLACE))
-    kept = _spaced(candidates, spacing_m / resolution)
     spacing_px = spacing_m / resolution
+    kept = _spaced(candidates, spacing_px, [])
+    # Too many: widen the spacing so that those kept spread over the building. Too few: add hall centres.
     while len(kept) > most:
         spacing_px *= 1.05
-        kept = _spaced(candidates, spacing_px)
+        kept = _spaced(candidates, spacing_px, [])
+    centres = peak_local_max(
+        clearance, min_distance=max(1, round(spacing_px)), threshold_abs=HALL_CLEARANCE_M
+    )
+    fill = sorted(((-float(clearance[r, c]),), "hall", r, c) for r, c in centres.tolist())
+    kept = _spaced(fill, spacing_px, kept)[:most] if len(kept) < most else kept
     named = []
     for category, title in CATEGORY_TITLES.items():
         ours = sorted((r, c) for cat, r, c in kept if cat == category)
@@ -191,51 +205,52 @@ def find_places(
     return named
 
 
-def _spaced(candidates: list, spacing_px: float) -> list[tuple[str, int, int]]:
-    kept: list[tuple[str, int, int]] = []
+def _spaced(
+    candidates: list, spacing_px: float, kept: list[tuple[str, int, int]]
+) -> list[tuple[str, int, int]]:
+    """``kept`` and, in order, each candidate at least ``spacing_px`` from all kept before it."""
+    kept = list(kept)
     for _, category, r, c in candidates:
         if all(math.hypot(r - kr, c - kc) >= spacing_px for _, kr, kc in kept):
             kept.append((category, r, c))
     return kept
 
 
-def _dead_ends(core: np.ndarray) -> list[tuple[tuple[int, int], int]]:
+def _dead_ends(core: np.ndarray, resolution: float) -> list[tuple[tuple[int, int], int]]:
     """Tips of the skeleton of ``core`` with the length in pixels of the branch that ends there."""
     skeleton = skeletonize(core)
-    degree = ndimage.convolve(skeleton.astype(np.int32), np.ones((3, 3), np.int32), mode="constant") - 1
-    ends = np.argwhere(skeleton & (degree == 1))
-    found = []
-    for r, c in ends.tolist():
-        found.append(((r, c), _branch_length(skeleton, degree, r, c)))
-    return found
+    # Trim spurs shorter than SPUR_M (the fork a skeleton makes at a corridor's square end, noise): each round
+    # takes one pixel off every tip, so a long branch loses as much and a short spur vanishes.
+    for _ in range(max(1, round(SPUR_M / resolution))):
+        skeleton = skeleton & (_skeleton_degree(skeleton) >= 2)
+    degree = _skeleton_degree(skeleton)
+    return [
+        ((r, c), _branch_length(skeleton, degree, r, c)) for r, c in np.argwhere(skeleton & (degree == 1))
+    ]
 
 
-def _branch_length(skeleton: np.ndarray, degree: np.ndarray, r: int, c: int, limit: int = 10_000) -> int:
-    """Pixels walked from a skeleton tip to the first junction (or the other end)."""
-    previous, steps = (-1, -1), 0
+def _skeleton_degree(skeleton: np.ndarray) -> np.ndarray:
+    """Number of 8-neighbours on the skeleton of every pixel."""
+    return ndimage.convolve(skeleton.astype(np.int32), np.ones((3, 3), np.int32), mode="constant") - skeleton
+
+
+def _branch_length(skeleton: np.ndarray, degree: np.ndarray, r: int, c: int) -> int:
+    """Pixels walked from a skeleton tip to the first junction (or the branch's other end)."""
+    seen = {(r, c)}
     height, width = skeleton.shape
-    while steps < limit:
-        if degree[r, c] >= 3 and steps > 0:
+    while degree[r, c] < 3 or len(seen) == 1:
+        ahead = [
+            (r + dr, c + dc)
+            for dr in (-1, 0, 1)
+            for dc in (-1, 0, 1)
+            if 0 <= r + dr < height and 0 <= c + dc < width and skeleton[r + dr, c + dc]
+        ]
+        ahead = [rc for rc in ahead if rc not in seen]
+        if not ahead:
             break
-        step = None
-        for dr in (-1, 0, 1):
-            for dc in (-1, 0, 1):
-                nr, nc = r + dr, c + dc
-                if (
-                    (dr or dc)
-                    and 0 <= nr < height
-                    and 0 <= nc < width
-                    and skeleton[nr, nc]
-                    and (nr, nc) != previous
-                ):
-                    step = (nr, nc)
-                    break
-            if step is not None:
-                break
-        if step is None:
-            break
-        previous, (r, c), steps = (r, c), step, steps + 1
-    return steps
+        r, c = ahead[0]
+        seen.add((r, c))
+    return len(seen) - 1
 
 
 def nearest_clear_pixel(
@@ -248,20 +263,34 @@ def nearest_clear_pixel(
 ) -> tuple[int, int] | None:
     """The free pixel with ``min_clearance_m`` clearance nearest to ``rc`` by a walk through free space (not
     through a wall), within ``max_distance_m``; None when there is none."""
-    r0, c0 = int(round(rc[0])), int(round(rc[1]))
+    r0, c0 = _nearest_free(free, rc)
     reach = int(math.ceil(max_distance_m / resolution)) + 1
     rows = slice(max(0, r0 - reach), min(free.shape[0], r0 + reach + 1))
     cols = slice(max(0, c0 - reach), min(free.shape[1], c0 + reach + 1))
     window, room = free[rows, cols], clearance[rows, cols] >= min_clearance_m
     start = (r0 - rows.start, c0 - cols.start)
-    if not (0 <= start[0] < window.shape[0] and 0 <= start[1] < window.shape[1]) or not window[start]:
+    if not window[start]:
         return None
     phi = np.ones(window.shape)
     phi[start] = -1.0
-    walk = skfmm.distance(np.ma.MaskedArray(phi, mask=~window), dx=resolution)
+    try:
+        walk = skfmm.distance(np.ma.MaskedArray(phi, mask=~window), dx=resolution)
+    except ValueError:  # a start pixel walled in on all sides: there is no front to march
+        return None
     walk = np.abs(np.ma.filled(walk, np.inf))
     walk[~room] = np.inf
     best = np.unravel_index(int(np.argmin(walk)), walk.shape)
     if not np.isfinite(walk[best]) or walk[best] > max_distance_m:
         return None
     return int(best[0] + rows.start), int(best[1] + cols.start)
+
+
+def _nearest_free(free: np.ndarray, rc: tuple[float, float]) -> tuple[int, int]:
+    """The free pixel nearest to fractional (row, col): the point's own pixel unless rounding put it on a wall."""
+    r, c = int(round(rc[0])), int(round(rc[1]))
+    r0, c0 = max(0, r - 2), max(0, c - 2)
+    near = np.argwhere(free[r0 : r + 3, c0 : c + 3]) + (r0, c0)
+    if len(near) == 0:
+        return min(max(r, 0), free.shape[0] - 1), min(max(c, 0), free.shape[1] - 1)
+    best = near[np.argmin(np.hypot(near[:, 0] - rc[0], near[:, 1] - rc[1]))]
+    return int(best[0]), int(best[1])

@@ -26,7 +26,15 @@ from signnav.scenes.floorplan import Style
 from signnav.scenes.semantics import ARROW_CLASSES, SignFace
 
 FLOOR_PATTERNS: tuple[str, ...] = ("tiles", "carpet", "terrazzo", "wood")
-MATERIAL_NAMES: tuple[str, ...] = (*FLOOR_PATTERNS, "wall", "ceiling", "door", "door_frame", "obstacle", "sign_back")
+MATERIAL_NAMES: tuple[str, ...] = (
+    *FLOOR_PATTERNS,
+    "wall",
+    "ceiling",
+    "door",
+    "door_frame",
+    "obstacle",
+    "sign_back",
+)
 MATERIAL_TILE_M: dict[str, tuple[float, float]] = {
     "tiles": (2.0, 2.0),
     "carpet": (1.0, 1.0),
@@ -50,7 +58,14 @@ SIGN_LABELED_WIDTH_M = 0.9
 _SUPERSAMPLE = 4
 # An arrow pointing up in a [-1, 1] square (y up): triangular head over a shaft.
 _ARROW_UP = np.array([(0, 1), (0.72, 0.1), (0.26, 0.1), (0.26, -1), (-0.26, -1), (-0.26, 0.1), (-0.72, 0.1)])
-_ARROW_ANGLE_DEG = {"straight": 0, "left": 90, "right": -90, "straight_left": 45, "straight_right": -45, "back": 180}
+_ARROW_ANGLE_DEG = {
+    "straight": 0,
+    "left": 90,
+    "right": -90,
+    "straight_left": 45,
+    "straight_right": -45,
+    "back": 180,
+}
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -130,7 +145,12 @@ def _terrazzo(style: Style, rng: np.random.Generator) -> np.ndarray:
     size = 128
     base = _rgb(style.floor_color)
     rgb = _shade(np.broadcast_to(base, (size, size, 3)).copy(), 3.0 * _noise(rng, (size, size), (0.8, 0.8)))
-    chips = [base * 0.55, np.minimum(base * 1.25 + 20, 255), 0.5 * base + 0.5 * _rgb(style.accent_color), base * 0.8]
+    chips = [
+        base * 0.55,
+        np.minimum(base * 1.25 + 20, 255),
+        0.5 * base + 0.5 * _rgb(style.accent_color),
+        base * 0.8,
+    ]
     for color in chips:
         rgb[_noise(rng, (size, size), (1.2, 1.2)) > 2.3] = color
     return _to_image(rgb)
@@ -176,7 +196,9 @@ def _ceiling(style: Style, rng: np.random.Generator) -> np.ndarray:
 def _door(style: Style, rng: np.random.Generator) -> np.ndarray:
     width, height = 128, 256  # one leaf, 1.0 m x 2.1 m
     base = _rgb(style.door_color)
-    rgb = _shade(np.broadcast_to(base, (height, width, 3)).copy(), 7.0 * _noise(rng, (height, width), (12.0, 0.6)))
+    rgb = _shade(
+        np.broadcast_to(base, (height, width, 3)).copy(), 7.0 * _noise(rng, (height, width), (12.0, 0.6))
+    )
     frame = 7
     rgb[:frame] = rgb[:, :frame] = rgb[:, -frame:] = base * 0.55
     rgb[frame : frame + 2, frame:-frame] = rgb[frame:, frame : frame + 2] = base * 0.8
@@ -250,7 +272,9 @@ def _arrow_glyph_cached(arrow: str, size_px: int) -> np.ndarray:
         rotation = np.array([[math.cos(angle), -math.sin(angle)], [math.sin(angle), math.cos(angle)]])
         xy = _ARROW_UP @ rotation.T * radius
         draw.polygon([(centre + x, centre - y) for x, y in xy], fill=255)  # image y runs down
-    alpha = np.asarray(mask.resize((size_px, size_px), Image.Resampling.BOX), dtype=np.float64)[..., None] / 255.0
+    alpha = (
+        np.asarray(mask.resize((size_px, size_px), Image.Resampling.BOX), dtype=np.float64)[..., None] / 255.0
+    )
     rgb = (1.0 - alpha) * np.array(SIGN_COLOR_RGB) + alpha * np.array(GLYPH_COLOR_RGB)
     result = _to_image(rgb)
     result.flags.writeable = False
@@ -266,7 +290,9 @@ def sign_face_size(rows: int, labels: bool) -> tuple[float, float]:
     return width, height
 
 
-def glyph_box_in_face(face: SignFace, row_index: int, labels: bool = False) -> tuple[float, float, float, float]:
+def glyph_box_in_face(
+    face: SignFace, row_index: int, labels: bool = False
+) -> tuple[float, float, float, float]:
     """Where row ``row_index``'s arrow glyph lies in :func:`sign_face_image` ``(face, labels=labels)``.
 
     Returns:
@@ -278,7 +304,9 @@ def glyph_box_in_face(face: SignFace, row_index: int, labels: bool = False) -> t
     return x0 / face.width, y0 / face.height, x1 / face.width, y1 / face.height
 
 
-def _glyph_boxes_m(width: float, height: float, rows: int, labels: bool) -> list[tuple[float, float, float, float]]:
+def _glyph_boxes_m(
+    width: float, height: float, rows: int, labels: bool
+) -> list[tuple[float, float, float, float]]:
     """Glyph squares (x0, y0, x1, y1) in metres from the face's top-left corner, one per row."""
     margin = _margin_m(width, height)
     row_h = (height - 2.0 * margin) / max(rows, 1)

@@ -35,8 +35,18 @@ def arrow_class(turn: float) -> str:
     return "back"
 
 
+def inside_area(path: np.ndarray, centre: np.ndarray, radius: float, grid=None) -> np.ndarray:
+    """(N,) bool: points of ``path`` in the decision area, within ``radius`` of the centre and, when a
+    :class:`~signnav.navigation.grid.NavGrid` is given, with no wall between them and the centre."""
+    path = np.asarray(path, dtype=np.float64)[:, :2]
+    inside = np.linalg.norm(path - centre, axis=1) <= radius
+    if grid is not None and inside.any():
+        inside[inside] = grid.wall_line_of_sight(np.asarray(centre, dtype=np.float64), path[inside])
+    return inside
+
+
 def path_turn(
-    path: np.ndarray, centre: np.ndarray, radius: float, heading_in: float, exit_margin: float = 1.0
+    path: np.ndarray, centre: np.ndarray, radius: float, heading_in: float, exit_margin: float = 1.0, grid=None
 ) -> float:
     """Turn (radians) that ``path`` takes at a decision point of ``centre`` and ``radius``, arriving along
     ``heading_in``.
@@ -48,7 +58,7 @@ def path_turn(
     path = np.asarray(path, dtype=np.float64)[:, :2]
     centre = np.asarray(centre, dtype=np.float64)
     d = np.linalg.norm(path - centre, axis=1)
-    inside = np.flatnonzero(d <= radius)
+    inside = np.flatnonzero(inside_area(path, centre, radius, grid))
     if len(inside) == 0:
         arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
         target = path[min(int(np.searchsorted(arc, 3.0)), len(path) - 1)]
@@ -60,10 +70,9 @@ def path_turn(
     return float(wrap_angle(heading_of(target - centre) - heading_in))
 
 
-def entry_index(path: np.ndarray, centre: np.ndarray, radius: float) -> int | None:
+def entry_index(path: np.ndarray, centre: np.ndarray, radius: float, grid=None) -> int | None:
     """Index of the first point of ``path`` inside the decision area, or None if it never enters."""
-    d = np.linalg.norm(np.asarray(path)[:, :2] - np.asarray(centre), axis=1)
-    inside = np.flatnonzero(d <= radius)
+    inside = np.flatnonzero(inside_area(path, centre, radius, grid))
     return int(inside[0]) if len(inside) else None
 
 

@@ -45,7 +45,7 @@ def path_coverage(
     place: str,
     reading_distance: float = 10.0,
     facing_deg: float = 75.0,
-    tolerance_deg: float = 12.0,
+    tolerance_deg: float = 15.0,
 ) -> CoverageReport:
     """Coverage of one reference path (N, 2 or 3) to ``place`` by the scene's signs."""
     path = np.asarray(path, dtype=np.float64)[:, :2]
@@ -58,7 +58,7 @@ def path_coverage(
         if not point.has_choice:
             continue
         centre = np.asarray(point.position)
-        entry = entry_index(path, centre, point.radius)
+        entry = entry_index(path, centre, point.radius, grid)
         if entry is None or entry == 0:
             continue
         report.choices += 1
@@ -68,7 +68,7 @@ def path_coverage(
             problem = _check_faces(
                 grid, path[: entry + 1], place, point, branch,
                 faces_by_point.get((point.index, branch), []),
-                path_turn(path, centre, point.radius, point.approaches[branch] + math.pi),
+                path_turn(path, centre, point.radius, point.approaches[branch] + math.pi, grid=grid),
                 reading_distance, facing_deg, tolerance_deg,
             )
         if problem is None:

@@ -33,7 +33,7 @@ class SignageConfig:
         reading_distance: a face is meant to be read from up to this far, metres.
         hanging_center_z: height (m) of a hanging face's centre (kept clear of the ceiling).
         wall_center_z: height (m) of a wall-mounted face's centre.
-        hanging_inset: a hanging face hangs this fraction of the decision radius from the centre.
+        hanging_inset: a hanging face hangs this fraction of the decision radius from the centre, or nearer.
         approach_distance: arrows are computed from a start this far (m) beyond the decision area.
         labels: draw place names beside the arrows (the paper's signs carry arrows only).
         corners: put signs at corners too (they have no choice, but tell the walker which way the corridor goes).
@@ -77,14 +77,15 @@ def place_signs(
 
 
 def approach_start(grid: NavGrid, point: DecisionPoint, heading: float, distance: float) -> np.ndarray:
-    """The navigable point on the approach line ``heading`` nearest ``distance`` m from the centre."""
+    """The navigable point on the approach line ``heading`` nearest ``distance`` m from the centre, with no
+    wall between it and the centre (furniture may stand between)."""
     centre = np.asarray(point.position)
     direction = heading_vector(heading)
     for d in np.arange(distance, 0.0, -0.1):
         candidate = centre + d * direction
-        if grid.is_navigable(candidate) and grid.segment_clear(centre, candidate):
+        if grid.is_navigable(candidate) and grid.wall_line_of_sight(centre, candidate).all():
             return candidate
-    return centre + 0.0 * direction
+    return centre.copy()
 
 
 def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[SignRow, ...]:
@@ -96,7 +97,7 @@ def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[Sig
         path = planner.reference_path(start, goal)
         if path is None:
             continue
-        arrow = arrow_class(path_turn(path, np.asarray(point.position), point.radius, heading_in))
+        arrow = arrow_class(path_turn(path, np.asarray(point.position), point.radius, heading_in, grid=grid))
         served.setdefault(arrow, []).append(place.name)
     return tuple(SignRow(arrow, tuple(served[arrow])) for arrow in ROW_ORDER if arrow in served)
 
@@ -111,7 +112,7 @@ def _mount_face(plan, grid, point, branch, heading, rows, index, config) -> Sign
         z = min(config.wall_center_z, plan.wall_height - 0.15 - height / 2)
         mount = "wall"
     else:
-        xy = approach_start(grid, point, heading, config.hanging_inset * point.radius)
+        xy = _hanging_position(grid, point, heading, config)
         z = min(config.hanging_center_z, plan.wall_height - 0.1 - height / 2)
         mount = "hanging"
         width = min(width, max(0.3, 2.0 * float(grid.clearance_at(xy)) - 0.1))
@@ -126,6 +127,23 @@ def _mount_face(plan, grid, point, branch, heading, rows, index, config) -> Sign
         height=round(float(height), 3),
         rows=rows,
     )
+
+
+def _hanging_position(grid: NavGrid, point: DecisionPoint, heading: float, config: SignageConfig) -> np.ndarray:
+    """Where a hanging face turned to one approach goes: at the edge of the decision area on that approach's
+    side (so that walkers coming by it read it ahead of them, even at an angle), moved in towards the centre
+    where a pillar or a wall would hide it from the approach."""
+    centre = np.asarray(point.position)
+    start = approach_start(grid, point, heading, point.radius + config.approach_distance)
+    for d in np.arange(config.hanging_inset * point.radius, 0.2, -0.2):
+        candidate = centre + d * heading_vector(heading)
+        if (
+            grid.sample(grid.sight, candidate, outside=False)
+            and grid.wall_line_of_sight(centre, candidate).all()
+            and grid.line_of_sight(start, candidate).all()
+        ):
+            return candidate
+    return approach_start(grid, point, heading, 0.5 * point.radius)
 
 
 def _arrival_face(plan, grid, planner, decision_points, place, index, config) -> SignFace:

@@ -28,7 +28,7 @@ OBSTACLE_CLEARANCE_M = 1.2  # free gap kept between an obstacle and walls or oth
 GOAL_WALL_CLEARANCE_M = 0.6  # a goal's distance from walls and obstacle footprints, at least
 GOAL_SPACING_M = 3.0  # distance between two goals, at least
 GOAL_OBSTACLE_CLEARANCE_M = 1.0  # an obstacle's distance from any goal, at least
-DOOR_OBSTACLE_CLEARANCE_M = 1.5  # an obstacle's distance from a door's centre, at least
+DOOR_OBSTACLE_CLEARANCE_M = 1.2  # an obstacle's distance from a door's centre, at least
 OPENING_OVERLAP_M = 0.01  # a door opening reaches this far into the spaces it joins, so the union joins them
 MARGIN_M = 1.0  # the finished plan's free space starts at (MARGIN_M, MARGIN_M)
 
@@ -119,6 +119,24 @@ def room_row(start: float, end: float, face: float, depth: float, side: str, wal
         slots.append(RoomSlot(box, side, segment))
         position = b + wall
     return slots
+
+
+def spread_indices(count: int, wanted: int, rng: np.random.Generator) -> list[int]:
+    """``wanted`` indices (at most ``count``) spread evenly over ``range(count)``, with a random phase."""
+    if count == 0 or wanted <= 0:
+        return []
+    step = count / min(wanted, count)
+    phase = rng.uniform(0.0, step)
+    return sorted({int(phase + j * step) % count for j in range(min(wanted, count))})
+
+
+def spread_mix(counts: dict[str, int], rng: np.random.Generator) -> list[str]:
+    """A sequence holding each key ``counts[key]`` times, each key spread evenly along it (random phases)."""
+    keyed = []
+    for name, count in counts.items():
+        phase = rng.random()
+        keyed += [((j + phase) / count, rng.random(), name) for j in range(count)]
+    return [name for _, _, name in sorted(keyed)]
 
 
 def compass_name(position: tuple[float, float], bounds: tuple[float, float, float, float]) -> str:
@@ -220,6 +238,14 @@ class PlanBuilder:
                        door_width)
         return index
 
+    def open_place_room(self, slot: RoomSlot, name: str, category: str, kind: str, door_width: float,
+                        repeatable: bool = False) -> int:
+        """Open ``slot`` as a region named after the place at its centre; returns the region index."""
+        index = self.open_room(slot, name, kind, door_width)
+        self.add_place(name, category, box_center(slot.box), index, repeatable=repeatable, search=slot.box,
+                       names_region=True)
+        return index
+
     def close_room(self, slot: RoomSlot, door_width: float, along_fraction: float) -> None:
         """Leave ``slot`` out of the free space; draw its door on the corridor wall."""
         a0, a1 = slot.along
@@ -278,7 +304,7 @@ class PlanBuilder:
         """Add an obstacle if it keeps every passage open; returns whether it was added.
 
         It must lie 1.2 m inside the free space (so never in a door opening or a narrow corridor), 1.2 m from
-        other obstacles, 1 m from every goal and 1.5 m from every door's centre.
+        other obstacles, 1 m from every goal and 1.2 m from every door's centre.
         """
         bounds = polygon.bounds
         if not shapely.contains(self._obstacle_zone, polygon):

@@ -1,0 +1,201 @@
+"""Geodesic distance fields and reference paths: true distances, clear smooth paths at 0.25 m steps."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import LineString, box
+
+from signnav.geometry import polyline_length
+from signnav.navigation.graph import build_waypoint_graph
+from signnav.navigation.grid import NavGridConfig, build_nav_grid
+from signnav.navigation.paths import PathPlanner, SmoothingConfig, field_value, geodesic_field
+from signnav.scenes.floorplan import FloorPlan
+
+SPACING = SmoothingConfig().spacing
+
+
+def _planner(plan: FloorPlan, radius: float = 0.2) -> PathPlanner:
+    grid = build_nav_grid(plan, NavGridConfig(agent_radius=radius))
+    return PathPlanner(grid, build_waypoint_graph(grid, None, np.random.default_rng(0)))
+
+
+@pytest.fixture(scope="module")
+def planners(request) -> dict[str, PathPlanner]:
+    names = ["plus_plan", "tee_plan", "ell_plan", "door_room_plan", "small_building_plan"]
+    return {name: _planner(request.getfixturevalue(name)) for name in names}
+
+
+def _random_pairs(planner: PathPlanner, count: int, seed: int, min_distance: float = 3.0):
+    """``count`` (start, goal, geodesic distance) triples of random navigable cell centres."""
+    grid = planner.grid
+    cells = np.argwhere(grid.navigable)
+    rng = np.random.default_rng(seed)
+    pairs = []
+    while len(pairs) < count:
+        start, goal = grid.to_world(cells[rng.integers(len(cells), size=2)])
+        distance = float(field_value(grid, geodesic_field(grid, goal), start))
+        if distance >= min_distance:
+            pairs.append((start, goal, distance))
+    return pairs
+
+
+def _assert_reference_path(planner: PathPlanner, path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> None:
+    assert path is not None
+    assert path.ndim == 2 and path.shape[1] == 2
+    np.testing.assert_allclose(path[0], start, atol=1e-9)
+    np.testing.assert_allclose(path[-1], goal, atol=1e-9)
+    steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    assert steps.max() <= 0.3 + 1e-9
+    assert (steps[:-1] >= 0.2 - 1e-9).all()
+    assert planner.path_clear(path)
+    # Clearance along the path, between the points too (the grid sees walls to within a cell).
+    dense = np.concatenate([np.linspace(a, b, 6) for a, b in zip(path[:-1], path[1:])])
+    assert planner.grid.clearance_at(dense).min() >= planner.grid.agent_radius - planner.grid.resolution
+
+
+def test_geodesic_field_is_the_straight_line_distance_in_an_open_room() -> None:
+    plan = FloorPlan(name="open", kind="office", free_space=box(0, 0, 20, 10))
+    grid = build_nav_grid(plan)
+    goal = np.array([2.0, 3.0])
+    field = geodesic_field(grid, goal)
+    assert field.dtype == np.float32 and field.shape == grid.shape
+    cells = np.argwhere(grid.navigable)
+    xy = grid.to_world(cells)
+    straight = np.linalg.norm(xy - goal, axis=1)
+    value = field[cells[:, 0], cells[:, 1]]
+    far = straight > 1.0
+    assert np.all(np.abs(value[far] - straight[far]) <= 0.02 * straight[far])
+    assert np.abs(value - straight).max() < 0.05  # near the goal too
+    assert np.isinf(field[~grid.navigable]).all()
+
+
+def test_geodesic_field_goes_round_the_inner_corner_of_an_l(ell_plan) -> None:
+    grid = build_nav_grid(ell_plan)
+    start, goal = np.array(ell_plan.place("East").position), np.array(ell_plan.place("North").position)
+    inner_corner = np.array([2.4, 2.4])
+    legs = np.linalg.norm(start - inner_corner) + np.linalg.norm(inner_corner - goal)
+    distance = float(field_value(grid, geodesic_field(grid, goal), start))
+    assert distance == pytest.approx(legs, rel=0.03)
+    assert distance > 1.2 * np.linalg.norm(start - goal)  # not through the wall
+
+
+def test_geodesic_field_is_inf_where_the_goal_cannot_be_reached() -> None:
+    # Two rooms with no door: only the bigger one is navigable.
+    plan = FloorPlan(
+        name="two-rooms", kind="office", free_space=shapely.union_all([box(0, 0, 10, 6), box(10.2, 0, 14, 6)])
+    )
+    grid = build_nav_grid(plan)
+    field = geodesic_field(grid, np.array([5.0, 3.0]))
+    assert np.isfinite(field_value(grid, field, np.array([8.0, 1.0])))
+    assert np.isinf(field_value(grid, field, np.array([12.0, 3.0])))  # the other room
+    assert np.isinf(field_value(grid, field, np.array([10.1, 3.0])))  # in the wall
+    assert np.isinf(field_value(grid, field, np.array([-50.0, 3.0])))  # off the grid
+    planner = PathPlanner(grid, build_waypoint_graph(grid, None, np.random.default_rng(0)))
+    assert planner.reference_path(np.array([12.0, 3.0]), np.array([5.0, 3.0])) is None
+
+
+@pytest.mark.parametrize("goal", [(1.2, 0.05), (-3.0, 1.2), (5.0, 5.0)], ids=["by-the-wall", "outside", "in-wall"])
+def test_geodesic_field_refuses_a_goal_that_is_not_navigable(straight_plan, goal) -> None:
+    grid = build_nav_grid(straight_plan)
+    with pytest.raises(ValueError, match="not navigable"):
+        geodesic_field(grid, np.array(goal))
+
+
+@pytest.mark.parametrize("plan_name", ["plus_plan", "tee_plan", "ell_plan", "small_building_plan"])
+def test_reference_paths_are_clear_evenly_spaced_and_about_as_long_as_the_geodesic(planners, plan_name) -> None:
+    planner = planners[plan_name]
+    for start, goal, distance in _random_pairs(planner, 10, seed=11):
+        path = planner.reference_path(start, goal)
+        _assert_reference_path(planner, path, start, goal)
+        # The path keeps a comfort margin from walls, so it may be a little longer; never much shorter.
+        assert 0.97 * distance <= polyline_length(path) <= 1.15 * distance, (start, goal)
+
+
+def test_a_straight_line_in_view_is_the_reference_path(planners) -> None:
+    planner = planners["plus_plan"]
+    start, goal = np.array([-8.0, 0.0]), np.array([8.0, 0.3])
+    path = planner.reference_path(start, goal)
+    _assert_reference_path(planner, path, start, goal)
+    assert len(path) == round(np.linalg.norm(goal - start) / SPACING) + 1
+    direction = (goal - start) / np.linalg.norm(goal - start)
+    off_line = np.abs((path - start) @ np.array([-direction[1], direction[0]]))
+    assert off_line.max() < 1e-9
+
+
+def test_the_path_into_the_room_goes_through_the_door(planners, door_room_plan) -> None:
+    planner = planners["door_room_plan"]
+    door = door_room_plan.doors[0]
+    opening = box(
+        door.position[0] - door.width / 2, door.position[1] - door.depth / 2,
+        door.position[0] + door.width / 2, door.position[1] + door.depth / 2,
+    )
+    start, goal = np.array(door_room_plan.place("West").position), np.array(door_room_plan.place("Room").position)
+    path = planner.reference_path(start, goal)
+    _assert_reference_path(planner, path, start, goal)
+    line = LineString(path)
+    assert line.intersects(opening)
+    assert line.difference(door_room_plan.free_space).length == pytest.approx(0.0, abs=1e-9)
+    distance = float(field_value(planner.grid, geodesic_field(planner.grid, goal), start))
+    assert polyline_length(path) <= 1.15 * distance
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="paths.py: string_pull only drops graph nodes, and a shortcut past a door jamb never has the 0.5 m "
+    "comfort clearance, so a path through the door keeps the graph's crossing down to the corridor's middle "
+    "line and back: (10.975, 2.975) -> (11.775, 1.825) is 6.03 m against a 4.74 m geodesic (+27 %)",
+)
+def test_paths_through_the_door_are_about_as_long_as_the_geodesic(planners, door_room_plan) -> None:
+    planner = planners["door_room_plan"]
+    grid = planner.grid
+    door_y = door_room_plan.doors[0].position[1]
+    cells = np.argwhere(grid.navigable)
+    rng = np.random.default_rng(5)
+    ratios = []
+    while len(ratios) < 20:
+        start, goal = grid.to_world(cells[rng.integers(len(cells), size=2)])
+        distance = float(field_value(grid, geodesic_field(grid, goal), start))
+        if (start[1] - door_y) * (goal[1] - door_y) < 0 and distance >= 3.0:  # one in the room, one not
+            ratios.append(polyline_length(planner.reference_path(start, goal)) / distance)
+    assert max(ratios) <= 1.15
+
+
+@pytest.mark.parametrize("radius", [0.3, 0.45])
+def test_smoothing_keeps_clearance_in_a_tight_door(door_room_plan, radius: float) -> None:
+    planner = _planner(door_room_plan, radius)
+    grid = planner.grid
+    door_y = door_room_plan.doors[0].position[1]
+    cells = np.argwhere(grid.navigable)
+    room = cells[grid.to_world(cells)[:, 1] > door_y]
+    corridor = cells[grid.to_world(cells)[:, 1] < door_y]
+    rng = np.random.default_rng(2)
+    for i in range(30):
+        start = grid.to_world(room[rng.integers(len(room))])
+        goal = grid.to_world(corridor[rng.integers(len(corridor))])
+        if i % 2:
+            start, goal = goal, start
+        path = planner.reference_path(start, goal)
+        _assert_reference_path(planner, path, start, goal)
+        assert LineString(path).difference(door_room_plan.free_space).length == pytest.approx(0.0, abs=1e-9)
+
+
+def test_graph_path_links_start_and_goal_through_the_graph(planners) -> None:
+    planner = planners["ell_plan"]
+    start, goal = np.array([11.0, 1.2]), np.array([1.2, 11.0])
+    raw = planner.graph_path(start, goal)
+    np.testing.assert_array_equal(raw[0], start)
+    np.testing.assert_array_equal(raw[-1], goal)
+    assert planner.path_clear(raw)
+    inner = raw[1:-1]
+    assert len(inner) >= 1
+    # The inner points are graph nodes.
+    assert planner.graph.tree.query(inner)[0].max() < 1e-9
+    pulled = planner.string_pull(raw)
+    assert len(pulled) <= len(raw) and planner.path_clear(pulled)
+    assert polyline_length(pulled) <= polyline_length(raw) + 1e-9
+    assert planner.reference_path(start, start).shape[0] == 1
+    assert math.isfinite(polyline_length(planner.reference_path(start, goal)))
