@@ -120,7 +120,9 @@ def test_resample_drops_repeated_points_and_handles_degenerate_input() -> None:
     assert len(resample_polyline(np.array([[2.0, 3.0], [2.0, 3.0]]), 0.25)) == 1
     np.testing.assert_array_equal(resample_polyline(np.array([[2.0, 3.0]]), 0.25), [[2.0, 3.0]])
     # Shorter than one step: just the two ends.
-    np.testing.assert_allclose(resample_polyline(np.array([[0.0, 0.0], [0.1, 0.0]]), 0.25), [[0, 0], [0.1, 0]])
+    np.testing.assert_allclose(
+        resample_polyline(np.array([[0.0, 0.0], [0.1, 0.0]]), 0.25), [[0, 0], [0.1, 0]]
+    )
 
 
 def test_resample_keeps_z() -> None:

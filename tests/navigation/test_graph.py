@@ -92,7 +92,9 @@ def test_the_same_seed_gives_the_same_graph_and_another_seed_another(plus_plan) 
 
 def test_a_finer_spacing_gives_more_nodes(plus_plan) -> None:
     grid = build_nav_grid(plus_plan)
-    coarse = build_waypoint_graph(grid, GraphConfig(spacing=1.5, connect_radius=3.0), np.random.default_rng(0))
+    coarse = build_waypoint_graph(
+        grid, GraphConfig(spacing=1.5, connect_radius=3.0), np.random.default_rng(0)
+    )
     fine = build_waypoint_graph(grid, GraphConfig(spacing=0.5, connect_radius=1.2), np.random.default_rng(0))
     assert len(fine.nodes) > 2 * len(coarse.nodes)
     assert pdist(fine.nodes).min() >= 0.5 - 1e-9

@@ -32,7 +32,9 @@ def _navigable_cells_keep_clear(plan: FloorPlan, radius: float) -> None:
     assert shapely.contains_xy(plan.walkable(), xy[:, 0], xy[:, 1]).all()
     exact = _exact_clearance(plan, xy)
     worst = int(np.argmin(exact))
-    assert exact[worst] >= radius - RES - 1e-6, f"navigable cell at {xy[worst]} is {exact[worst]:.3f} m from a wall"
+    assert exact[worst] >= radius - RES - 1e-6, (
+        f"navigable cell at {xy[worst]} is {exact[worst]:.3f} m from a wall"
+    )
 
 
 @pytest.mark.parametrize("radius", [0.2, 0.35])
@@ -84,9 +86,11 @@ def test_a_bigger_agent_has_fewer_navigable_cells(plus_plan) -> None:
         grid = build_nav_grid(plus_plan, NavGridConfig(agent_radius=radius))
         counts.append(int(grid.navigable.sum()))
         if previous is not None:
-            assert not (grid.navigable & ~previous).any(), "a bigger agent may stand only where a smaller one can"
+            assert not (grid.navigable & ~previous).any(), (
+                "a bigger agent may stand only where a smaller one can"
+            )
         previous = grid.navigable
-    assert all(a > b for a, b in zip(counts, counts[1:]))
+    assert all(a > b for a, b in zip(counts[:-1], counts[1:], strict=True))
     # Each 2.4 m corridor loses about 2 * the radius in width: 0.3 m more of radius is ~0.6 m of 2.4 m.
     assert counts[3] / counts[1] == pytest.approx((2.4 - 1.0) / (2.4 - 0.4), abs=0.05)
 
@@ -195,7 +199,13 @@ def test_cells_and_world_points_row_zero_is_south(straight_plan) -> None:
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("agent_radius", 0.0), ("agent_radius", 1.5), ("resolution", 0.001), ("resolution", 0.5), ("padding", -1.0)],
+    [
+        ("agent_radius", 0.0),
+        ("agent_radius", 1.5),
+        ("resolution", 0.001),
+        ("resolution", 0.5),
+        ("padding", -1.0),
+    ],
 )
 def test_config_errors_name_the_field(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=f"NavGridConfig.{field}"):

@@ -43,7 +43,9 @@ def _random_pairs(planner: PathPlanner, count: int, seed: int, min_distance: flo
     return pairs
 
 
-def _assert_reference_path(planner: PathPlanner, path: np.ndarray, start: np.ndarray, goal: np.ndarray) -> None:
+def _assert_reference_path(
+    planner: PathPlanner, path: np.ndarray, start: np.ndarray, goal: np.ndarray
+) -> None:
     assert path is not None
     assert path.ndim == 2 and path.shape[1] == 2
     np.testing.assert_allclose(path[0], start, atol=1e-9)
@@ -53,7 +55,7 @@ def _assert_reference_path(planner: PathPlanner, path: np.ndarray, start: np.nda
     assert (steps[:-1] >= 0.2 - 1e-9).all()
     assert planner.path_clear(path)
     # Clearance along the path, between the points too (the grid sees walls to within a cell).
-    dense = np.concatenate([np.linspace(a, b, 6) for a, b in zip(path[:-1], path[1:])])
+    dense = np.concatenate([np.linspace(a, b, 6) for a, b in zip(path[:-1], path[1:], strict=True)])
     assert planner.grid.clearance_at(dense).min() >= planner.grid.agent_radius - planner.grid.resolution
 
 
@@ -98,7 +100,9 @@ def test_geodesic_field_is_inf_where_the_goal_cannot_be_reached() -> None:
     assert planner.reference_path(np.array([12.0, 3.0]), np.array([5.0, 3.0])) is None
 
 
-@pytest.mark.parametrize("goal", [(1.2, 0.05), (-3.0, 1.2), (5.0, 5.0)], ids=["by-the-wall", "outside", "in-wall"])
+@pytest.mark.parametrize(
+    "goal", [(1.2, 0.05), (-3.0, 1.2), (5.0, 5.0)], ids=["by-the-wall", "outside", "in-wall"]
+)
 def test_geodesic_field_refuses_a_goal_that_is_not_navigable(straight_plan, goal) -> None:
     grid = build_nav_grid(straight_plan)
     with pytest.raises(ValueError, match="not navigable"):
@@ -106,7 +110,9 @@ def test_geodesic_field_refuses_a_goal_that_is_not_navigable(straight_plan, goal
 
 
 @pytest.mark.parametrize("plan_name", ["plus_plan", "tee_plan", "ell_plan", "small_building_plan"])
-def test_reference_paths_are_clear_evenly_spaced_and_about_as_long_as_the_geodesic(planners, plan_name) -> None:
+def test_reference_paths_are_clear_evenly_spaced_and_about_as_long_as_the_geodesic(
+    planners, plan_name
+) -> None:
     planner = planners[plan_name]
     for start, goal, distance in _random_pairs(planner, 10, seed=11):
         path = planner.reference_path(start, goal)
@@ -130,10 +136,15 @@ def test_the_path_into_the_room_goes_through_the_door(planners, door_room_plan) 
     planner = planners["door_room_plan"]
     door = door_room_plan.doors[0]
     opening = box(
-        door.position[0] - door.width / 2, door.position[1] - door.depth / 2,
-        door.position[0] + door.width / 2, door.position[1] + door.depth / 2,
+        door.position[0] - door.width / 2,
+        door.position[1] - door.depth / 2,
+        door.position[0] + door.width / 2,
+        door.position[1] + door.depth / 2,
     )
-    start, goal = np.array(door_room_plan.place("West").position), np.array(door_room_plan.place("Room").position)
+    start, goal = (
+        np.array(door_room_plan.place("West").position),
+        np.array(door_room_plan.place("Room").position),
+    )
     path = planner.reference_path(start, goal)
     _assert_reference_path(planner, path, start, goal)
     line = LineString(path)
@@ -199,3 +210,15 @@ def test_graph_path_links_start_and_goal_through_the_graph(planners) -> None:
     assert polyline_length(pulled) <= polyline_length(raw) + 1e-9
     assert planner.reference_path(start, start).shape[0] == 1
     assert math.isfinite(polyline_length(planner.reference_path(start, goal)))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="paths.py SmoothingConfig has no __post_init__: spacing=0 is accepted (reference_path then fails "
+    "with an OverflowError in resample_polyline) where STYLE asks for a ValueError naming the field",
+)
+@pytest.mark.parametrize("fields", [{"spacing": 0.0}, {"comfort": -1.0}, {"smoothing": -0.1}])
+def test_smoothing_config_errors_name_the_field(fields: dict) -> None:
+    (name,) = fields
+    with pytest.raises(ValueError, match=f"SmoothingConfig.{name}"):
+        SmoothingConfig(**fields)

@@ -12,7 +12,7 @@ from shapely.geometry import LineString, box
 from signnav.geometry import wrap_angle
 from signnav.navigation.grid import build_nav_grid
 from signnav.scenes.floorplan import FloorPlan
-from signnav.signage.decision_points import find_decision_points
+from signnav.signage.decision_points import DecisionPointConfig, find_decision_points
 
 EAST, NORTH, WEST, SOUTH = 0.0, math.pi / 2, math.pi, -math.pi / 2
 
@@ -26,7 +26,10 @@ def _assert_approaches(approaches: tuple[float, ...], expected: list[float], tol
     assert len(approaches) == len(expected), [round(math.degrees(a)) for a in approaches]
     for heading in expected:
         gaps = [abs(math.degrees(wrap_angle(a - heading))) for a in approaches]
-        assert sorted(gaps)[0] <= tol_deg, (math.degrees(heading), [round(math.degrees(a)) for a in approaches])
+        assert sorted(gaps)[0] <= tol_deg, (
+            math.degrees(heading),
+            [round(math.degrees(a)) for a in approaches],
+        )
 
 
 def _bent_corridor(turn_deg: float) -> FloorPlan:
@@ -116,3 +119,15 @@ def test_the_small_building_has_its_junctions_and_corners(small_building_plan) -
     for point in points:
         assert len(point.approaches) == (2 if point.kind == "corner" else 3)
         assert all(-math.pi <= a <= math.pi for a in point.approaches)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="decision_points.py DecisionPointConfig has no __post_init__: a zero skeleton_resolution or a "
+    "negative corner_turn_deg is accepted, where STYLE asks for a ValueError naming the field",
+)
+@pytest.mark.parametrize("fields", [{"skeleton_resolution": 0.0}, {"corner_turn_deg": -10.0}])
+def test_decision_point_config_errors_name_the_field(fields: dict) -> None:
+    (name,) = fields
+    with pytest.raises(ValueError, match=f"DecisionPointConfig.{name}"):
+        DecisionPointConfig(**fields)

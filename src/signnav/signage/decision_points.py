@@ -130,17 +130,30 @@ def _prune_spurs(graph: nx.MultiGraph, spur_factor: float) -> None:
 
 
 def _merge_junctions(graph: nx.MultiGraph) -> list[list[int]]:
-    """Clusters of nodes (degree >= 2) whose inscribed circles hold each other's centres."""
-    nodes = [n for n in graph.nodes if graph.degree(n) >= 2]
-    merged = nx.Graph()
-    merged.add_nodes_from(nodes)
-    for a, b, data in graph.edges(data=True):
-        if a == b or a not in merged or b not in merged:
+    """Clusters of nodes (degree >= 2): the node of most clearance takes the nodes within its inscribed circle
+    (a wide crossing skeletonises into several junctions close together), then the next, and so on. A cluster
+    never reaches beyond its centre's circle, so a long concourse gives a row of decision points, not one."""
+    nodes = sorted((n for n in graph.nodes if graph.degree(n) >= 2), key=lambda n: -graph.nodes[n]["clearance"])
+    owner: dict[int, int] = {}
+    clusters: list[list[int]] = []
+    for centre in nodes:
+        if centre in owner:
             continue
-        reach = max(graph.nodes[a]["clearance"], graph.nodes[b]["clearance"])
-        if np.linalg.norm(graph.nodes[a]["xy"] - graph.nodes[b]["xy"]) <= reach and data["length"] <= 1.5 * reach:
-            merged.add_edge(a, b)
-    return [sorted(c) for c in nx.connected_components(merged)]
+        reach = graph.nodes[centre]["clearance"]
+        xy = graph.nodes[centre]["xy"]
+        members, frontier = [centre], [centre]
+        owner[centre] = centre
+        while frontier:  # grow along skeleton branches, inside the circle only
+            node = frontier.pop()
+            for other in graph.neighbors(node):
+                if other in owner or graph.degree(other) < 2:
+                    continue
+                if np.linalg.norm(graph.nodes[other]["xy"] - xy) <= reach:
+                    owner[other] = centre
+                    members.append(other)
+                    frontier.append(other)
+        clusters.append(sorted(members))
+    return clusters
 
 
 def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPointConfig):
@@ -149,8 +162,7 @@ def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPo
     best = max(members, key=lambda n: graph.nodes[n]["clearance"])
     centre = graph.nodes[best]["xy"]
     clearance = graph.nodes[best]["clearance"]
-    spread = max(np.linalg.norm(graph.nodes[n]["xy"] - centre) for n in members)
-    radius = max(RADIUS_FACTOR * clearance, spread + 0.5 * clearance, 0.8)
+    radius = max(RADIUS_FACTOR * clearance, 0.8)
     headings = []
     for a, b, data in graph.edges(members, data=True):
         if a in inside and b in inside and a != b:

@@ -25,6 +25,10 @@ from signnav.scenes.textures import sign_face_size
 from signnav.signage.arrows import ROW_ORDER, arrow_class, path_turn
 
 
+# A face is put on the wall ahead of walkers only if that wall is at most this far (m) beyond the centre.
+MAX_WALL_SIGN_DISTANCE_M = 3.0
+
+
 @dataclass(frozen=True)
 class SignageConfig:
     """How signs are placed.
@@ -106,7 +110,8 @@ def _mount_face(plan, grid, point, branch, heading, rows, index, config) -> Sign
     width, height = sign_face_size(len(rows), config.labels)
     centre = np.asarray(point.position)
     heading_in = heading + math.pi
-    wall = _ray_to_wall(plan, centre, heading_in, point.radius + 1.0)
+    # Only a wall close beyond the centre (a T, a corner) carries the face; a hall's far wall is too far to read.
+    wall = _ray_to_wall(plan, centre, heading_in, min(point.radius + 1.0, MAX_WALL_SIGN_DISTANCE_M))
     if wall is not None:
         xy = wall - 0.03 * heading_vector(heading_in)
         z = min(config.wall_center_z, plan.wall_height - 0.15 - height / 2)

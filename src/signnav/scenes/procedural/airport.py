@@ -29,6 +29,7 @@ from signnav.scenes.procedural.builder import (
     box_center,
     box_size,
     make_box,
+    room_row,
     snap,
     spread_mix,
 )
@@ -84,7 +85,7 @@ def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> Airport
         piers=int(np.clip(round(target / 3500 + rng.uniform(0.3, 1.0)), 1, 4)),
         pier_ratio=float(rng.uniform(0.35, 0.6)),
         hall_size=(hall_w, snap(max(5.0, hall_area / hall_w))),
-        baggage_width=snap(hall_w * rng.uniform(0.35, 0.5)),
+        baggage_width=snap(max(6.0, hall_w * rng.uniform(0.35, 0.5))),
         band_depth=snap(np.clip(4.5 * scale, 4.0, 10.0) * rng.uniform(0.9, 1.1)),
         checkpoint_width=snap(np.clip(7.0 * scale, 3.0, 16.0)),
         checkpoint_gap=snap(np.clip(0.25 * hall_w, 2.5, 18.0)),
@@ -139,7 +140,7 @@ def build_structure(lay: AirportLayout, length: float) -> PlanBuilder:
     concourse = make_box(cx0, cy0, cx0 + max(length, shortest), cy0 + lay.concourse_width)
     index = b.add_region("Concourse", "concourse", concourse)
     b.hint("concourse", concourse)
-    for x in np.arange(concourse[0] + 25.0, concourse[2] - 15.0, 50.0):
+    for x in np.arange(concourse[0] + 20.0, concourse[2] - 12.0, 35.0):
         kiosk = (float(x), concourse[1] + 0.5 * lay.concourse_width - 1.0)
         b.add_place("Information", "named", kiosk, index, repeatable=True)
         b.hint("kiosk", make_box(kiosk[0] - 1.0, kiosk[1] + 1.3, kiosk[0] + 1.0, kiosk[1] + 2.1))
@@ -197,19 +198,19 @@ def _landside(b: PlanBuilder, lay: AirportLayout, hall: Box, baggage: Box, rooms
     for i, x in enumerate(belts if len(belts) > 1 else []):
         b.add_place(f"Belt {i + 1}", "named", (x + 2.6, box_center(baggage)[1] + 2.0), bag_index, search=baggage)
     b.add_place("Arrivals Exit", "exit", (box_center(baggage)[0], baggage[1] + 1.5), bag_index, search=baggage)
-    if not lay.landside_rooms:
-        return
-    # A row of landside rooms along the hall's west wall, facing into the hall.
-    rd = min(6.0, lay.gate_size[1])
-    y, end = hall[1] + 1.0, min(hall[3] - 1.0, rooms_top)
-    while end - y >= 4.0:
-        h = min(5.0, end - y)
-        room = make_box(hall[0] - t - rd, y, hall[0] - t, y + h)
-        name = names.landside.draw()
-        index = b.add_region(name, "room", room)
-        b.open_door(room, "E", y + h / 2, 1.6)
-        b.add_place(name, "named", box_center(room), index, search=room, names_region=True)
-        y += h + t
+    if lay.landside_rooms:
+        _landside_rooms(b, lay, hall, "E", rooms_top, names)
+        _landside_rooms(b, lay, baggage, "W", rooms_top, names)
+
+
+def _landside_rooms(b: PlanBuilder, lay: AirportLayout, hall: Box, side: str, top: float, names: _Names) -> None:
+    """Rooms along the outer wall of a landside hall (west of check-in, east of baggage claim), facing in."""
+    t, depth = lay.wall, min(6.0, lay.gate_size[1])
+    face = hall[0] if side == "E" else hall[2]
+    slots = room_row(hall[1] + 1.0, min(hall[3] - 1.0, top), face, depth, side, t,
+                     np.random.default_rng([lay.seed, 5]), (4.0, 5.0), 0)
+    for slot in slots:
+        b.open_place_room(slot, names.landside.draw(), "named", "room", 1.6)
 
 
 def checkin_islands(hall: Box) -> list[float]:
@@ -236,13 +237,13 @@ def _checkpoints(b: PlanBuilder, hall: Box, security: Box, passport: Box) -> Non
     """Security (hall to concourse) and passport control (concourse to baggage claim)."""
     index = b.add_region("Security", "hall", security)
     b.hint("security", security)
-    opening = min(6.0, box_size(security)[0] - 1.0)
+    opening = max(1.2, min(6.0, box_size(security)[0] - 1.0))
     b.open_door(security, "S", box_center(security)[0], opening)
     b.open_door(security, "N", box_center(security)[0], opening)
     b.add_place("Security", "named", (box_center(security)[0], security[1] + 1.2), index, search=security)
     index = b.add_region("Passport Control", "hall", passport)
     b.hint("passport", passport)
-    opening = min(4.0, box_size(passport)[0] - 1.0)
+    opening = max(1.2, min(4.0, box_size(passport)[0] - 1.0))
     b.open_door(passport, "N", box_center(passport)[0], opening)
     b.open_door(passport, "S", box_center(passport)[0], opening)
     b.add_place("Passport Control", "named", (box_center(passport)[0], passport[3] - 1.2), index, search=passport)
@@ -260,7 +261,9 @@ def _frontage(b: PlanBuilder, lay: AirportLayout, span: tuple[float, float], fac
         kind = units.next()
         width = _unit_width(kind, lay)
         if end - position < width:
-            kind, width = "shop", end - position
+            # The last unit takes what is left: a narrow gate if there is room for seats, else a shop.
+            kind = "gate" if kind == "gate" and end - position >= 6.0 else "shop"
+            width = end - position
             if width < 4.0:
                 return
         a, c = position, position + width

@@ -43,6 +43,8 @@ def pillar_grid(b: PlanBuilder, box: Box, spacing: float, size: float) -> None:
 def carousels(b: PlanBuilder, box: Box, xs: list[float]) -> None:
     """Baggage carousels: long low islands running north-south."""
     depth = box_size(box)[1]
+    if depth - 7.0 < 3.0:
+        return
     for x in xs:
         b.add_rect_obstacle("clutter", (x, box[1] + depth * 0.55), (1.8, depth - 7.0), height=0.6)
 

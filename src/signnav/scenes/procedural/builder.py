@@ -121,13 +121,27 @@ def room_row(start: float, end: float, face: float, depth: float, side: str, wal
     return slots
 
 
-def spread_indices(count: int, wanted: int, rng: np.random.Generator) -> list[int]:
-    """``wanted`` indices (at most ``count``) spread evenly over ``range(count)``, with a random phase."""
-    if count == 0 or wanted <= 0:
+def spread_picks(points: np.ndarray, wanted: int, rng: np.random.Generator, avoid: np.ndarray | None = None) -> list[int]:
+    """Indices of up to ``wanted`` of ``points`` (N, 2), each far from those picked before and from ``avoid``.
+
+    Farthest-point sampling with a random weight per point, so that the picks spread over the building but
+    differ between buildings.
+    """
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(points) == 0 or wanted <= 0:
         return []
-    step = count / min(wanted, count)
-    phase = rng.uniform(0.0, step)
-    return sorted({int(phase + j * step) % count for j in range(min(wanted, count))})
+    weights = rng.uniform(0.7, 1.0, len(points))
+    avoid = np.zeros((0, 2)) if avoid is None else np.asarray(avoid, dtype=np.float64).reshape(-1, 2)
+    nearest = np.full(len(points), 1e9)
+    for p in avoid:
+        nearest = np.minimum(nearest, np.hypot(*(points - p).T))
+    picks: list[int] = []
+    for _ in range(min(wanted, len(points))):
+        i = int(np.argmax(nearest * weights))
+        picks.append(i)
+        nearest = np.minimum(nearest, np.hypot(*(points - points[i]).T))
+        nearest[i] = -1.0
+    return picks
 
 
 def spread_mix(counts: dict[str, int], rng: np.random.Generator) -> list[str]:
@@ -203,6 +217,7 @@ class PlanBuilder:
 
     def open_door(self, box: Box, side: str, along: float, width: float) -> None:
         """Cut a door opening of ``width`` through the wall band on ``side`` of the room ``box``."""
+        width = snap(width)
         t, e, h = self.wall, OPENING_OVERLAP_M, width / 2.0
         x0, y0, x1, y1 = box
         if side == "S":
@@ -227,7 +242,7 @@ class PlanBuilder:
         """Draw a closed door (lift, stair, entrance) whose centre is ``position`` on a wall face of the free
         space; ``heading`` points from the wall into the free space."""
         heading = math.atan2(math.sin(heading), math.cos(heading))
-        self.closed_doors.append(Door((snap(position[0]), snap(position[1])), width, round(heading, 6), self.wall))
+        self.closed_doors.append(Door((snap(position[0]), snap(position[1])), snap(width), heading, self.wall))
 
     def open_room(self, slot: RoomSlot, name: str, kind: str, door_width: float, along: float | None = None) -> int:
         """Make ``slot`` an open room with a door to its corridor; returns the region index."""

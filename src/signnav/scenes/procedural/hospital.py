@@ -32,7 +32,7 @@ from signnav.scenes.procedural.builder import (
     room_row,
     shrink,
     snap,
-    spread_indices,
+    spread_picks,
     spread_mix,
 )
 from signnav.scenes.procedural.config import ProceduralConfig
@@ -236,7 +236,8 @@ def _assign_rooms(b: PlanBuilder, lay: HospitalLayout, slots: list[RoomSlot], lo
     _lift_lobbies(b, lay, slots, taken)
     free = [i for i in range(len(slots)) if i not in taken]
     wanted = max(0, lay.places - len(b.requests) + (1 if lay.places < 20 else 2))
-    picks = spread_indices(len(free), wanted, rng)
+    centres = np.array([box_center(slots[i].box) for i in free])
+    picks = spread_picks(centres, wanted, rng, np.array([r.position for r in b.requests]))
     program = _program(wanted, rng)
     departments = NameDeck(tuple(d for d in HOSPITAL_DEPARTMENTS if d != "Pharmacy"), rng, "Clinic")
     wards = 0

@@ -31,7 +31,7 @@ from signnav.scenes.procedural.builder import (
     room_row,
     shrink,
     snap,
-    spread_indices,
+    spread_picks,
     spread_mix,
 )
 from signnav.scenes.procedural.config import ProceduralConfig
@@ -76,12 +76,13 @@ def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> OfficeL
         room_depth=snap(rng.uniform(3.6, 4.4) if small else rng.uniform(4.0, 5.5)),
         open_plan_depth=snap(rng.uniform(6.0, 7.5) if small else rng.uniform(8.0, 13.0)),
         facade_room_depth=snap(rng.uniform(3.2, 4.2)),
-        core_width=snap(rng.uniform(5.0, 6.0) if small else rng.uniform(6.5, 9.5)),
+        core_width=snap(rng.uniform(4.5, 5.5) if small else rng.uniform(6.5, 9.5)),
         core_spacing=float(rng.uniform(30.0, 45.0)),
         lobby_width=snap(rng.uniform(3.0, 3.6)),
-        bay_length=float(rng.uniform(9.0, 13.0) if small else rng.uniform(13.0, 22.0)),
-        bands=int(np.clip(int(target / 3500 + rng.uniform(0.4, 1.2)), 1, 3)),
-        ends=(True, False) if small else (bool(rng.random() < 0.8), bool(rng.random() < 0.8)),
+        bay_length=float(rng.uniform(7.0, 9.0) if small else rng.uniform(9.0, 14.0) if target < 1500
+                         else rng.uniform(13.0, 22.0)),
+        bands=int(np.clip(int(target / 3000 + rng.uniform(0.4, 1.2)), 1, 4)),
+        ends=(False, True) if small else (bool(rng.random() < 0.8), bool(rng.random() < 0.8)),
         south_open_plan=not small,
         floor=int(rng.integers(1, 9)),
         places=config.place_count,
@@ -187,10 +188,10 @@ def _open_plan_zone(b: PlanBuilder, lay: OfficeLayout, length: float, k: int, sp
     below, above = k > 0, k < lay.bands
     facade = None if (below and above) or y1 - y0 < 9.0 else ("S" if not below else "N")
     rng = np.random.default_rng([lay.seed, 20 + k])
-    if k == 0 and not lay.south_open_plan:
+    bays = _bays(lay, length)
+    if k == 0 and (not lay.south_open_plan or len(bays) < 3):
         return _small_reception_zone(b, lay, length, (y0, y1), rng)
     slots: list[RoomSlot] = []
-    bays = _bays(lay, length)
     for i, (x0, x1) in enumerate(bays):
         box = make_box(x0, y0, x1, y1)
         if i == reception:
@@ -250,13 +251,15 @@ def desk_grid(bay: Box) -> DeskGrid:
 
 def _small_reception_zone(b: PlanBuilder, lay: OfficeLayout, length: float, span: tuple[float, float],
                           rng: np.random.Generator) -> list[RoomSlot]:
-    """On a small floor the south zone is a reception about 8 m wide between rows of rooms."""
+    """On a short floor the south zone is a reception about 8 m wide between rows of rooms (at most 6 m deep:
+    plant rooms fill the rest)."""
     t, (y0, y1) = lay.wall, span
-    width = min(8.0, length / 2)
+    width = min(9.0, length / 2)
     x0 = snap((length - width) / 2)
     _reception(b, make_box(x0, y0, x0 + width, y1))
-    west = room_row(0.0, x0 - t, y1 + t, y1 - y0, "N", t, rng, ROOM_WIDTHS, 100)
-    return west + room_row(x0 + width + t, length, y1 + t, y1 - y0, "N", t, rng, ROOM_WIDTHS, 101)
+    depth = min(6.0, y1 - y0)
+    west = room_row(0.0, x0 - t, y1 + t, depth, "N", t, rng, ROOM_WIDTHS, 100)
+    return west + room_row(x0 + width + t, length, y1 + t, depth, "N", t, rng, ROOM_WIDTHS, 101)
 
 
 def _reception(b: PlanBuilder, box: Box) -> None:
@@ -282,8 +285,9 @@ def reception_desk(box: Box) -> tuple[float, float, float, float]:
 def _assign_rooms(b: PlanBuilder, lay: OfficeLayout, slots: list[RoomSlot]) -> None:
     """Open the rooms that are places (meeting rooms, kitchens, toilets, services, some offices)."""
     rng = np.random.default_rng([lay.seed, 3])
-    wanted = max(0, lay.places - len(b.requests) + (1 if lay.places < 20 else 2))
-    picks = set(spread_indices(len(slots), wanted, rng))
+    wanted = max(0, lay.places - len(b.requests) + 2)
+    centres = np.array([box_center(s.box) for s in slots])
+    picks = set(spread_picks(centres, wanted, rng, np.array([r.position for r in b.requests])))
     counts = {"meeting": round(0.45 * wanted), "toilets": max(1, round(0.12 * wanted)),
               "kitchen": max(1, round(0.08 * wanted)), "service": round(0.15 * wanted)}
     counts["office"] = max(0, wanted - sum(counts.values()))
@@ -320,7 +324,7 @@ def furnish(b: PlanBuilder, lay: OfficeLayout, rng: np.random.Generator) -> None
         x0, y0, x1, y1 = shrink(box, 1.2)
         if x1 - x0 >= 1.0 and y1 - y0 >= 0.6:
             b.add_rect_obstacle("counter", ((x0 + x1) / 2, y1 - 0.3 if side == "S" else y0 + 0.3),
-                                (x1 - x0, 0.6), height=0.9)
+                                (x1 - x0, 0.6))
 
 
 def _desks(b: PlanBuilder, bay: Box, rng: np.random.Generator) -> None:

@@ -1,0 +1,146 @@
+"""The dataset build and check, end to end on the tiny preset: what a user of ``signnav dataset`` relies on."""
+
+from __future__ import annotations
+
+import gzip
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from signnav.episodes.check import check_dataset
+from signnav.episodes.dataset import BuildOptions, build_dataset, read_manifest
+from signnav.episodes.format import SPLITS, episodes_path, read_episodes
+from signnav.episodes.presets import PRESETS
+from signnav.errors import SignnavError
+
+REQUIRED_KEYS = {
+    "episode_id", "scene_id", "start_position", "start_heading", "goal", "reference_path", "geodesic_distance",
+}
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("data") / "tiny"
+    build_dataset(BuildOptions(preset="tiny", out=out, seed=3, progress=False))
+    return out
+
+
+def test_layout_and_manifest(tiny: Path) -> None:
+    manifest = read_manifest(tiny)
+    preset = PRESETS["tiny"]
+    assert manifest["preset"] == "tiny" and manifest["seed"] == 3
+    assert manifest["episodes"] == preset.episodes
+    assert {s["kind"] for s in manifest["scenes"]} == {"hospital", "airport", "office"}
+    for scene in manifest["scenes"]:
+        for key in ("id", "kind", "split", "floor_area_m2", "decision_points", "sign_faces", "places"):
+            assert key in scene
+        assert (tiny / "scenes" / f"{scene['id']}.glb").stat().st_size > 0
+        assert (tiny / "scenes" / f"{scene['id']}.json").exists()
+        assert (tiny / "pictures" / f"{scene['id']}.png").exists()
+        assert scene["places"] >= 8 and scene["sign_faces"] > scene["places"]
+    assert 0.0 <= manifest["signage_coverage"] <= 1.0
+    assert not (tiny / ".build").exists()
+
+
+def test_episode_files_are_vlnce_like(tiny: Path) -> None:
+    manifest = read_manifest(tiny)
+    unseen = {s["id"] for s in manifest["scenes"] if s["split"] == "val_unseen"}
+    for split in SPLITS:
+        with gzip.open(episodes_path(tiny, split), "rt") as f:
+            raw = json.load(f)
+        assert raw["episodes"], split
+        for episode in raw["episodes"]:
+            assert REQUIRED_KEYS <= set(episode)
+            assert len(episode["start_position"]) == 3
+            assert {"place", "position", "radius"} <= set(episode["goal"])
+            assert all(len(p) == 3 for p in episode["reference_path"])
+            assert (episode["scene_id"] in unseen) == (split == "val_unseen")
+        ids = [e["episode_id"] for e in raw["episodes"]]
+        assert len(set(ids)) == len(ids)
+
+
+def test_val_seen_differs_from_train(tiny: Path) -> None:
+    train = read_episodes(episodes_path(tiny, "train"))
+    val_seen = read_episodes(episodes_path(tiny, "val_seen"))
+    assert {e.scene_id for e in val_seen} <= {e.scene_id for e in train}
+    pairs = {(e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) for e in train}
+    assert not any((e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) in pairs for e in val_seen)
+
+
+def test_check_passes_on_a_fresh_build(tiny: Path) -> None:
+    report = check_dataset(tiny)
+    assert report.ok, report.problems
+    assert report.episodes_checked == sum(PRESETS["tiny"].episodes.values())
+    assert "status: OK" in report.summary()
+
+
+def test_check_finds_a_changed_file(tiny: Path, tmp_path: Path) -> None:
+    copy = tmp_path / "copy"
+    shutil.copytree(tiny, copy)
+    scene = next((copy / "scenes").glob("*.json"))
+    scene.write_bytes(scene.read_bytes().replace(b'"agent_radius"', b'"agent_radius" ', 1))
+    report = check_dataset(copy)
+    assert not report.ok
+    assert any(scene.name in p and "checksum" in p for p in report.problems)
+
+
+def test_same_seed_same_bytes_other_seed_other_buildings(tiny: Path, tmp_path: Path) -> None:
+    again = tmp_path / "again"
+    build_dataset(BuildOptions(preset="tiny", out=again, seed=3, progress=False, workers=2))
+    assert sorted(_files(tiny)) == sorted(_files(again))
+    for name in _files(tiny):
+        assert (tiny / name).read_bytes() == (again / name).read_bytes(), name
+    other = tmp_path / "other"
+    build_dataset(BuildOptions(preset="tiny", out=other, seed=4, progress=False, pictures=False))
+    for scene in read_manifest(tiny)["scenes"]:
+        a = json.loads((tiny / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
+        b = json.loads((other / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
+        assert a != b
+
+
+def test_unfinished_build_is_told_apart_and_resumes(tmp_path: Path, monkeypatch) -> None:
+    out = tmp_path / "partial"
+    import signnav.episodes.dataset as dataset
+
+    real = dataset.build_scene_job
+    calls: list[str] = []
+
+    def stop_after_first(job):
+        if calls:
+            raise KeyboardInterrupt
+        calls.append(real(job))
+        return calls[-1]
+
+    monkeypatch.setattr(dataset, "build_scene_job", stop_after_first)
+    with pytest.raises(KeyboardInterrupt):
+        build_dataset(BuildOptions(preset="tiny", out=out, seed=5, progress=False, pictures=False))
+    assert not (out / "manifest.json").exists()
+    with pytest.raises(SignnavError, match="unfinished"):
+        check_dataset(out)
+    monkeypatch.setattr(dataset, "build_scene_job", lambda job: calls.append(real(job)) or calls[-1])
+    build_dataset(BuildOptions(preset="tiny", out=out, seed=5, progress=False, pictures=False))
+    assert len(calls) == 3  # the first building was not built again
+    assert check_dataset(out).ok
+
+
+def test_refuses_a_folder_with_other_files(tmp_path: Path) -> None:
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+    with pytest.raises(SignnavError, match="already holds other files"):
+        build_dataset(BuildOptions(preset="tiny", out=out, progress=False))
+    assert sorted(os.listdir(out)) == ["notes.txt"]
+
+
+def test_unknown_preset_names_the_presets(tmp_path: Path) -> None:
+    with pytest.raises(SignnavError, match="unknown preset 'huge'.*lsi.*tiny"):
+        build_dataset(BuildOptions(preset="huge", out=tmp_path / "x", progress=False))
+    assert not (tmp_path / "x").exists()
+
+
+def _files(root: Path) -> list[str]:
+    return [str(p.relative_to(root)) for p in root.rglob("*") if p.is_file()]
