@@ -40,10 +40,6 @@ def test_wrap_angle_is_the_identity_inside_the_range_and_maps_pi_to_minus_pi() -
     assert isinstance(wrap_angle(7.0), float)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="wrap_angle: (a + pi) % 2pi rounds up to 2pi for a just below -pi, so it returns +pi, outside [-pi, pi)",
-)
 def test_wrap_angle_just_below_minus_pi_stays_in_range() -> None:
     angle = np.nextafter(-math.pi, -np.inf)
     assert -math.pi <= wrap_angle(angle) < math.pi

@@ -49,7 +49,14 @@ class Pose2:
 def wrap_angle(angle: float | np.ndarray) -> float | np.ndarray:
     """Wrap an angle (or an array of angles) into [-pi, pi)."""
     wrapped = (np.asarray(angle, dtype=np.float64) + math.pi) % (2.0 * math.pi) - math.pi
+    wrapped = np.where(wrapped >= math.pi, wrapped - 2.0 * math.pi, wrapped)  # rounding can land on +pi
     return float(wrapped) if wrapped.ndim == 0 else wrapped
+
+
+def round_heading(heading: float, ndigits: int = 4) -> float:
+    """A heading wrapped into [-pi, pi) and rounded towards zero, so that rounding keeps it in range."""
+    scale = 10.0**ndigits
+    return math.trunc(float(wrap_angle(heading)) * scale) / scale
 
 
 def heading_vector(heading: float) -> np.ndarray:

@@ -54,7 +54,7 @@ def test_episode_files_are_vlnce_like(tiny: Path) -> None:
             raw = json.load(f)
         assert raw["episodes"], split
         for episode in raw["episodes"]:
-            assert REQUIRED_KEYS <= set(episode)
+            assert set(episode) >= REQUIRED_KEYS
             assert len(episode["start_position"]) == 3
             assert {"place", "position", "radius"} <= set(episode["goal"])
             assert all(len(p) == 3 for p in episode["reference_path"])

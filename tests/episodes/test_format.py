@@ -156,11 +156,6 @@ def test_a_newer_version_says_to_upgrade(tmp_path: Path) -> None:
         read_episodes(path)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="format.py Episode.from_dict reshapes reference_path with reshape(-1, 3), so a path of [x, y] "
-    "points whose count is a multiple of 3 loads silently as garbage instead of raising SignnavError",
-)
 def test_a_reference_path_of_2d_points_is_refused(tmp_path: Path) -> None:
     path = tmp_path / "flat.json.gz"
     write_episodes(path, _episodes(1))

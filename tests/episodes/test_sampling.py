@@ -49,12 +49,6 @@ def test_geodesic_distance_is_the_fields_value_at_the_start(episodes, sampler) -
         assert e.geodesic_distance == pytest.approx(float(field_value(sampler.grid, field, start)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="sampling.py _draw: a start is accepted when its geodesic distance is within 0.5 m of a target drawn "
-    "in [min_geodesic, max_geodesic], so distances up to 0.5 m outside the range come out (3.82 and 16.09 m "
-    "among 150 episodes for 4-16 m)",
-)
 def test_geodesic_distance_is_within_the_configured_range(episodes) -> None:
     distances = np.array([e.geodesic_distance for e in episodes])
     assert distances.min() >= CONFIG.min_geodesic and distances.max() <= CONFIG.max_geodesic

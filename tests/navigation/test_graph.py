@@ -32,11 +32,13 @@ def test_no_two_nodes_are_closer_than_the_spacing(grid_and_graph) -> None:
 
 def test_nodes_cover_the_navigable_space(grid_and_graph) -> None:
     grid, graph = grid_and_graph
-    # A maximal Poisson-disk set: every navigable cell is within about one spacing of a node (the candidates
-    # are every second cell, so allow that much more).
+    # A maximal Poisson-disk set over the cells that keep away from walls: every navigable cell is within about
+    # one spacing of a node, plus the strip along the walls where nodes are not put (and two cells of stride).
+    config = GraphConfig()
     xy = grid.to_world(np.argwhere(grid.navigable))
     distance, _ = graph.tree.query(xy)
-    assert distance.max() <= GraphConfig().spacing + 2 * grid.resolution
+    wall_strip = (grid.agent_radius + config.min_wall_gap) * np.sqrt(2.0)  # diagonally into a corner
+    assert distance.max() <= config.spacing + wall_strip + 2 * grid.resolution
 
 
 def test_every_edge_is_a_navigable_segment_shorter_than_the_connect_radius(grid_and_graph) -> None:
@@ -68,12 +70,6 @@ def test_the_middle_line_is_taken_first(straight_plan) -> None:
     np.testing.assert_allclose(graph.clearance, grid.clearance_at(graph.nodes), atol=1e-6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="graph.py: the Poisson-disk set is maximal over all navigable candidates, so the gaps left between "
-    "middle-line nodes are filled with nodes near the walls; mean node clearance is no higher than that of "
-    "the navigable cells (0.886 vs 0.902 m in the small building), against 'kept where clearance is largest'",
-)
 def test_nodes_favour_clearance(grid_and_graph) -> None:
     grid, graph = grid_and_graph
     navigable_mean = float(grid.clearance[grid.navigable].mean())

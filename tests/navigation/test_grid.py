@@ -43,12 +43,6 @@ def test_navigable_cells_keep_the_agent_radius_from_walls(request, plan_name: st
     _navigable_cells_keep_clear(request.getfixturevalue(plan_name), radius)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rasterize() fills cells up to one cell outside west and south wall faces, so at a corner where a "
-    "west and a south face meet the grid's clearance is ~0.08 m too large and cells 0.146 m from the "
-    "corner are navigable for a 0.2 m agent",
-)
 @pytest.mark.parametrize("plan_name", ["plus_plan", "small_building_plan"])
 def test_navigable_cells_keep_the_agent_radius_at_south_west_corners(request, plan_name: str) -> None:
     _navigable_cells_keep_clear(request.getfixturevalue(plan_name), 0.2)
@@ -65,11 +59,6 @@ def test_clearance_layer_matches_the_exact_distance_in_the_open(small_building_p
     np.testing.assert_allclose(grid.clearance_at(xy), clearance, atol=1e-5)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rasterize() maps cell centres to PIL coordinates i, but PIL fills pixels floor(lo)..floor(hi) "
-    "inclusive, so cells whose centres lie up to a cell west or south of the free space are marked floor",
-)
 def test_floor_layer_holds_only_cells_whose_centres_are_on_the_floor() -> None:
     # Walls between cell edges, so that no cell centre lies on a wall.
     plan = FloorPlan(name="off-grid", kind="office", free_space=box(0.013, 0.013, 6.013, 4.013))
@@ -112,11 +101,6 @@ def test_a_one_metre_door_passes_a_small_agent_but_not_a_wide_one(door_room_plan
     assert not room_cells.any()
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="rasterize() widens the 1.0 m door by a cell on its west side, so the grid gives 0.525 m of "
-    "clearance in it and an agent 1.04 m across (radius 0.52) passes",
-)
 def test_an_agent_wider_than_the_door_does_not_pass(door_room_plan) -> None:
     grid = build_nav_grid(door_room_plan, NavGridConfig(agent_radius=0.52))
     assert grid.is_navigable(np.array(door_room_plan.place("West").position))

@@ -154,12 +154,6 @@ def test_the_path_into_the_room_goes_through_the_door(planners, door_room_plan) 
     assert polyline_length(path) <= 1.15 * distance
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="paths.py: string_pull only drops graph nodes, and a shortcut past a door jamb never has the 0.5 m "
-    "comfort clearance, so a path through the door keeps the graph's crossing down to the corridor's middle "
-    "line and back: (10.975, 2.975) -> (11.775, 1.825) is 6.03 m against a 4.74 m geodesic (+27 %)",
-)
 def test_paths_through_the_door_are_about_as_long_as_the_geodesic(planners, door_room_plan) -> None:
     planner = planners["door_room_plan"]
     grid = planner.grid
@@ -212,11 +206,6 @@ def test_graph_path_links_start_and_goal_through_the_graph(planners) -> None:
     assert math.isfinite(polyline_length(planner.reference_path(start, goal)))
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="paths.py SmoothingConfig has no __post_init__: spacing=0 is accepted (reference_path then fails "
-    "with an OverflowError in resample_polyline) where STYLE asks for a ValueError naming the field",
-)
 @pytest.mark.parametrize("fields", [{"spacing": 0.0}, {"comfort": -1.0}, {"smoothing": -0.1}])
 def test_smoothing_config_errors_name_the_field(fields: dict) -> None:
     (name,) = fields

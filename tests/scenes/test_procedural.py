@@ -17,15 +17,24 @@ from signnav.scenes.procedural import ProceduralConfig, generate_floor_plan
 
 KINDS = ("hospital", "airport", "office")
 # Airports are wide open halls and concourses, so they hold fewer places per square metre.
+PLACE_CATEGORIES = {
+    "gate", "department", "room", "lifts", "stairs", "toilets", "exit", "reception", "cafe", "meeting",
+    "office", "ward", "dead_end", "hall", "named",
+}  # fmt: skip
 PLACES_PER_M2 = {"hospital": 1 / 70, "office": 1 / 70, "airport": 1 / 130}
 
 
 def make(kind: str, area: float = 1000.0, seed: int = 0, **kwargs) -> FloorPlan:
-    return generate_floor_plan(ProceduralConfig(kind, target_area_m2=area, **kwargs), np.random.default_rng(seed))
+    return generate_floor_plan(
+        ProceduralConfig(kind, target_area_m2=area, **kwargs), np.random.default_rng(seed)
+    )
 
 
-@pytest.fixture(scope="module", params=[(k, a, s) for k in KINDS for a in (300.0, 1000.0, 3000.0) for s in (0, 1)],
-                ids=lambda p: f"{p[0]}-{int(p[1])}-seed{p[2]}")
+@pytest.fixture(
+    scope="module",
+    params=[(k, a, s) for k in KINDS for a in (300.0, 1000.0, 3000.0) for s in (0, 1)],
+    ids=lambda p: f"{p[0]}-{int(p[1])}-seed{p[2]}",
+)
 def plan_case(request) -> tuple[FloorPlan, float]:
     kind, area, seed = request.param
     return make(kind, area, seed), area
@@ -53,6 +62,7 @@ def test_places_count_unique_names_clearance_and_spacing(plan_case):
     assert len(plan.places) >= max(8, int(area * PLACES_PER_M2[plan.kind]))
     names = [p.name for p in plan.places]
     assert len(set(names)) == len(names)
+    assert {p.category for p in plan.places} <= PLACE_CATEGORIES
     clear = plan.walkable().buffer(-0.6)
     points = np.array([p.position for p in plan.places])
     assert all(clear.contains(Point(p)) for p in points)
@@ -177,8 +187,11 @@ def test_round_trip_through_dict():
 
 
 def test_style_varies_within_a_kind_and_suits_it():
-    for kind, patterns in (("hospital", {"tiles", "terrazzo"}), ("airport", {"tiles", "terrazzo"}),
-                           ("office", {"carpet", "wood"})):
+    for kind, patterns in (
+        ("hospital", {"tiles", "terrazzo"}),
+        ("airport", {"tiles", "terrazzo"}),
+        ("office", {"carpet", "wood"}),
+    ):
         styles = [make(kind, 300.0, s).style for s in range(3)]
         assert {s.floor_pattern for s in styles} <= patterns
         assert len({s.wall_color for s in styles}) == 3
@@ -223,14 +236,17 @@ def test_default_size_is_fast(kind):
     assert time.perf_counter() - start < 1.0
 
 
-@pytest.mark.parametrize(("kwargs", "field"), [
-    ({"kind": "castle"}, "kind"),
-    ({"kind": "office", "target_area_m2": 200.0}, "target_area_m2"),
-    ({"kind": "office", "target_area_m2": 20000.0}, "target_area_m2"),
-    ({"kind": "hospital", "wall_height": 0.5}, "wall_height"),
-    ({"kind": "airport", "layout": "ring"}, "layout"),
-    ({"kind": "office", "area_per_place_m2": 5.0}, "area_per_place_m2"),
-])
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        ({"kind": "castle"}, "kind"),
+        ({"kind": "office", "target_area_m2": 200.0}, "target_area_m2"),
+        ({"kind": "office", "target_area_m2": 20000.0}, "target_area_m2"),
+        ({"kind": "hospital", "wall_height": 0.5}, "wall_height"),
+        ({"kind": "airport", "layout": "ring"}, "layout"),
+        ({"kind": "office", "area_per_place_m2": 5.0}, "area_per_place_m2"),
+    ],
+)
 def test_bad_config_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         ProceduralConfig(**kwargs)

@@ -52,11 +52,6 @@ def test_arrow_class_thresholds(turn_deg: float, arrow: str) -> None:
     assert arrow_class(math.radians(turn_deg)) == arrow
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="arrows.py arrow_class: the size of the turn is wrapped but its side is taken from the unwrapped "
-    "angle (side = 'left' if turn > 0), so 270 deg (a right turn) gives 'left' and -270 deg gives 'right'",
-)
 @pytest.mark.parametrize(
     ("turn_deg", "arrow"), [(270.0, "right"), (-270.0, "left"), (-315.0, "straight_left")]
 )
@@ -96,12 +91,12 @@ def test_a_destination_in_the_decision_area_or_before_it() -> None:
     assert _turn_from_west(_path((-8, 0), (0.1, 0))) == 0.0
     # Ends just north of the centre, inside the area: the turn is towards the goal.
     assert arrow_class(_turn_from_west(_path((-8, 0), (0, 0), (0, 1.5)))) == "left"
-    # Never reaches the area (the place is in a side room before the junction): the heading to the point 3 m
-    # along, here (-7.5, 2.5), 79 deg to the left.
+    # Never reaches the area (the way to the place turns off before the junction): the sign at the junction
+    # sends the walker back the way they came.
     before = _path((-8, 0), (-7.5, 0), (-7.5, 4))
     assert entry_index(before, CENTRE, RADIUS) is None
-    assert _turn_from_west(before) == pytest.approx(math.atan2(2.5, 0.5), abs=1e-6)
-    assert arrow_class(_turn_from_west(before)) == "left"
+    assert _turn_from_west(before) == pytest.approx(math.pi)
+    assert arrow_class(_turn_from_west(before)) == "back"
 
 
 def test_entry_index_is_the_first_point_inside() -> None:

@@ -121,11 +121,6 @@ def test_the_small_building_has_its_junctions_and_corners(small_building_plan) -
         assert all(-math.pi <= a <= math.pi for a in point.approaches)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="decision_points.py DecisionPointConfig has no __post_init__: a zero skeleton_resolution or a "
-    "negative corner_turn_deg is accepted, where STYLE asks for a ValueError naming the field",
-)
 @pytest.mark.parametrize("fields", [{"skeleton_resolution": 0.0}, {"corner_turn_deg": -10.0}])
 def test_decision_point_config_errors_name_the_field(fields: dict) -> None:
     (name,) = fields

@@ -163,23 +163,12 @@ def test_corners_can_go_unsigned(ell_plan) -> None:
     assert len(_arrival_faces(unsigned)) == len(ell_plan.places)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="placement.py _mount_face: a hanging face is centred at hanging_center_z = 2.3 m whatever its "
-    "height, so a 4-row face (1.06 m) hangs down to 1.77 m, below the 1.8 m head height that signs are "
-    "supposed to be hung above (grid.SIGHT_BLOCKING_HEIGHT); there is room to raise it under a 3 m ceiling",
-)
 def test_hanging_faces_clear_head_height(plus_world) -> None:
     for face in plus_world.scene.sign_faces:
         if face.mount == "hanging":
             assert face.center[2] - face.height / 2 >= HEAD_HEIGHT
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="placement.py _arrival_face: when the wall ahead of the goal is nearer than 0.5 m, the arrival "
-    "face is hung 1.5 m ahead of the goal, i.e. beyond the wall and outside the building",
-)
 def test_an_arrival_face_by_an_end_wall_stays_in_the_building(straight_plan) -> None:
     # The goal 0.3 m from the corridor's east end: still navigable for a 0.2 m agent.
     plan = FloorPlan(
@@ -194,22 +183,11 @@ def test_an_arrival_face_by_an_end_wall_stays_in_the_building(straight_plan) -> 
         assert plan.free_space.contains(Point(face.center[:2])), face
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="placement.py _arrival_face: normal_heading = heading + pi is not wrapped, so arrival faces carry "
-    "headings up to 2 pi (6.28 for a face turned east) while decision faces use [-pi, pi]",
-)
 def test_face_normals_are_wrapped_angles(plus_world) -> None:
     for face in plus_world.scene.sign_faces:
         assert -math.pi <= face.normal_heading <= math.pi, face
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="placement.py _rows_for_approach: the south-west corner's face for walkers from the east gets its "
-    "arrows from a start 3.06 m east of the corner, (4.31, 1.15), already west of the stairs stub (x 4.8-7.2); "
-    "the path to the stairs never enters the corner and path_turn reads +109 deg: 'left', into the wall",
-)
 def test_corner_faces_point_only_round_the_corner_or_back(small_building_world) -> None:
     points = small_building_world.scene.decision_points
     for face in _decision_faces(small_building_world):

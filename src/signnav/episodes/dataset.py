@@ -32,7 +32,6 @@ from signnav.episodes.format import (
     Episode,
     atomic_write_bytes,
     episodes_path,
-    read_episodes,
     write_episodes,
 )
 from signnav.episodes.presets import DatasetPreset, SceneSpec, get_preset

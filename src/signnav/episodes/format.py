@@ -71,20 +71,23 @@ class Episode:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Episode:
         goal = data["goal"]
+        path = np.asarray(data["reference_path"], dtype=np.float64)
+        if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
+            raise ValueError(f"reference_path must be a list of at least two [x, y, z] points, got shape {path.shape}")
         return cls(
             episode_id=int(data["episode_id"]),
             scene_id=str(data["scene_id"]),
             start_position=tuple(float(v) for v in data["start_position"]),  # type: ignore[arg-type]
             start_heading=float(data["start_heading"]),
             goal=Goal(str(goal["place"]), tuple(float(v) for v in goal["position"]), float(goal["radius"])),  # type: ignore[arg-type]
-            reference_path=np.asarray(data["reference_path"], dtype=np.float64).reshape(-1, 3),
+            reference_path=path,
             geodesic_distance=float(data["geodesic_distance"]),
             info=dict(data.get("info", {})),
         )
 
 
 def episodes_path(root: str | Path, split: str) -> Path:
-    """``root/episodes/{split}.json.gz``; ValueError naming the splits for an unknown one."""
+    """``root/episodes/{split}.json.gz``; SignnavError naming the splits for an unknown one."""
     if split not in SPLITS:
         raise SignnavError(f"unknown split {split!r}; splits are {', '.join(SPLITS)}")
     return Path(root) / "episodes" / f"{split}.json.gz"
@@ -113,8 +116,12 @@ def read_episodes(path: str | Path) -> list[Episode]:
         raise SignnavError(f"{path}: not a gzipped JSON episodes file ({exc.__class__.__name__})") from None
     if not isinstance(payload, dict) or "episodes" not in payload:
         raise SignnavError(f"{path}: no 'episodes' list in the file")
+    if payload.get("format", EPISODES_FORMAT) != EPISODES_FORMAT:
+        raise SignnavError(f"{path}: not a signnav episodes file (format {payload.get('format')!r})")
     version = payload.get("version", EPISODES_VERSION)
-    if isinstance(version, int) and version > EPISODES_VERSION:
+    if not isinstance(version, int):
+        raise SignnavError(f"{path}: episodes format version must be an integer, got {version!r}")
+    if version > EPISODES_VERSION:
         raise SignnavError(f"{path}: episodes format version {version} is newer than this signnav; upgrade signnav")
     try:
         return [Episode.from_dict(e) for e in payload["episodes"]]

@@ -28,11 +28,13 @@ class GraphConfig:
         spacing: the smallest distance between two nodes, metres.
         connect_radius: nodes closer than this are joined when the segment between them is navigable, metres.
         candidate_stride: candidates are taken from every n-th grid cell (1 = all cells; 2 is 4x fewer).
+        min_wall_gap: off the medial axis, a node keeps 2 * agent_radius + this (m) from walls.
     """
 
     spacing: float = 1.0
     connect_radius: float = 2.4
     candidate_stride: int = 2
+    min_wall_gap: float = 0.1
 
     def __post_init__(self) -> None:
         if not 0.2 <= self.spacing <= 5.0:
@@ -88,7 +90,9 @@ def _candidates(grid: NavGrid, config: GraphConfig, rng: np.random.Generator) ->
     """Candidate points and their priority: medial-axis cells first (they run through doorways), then the rest."""
     stride = config.candidate_stride
     mask = np.zeros_like(grid.navigable)
-    mask[::stride, ::stride] = grid.navigable[::stride, ::stride]
+    # Off the medial axis, nodes keep away from walls: no candidate with less than the agent's radius to spare.
+    roomy = grid.navigable & (grid.clearance >= 2.0 * grid.agent_radius + config.min_wall_gap)
+    mask[::stride, ::stride] = roomy[::stride, ::stride]
     skeleton = skeletonize(grid.navigable)
     cells = np.argwhere(mask | skeleton)
     clearance = grid.clearance[cells[:, 0], cells[:, 1]].astype(np.float64)

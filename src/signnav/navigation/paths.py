@@ -58,6 +58,14 @@ class SmoothingConfig:
     comfort: float = 0.3
     smoothing: float = 0.02
 
+    def __post_init__(self) -> None:
+        if not 0.05 <= self.spacing <= 2.0:
+            raise ValueError(f"SmoothingConfig.spacing must be in [0.05, 2] m, got {self.spacing}")
+        if self.comfort < 0:
+            raise ValueError(f"SmoothingConfig.comfort must be >= 0 m, got {self.comfort}")
+        if self.smoothing < 0:
+            raise ValueError(f"SmoothingConfig.smoothing must be >= 0, got {self.smoothing}")
+
 
 class PathPlanner:
     """Shortest and smoothed paths on one scene's waypoint graph. Caches one Dijkstra tree per goal."""
@@ -98,14 +106,23 @@ class PathPlanner:
         return self.smooth(pulled)
 
     def string_pull(self, path: np.ndarray) -> np.ndarray:
-        """Drop waypoints that a straight line can skip, keeping ``comfort`` clearance where the graph did."""
-        want = self.grid.agent_radius + self.config.comfort
+        """Drop waypoints that a straight line can skip, keeping ``comfort`` clearance from walls.
+
+        Where no shortcut keeps that much (a door, a narrow passage), a shortcut that keeps a tenth of a
+        metre is taken instead, so that paths through doors do not detour to the corridor's middle line.
+        """
+        margins = (self.grid.agent_radius + self.config.comfort, self.grid.agent_radius + min(0.1, self.config.comfort))
         out, i = [path[0]], 0
         while i < len(path) - 1:
             ahead = path[i + 1 :]
-            ok = self.grid.segments_clear(np.repeat(path[i][None], len(ahead), axis=0), ahead, want)
-            ok[0] = True  # the next waypoint is always reachable: graph edges are navigable
-            i = i + 1 + int(np.flatnonzero(ok)[-1])
+            starts = np.repeat(path[i][None], len(ahead), axis=0)
+            step = 1
+            for margin in margins:
+                ok = self.grid.segments_clear(starts, ahead, margin)
+                if ok[1:].any():
+                    step = 1 + int(np.flatnonzero(ok)[-1])
+                    break
+            i += step
             out.append(path[i])
         return np.array(out)
 

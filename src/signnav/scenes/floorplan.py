@@ -16,7 +16,6 @@ from typing import Any, Literal
 
 import numpy as np
 import shapely
-from PIL import Image, ImageDraw
 from shapely.geometry import MultiPolygon, Polygon, mapping, shape
 
 BuildingKind = Literal["hospital", "airport", "office", "imported"]
@@ -249,26 +248,26 @@ def rasterize(
     Returns:
         bool array of shape ``shape_rc``.
     """
-    rows, cols = shape_rc
-    image = Image.new("1", (cols, rows), 0)
-    draw = ImageDraw.Draw(image)
+    from skimage.draw import polygon as fill_polygon
+
+    mask = np.zeros(shape_rc, dtype=bool)
     polys = [geometry] if isinstance(geometry, Polygon) else list(getattr(geometry, "geoms", []))
 
-    def to_px(coords: Any) -> list[tuple[float, float]]:
+    def cells_inside(coords: Any) -> tuple[np.ndarray, np.ndarray]:
         xy = np.asarray(coords)
-        # PIL samples pixel (i, j) at its centre i + 0.5; shift so that cell centres are sampled.
-        px = (xy[:, 0] - origin[0]) / resolution - 0.5
-        py = (xy[:, 1] - origin[1]) / resolution - 0.5
-        return list(zip(px.tolist(), py.tolist(), strict=True))
+        # Continuous cell coordinates in which cell (r, c) has its centre at the integers (r, c).
+        c = (xy[:, 0] - origin[0]) / resolution - 0.5
+        r = (xy[:, 1] - origin[1]) / resolution - 0.5
+        return fill_polygon(r, c, shape=shape_rc)
 
     # Larger polygons first, so that an island standing inside another polygon's hole is drawn after the hole.
     for poly in sorted(polys, key=lambda p: -p.area):
         if not isinstance(poly, Polygon) or poly.is_empty:
             continue
-        draw.polygon(to_px(poly.exterior.coords), fill=1)
+        mask[cells_inside(poly.exterior.coords)] = True
         for hole in poly.interiors:
-            draw.polygon(to_px(hole.coords), fill=0)
-    return np.asarray(image, dtype=bool)
+            mask[cells_inside(hole.coords)] = False
+    return mask
 
 
 def _round(values: Any, ndigits: int = 3) -> list[float]:

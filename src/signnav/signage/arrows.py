@@ -24,7 +24,8 @@ ROW_ORDER = ("straight", "straight_left", "left", "straight_right", "right", "ba
 
 def arrow_class(turn: float) -> str:
     """Arrow class of a turn angle (radians, counter-clockwise positive, so positive turns are to the left)."""
-    degrees = math.degrees(abs(float(wrap_angle(turn))))
+    turn = float(wrap_angle(turn))
+    degrees = math.degrees(abs(turn))
     side = "left" if turn > 0 else "right"
     if degrees <= STRAIGHT_MAX_DEG:
         return "straight"
@@ -52,17 +53,15 @@ def path_turn(
     ``heading_in``.
 
     If the path enters the decision area, the turn is measured to the first point after it that is
-    ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it
-    (the destination is before the decision point, or behind), to the point 3 m along the path.
+    ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it,
+    the way on is back where the walker came from: the turn is pi.
     """
     path = np.asarray(path, dtype=np.float64)[:, :2]
     centre = np.asarray(centre, dtype=np.float64)
     d = np.linalg.norm(path - centre, axis=1)
     inside = np.flatnonzero(inside_area(path, centre, radius, grid))
     if len(inside) == 0:
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
-        target = path[min(int(np.searchsorted(arc, 3.0)), len(path) - 1)]
-        return float(wrap_angle(heading_of(target - path[0]) - heading_in))
+        return math.pi
     after = np.flatnonzero((np.arange(len(path)) > inside[0]) & (d >= radius + exit_margin))
     target = path[after[0]] if len(after) else path[-1]
     if np.linalg.norm(target - centre) < 0.3:  # the goal is at the centre: keep going straight on

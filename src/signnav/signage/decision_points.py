@@ -18,7 +18,7 @@ import numpy as np
 from scipy import ndimage
 from skimage.morphology import skeletonize
 
-from signnav.geometry import heading_of, wrap_angle
+from signnav.geometry import heading_of, round_heading, wrap_angle
 from signnav.navigation.grid import NavGrid, largest_component
 from signnav.scenes.semantics import DecisionPoint
 
@@ -41,9 +41,23 @@ class DecisionPointConfig:
 
     skeleton_resolution: float = 0.1
     spur_factor: float = 2.0
-    hall_clearance: float = 2.5
+    hall_clearance: float = 3.0
     corner_turn_deg: float = 55.0
     approach_distance: float = 1.5
+
+    def __post_init__(self) -> None:
+        if not 0.01 <= self.skeleton_resolution <= 0.5:
+            raise ValueError(
+                f"DecisionPointConfig.skeleton_resolution must be in [0.01, 0.5] m, got {self.skeleton_resolution}"
+            )
+        if self.spur_factor < 0:
+            raise ValueError(f"DecisionPointConfig.spur_factor must be >= 0, got {self.spur_factor}")
+        if self.hall_clearance <= 0:
+            raise ValueError(f"DecisionPointConfig.hall_clearance must be positive, got {self.hall_clearance}")
+        if not 0.0 < self.corner_turn_deg < 180.0:
+            raise ValueError(f"DecisionPointConfig.corner_turn_deg must be in (0, 180), got {self.corner_turn_deg}")
+        if self.approach_distance <= 0:
+            raise ValueError(f"DecisionPointConfig.approach_distance must be positive, got {self.approach_distance}")
 
 
 def find_decision_points(grid: NavGrid, config: DecisionPointConfig | None = None) -> tuple[DecisionPoint, ...]:
@@ -178,7 +192,7 @@ def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPo
         kind = "corner"
     else:
         return None
-    return kind, (float(centre[0]), float(centre[1])), float(radius), tuple(round(h, 4) for h in headings)
+    return kind, (float(centre[0]), float(centre[1])), float(radius), tuple(round_heading(h) for h in headings)
 
 
 def _has_short_leaf(graph: nx.MultiGraph, members: list[int], min_length: float = 3.0) -> bool:
@@ -214,7 +228,7 @@ def _branch_corners(graph: nx.MultiGraph, config: DecisionPointConfig) -> list:
                 _branch_headings(chain[: i + 1], centre, radius + config.approach_distance, False)[0],
                 _branch_headings(chain[i:], centre, radius + config.approach_distance, False)[0],
             ]
-            found.append(("corner", (float(centre[0]), float(centre[1])), radius, tuple(round(h, 4) for h in headings)))
+            found.append(("corner", (float(centre[0]), float(centre[1])), radius, tuple(round_heading(h) for h in headings)))
             turn[np.abs(arc - arc[i]) < 2 * window] = 0.0
     return found
 

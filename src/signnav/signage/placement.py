@@ -16,14 +16,13 @@ from dataclasses import dataclass
 import numpy as np
 from shapely.geometry import LineString
 
-from signnav.geometry import heading_of, heading_vector
+from signnav.geometry import heading_of, heading_vector, round_heading
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import PathPlanner
 from signnav.scenes.floorplan import FloorPlan
 from signnav.scenes.semantics import DecisionPoint, SignFace, SignRow
 from signnav.scenes.textures import sign_face_size
 from signnav.signage.arrows import ROW_ORDER, arrow_class, path_turn
-
 
 # A face is put on the wall ahead of walkers only if that wall is at most this far (m) beyond the centre.
 MAX_WALL_SIGN_DISTANCE_M = 3.0
@@ -38,7 +37,9 @@ class SignageConfig:
         hanging_center_z: height (m) of a hanging face's centre (kept clear of the ceiling).
         wall_center_z: height (m) of a wall-mounted face's centre.
         hanging_inset: a hanging face hangs this fraction of the decision radius from the centre, or nearer.
-        approach_distance: arrows are computed from a start this far (m) beyond the decision area.
+        approach_distance: arrows are computed from a start this far (m) beyond the decision area (close, so
+            that the path from there does not leave by another junction first).
+        head_clearance: the lowest edge of a hanging face is at least this high (m) where the ceiling allows.
         labels: draw place names beside the arrows (the paper's signs carry arrows only).
         corners: put signs at corners too (they have no choice, but tell the walker which way the corridor goes).
     """
@@ -47,9 +48,10 @@ class SignageConfig:
     hanging_center_z: float = 2.3
     wall_center_z: float = 1.9
     hanging_inset: float = 0.6
-    approach_distance: float = 1.5
+    approach_distance: float = 0.5
     labels: bool = False
     corners: bool = True
+    head_clearance: float = 1.9
 
     def __post_init__(self) -> None:
         if self.reading_distance <= 0:
@@ -118,20 +120,30 @@ def _mount_face(plan, grid, point, branch, heading, rows, index, config) -> Sign
         mount = "wall"
     else:
         xy = _hanging_position(grid, point, heading, config)
-        z = min(config.hanging_center_z, plan.wall_height - 0.1 - height / 2)
         mount = "hanging"
         width = min(width, max(0.3, 2.0 * float(grid.clearance_at(xy)) - 0.1))
+        z, width, height = _hanging_height(plan, config, width, height)
     return SignFace(
         index=index,
         decision_point=point.index,
         approach=branch,
         mount=mount,
         center=(round(float(xy[0]), 3), round(float(xy[1]), 3), round(float(z), 3)),
-        normal_heading=round(float(heading), 4),
+        normal_heading=round_heading(heading),
         width=round(float(width), 3),
         height=round(float(height), 3),
         rows=rows,
     )
+
+
+def _hanging_height(plan: FloorPlan, config: SignageConfig, width: float, height: float):
+    """(centre z, width, height) of a hanging face: its bottom above head height and its top below the
+    ceiling, scaled down (rows and all) when the room between is smaller than the face."""
+    room = plan.wall_height - 0.1 - config.head_clearance
+    if height > room > 0.2:
+        width, height = width * room / height, room
+    z = max(config.hanging_center_z, config.head_clearance + height / 2)
+    return min(z, plan.wall_height - 0.1 - height / 2), width, height
 
 
 def _hanging_position(grid: NavGrid, point: DecisionPoint, heading: float, config: SignageConfig) -> np.ndarray:
@@ -156,17 +168,18 @@ def _arrival_face(plan, grid, planner, decision_points, place, index, config) ->
     heading = _arrival_heading(grid, planner, decision_points, goal)
     width, height = sign_face_size(1, config.labels)
     wall = _ray_to_wall(plan, goal, heading, 4.0)
-    if wall is not None and np.linalg.norm(wall - goal) >= 0.5:
+    if wall is not None:
         xy, z, mount = wall - 0.03 * heading_vector(heading), 1.6, "wall"
     else:
-        xy, z, mount = goal + 1.5 * heading_vector(heading), min(2.2, plan.wall_height - 0.1 - height / 2), "hanging"
+        xy, mount = goal + 1.5 * heading_vector(heading), "hanging"
+        z, width, height = _hanging_height(plan, config, width, height)
     return SignFace(
         index=index,
         decision_point=None,
         approach=None,
         mount=mount,
         center=(round(float(xy[0]), 3), round(float(xy[1]), 3), round(float(z), 3)),
-        normal_heading=round(float(heading + math.pi), 4),
+        normal_heading=round_heading(heading + math.pi),
         width=round(float(width), 3),
         height=round(float(height), 3),
         rows=(SignRow("arrival", (place.name,)),),

@@ -23,16 +23,19 @@ from dataclasses import dataclass
 import numpy as np
 
 from signnav.scenes.procedural import airport_furniture as furniture
-from signnav.scenes.procedural.builder import (
+from signnav.scenes.procedural.boxes import (
+    INTO_ROOM,
     Box,
-    PlanBuilder,
     box_center,
     box_size,
+    inside_point,
     make_box,
     room_row,
     snap,
     spread_mix,
+    wall_point,
 )
+from signnav.scenes.procedural.builder import PlanBuilder
 from signnav.scenes.procedural.config import ProceduralConfig
 from signnav.scenes.procedural.names import AIRPORT_LANDSIDE, AIRPORT_SERVICES, NameDeck, letter
 
@@ -78,8 +81,10 @@ def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> Airport
         wall=float(rng.choice([0.2, 0.25, 0.3])),
         wall_height=config.wall_height,
         concourse_width=concourse,
-        gate_size=(snap(np.clip(11.0 * scale, 6.0, 13.0) * rng.uniform(0.9, 1.1)),
-                   snap(np.clip(7.0 * scale, 5.0, 12.0) * rng.uniform(0.9, 1.1))),
+        gate_size=(
+            snap(np.clip(11.0 * scale, 6.0, 13.0) * rng.uniform(0.9, 1.1)),
+            snap(np.clip(7.0 * scale, 5.0, 12.0) * rng.uniform(0.9, 1.1)),
+        ),
         unit_scale=float(np.clip(scale, 0.65, 1.0)),
         pier_width=snap(np.clip(0.6 * concourse, 5.0, 14.0)),
         piers=int(np.clip(round(target / 3500 + rng.uniform(0.3, 1.0)), 1, 4)),
@@ -169,68 +174,64 @@ class _Names:
 
     def __init__(self, rng: np.random.Generator) -> None:
         self.gate = itertools.count(int(rng.choice([1, 1, 10, 20, 30])))
-        self.shops = NameDeck(AIRPORT_SERVICES, rng, "Shop")
+        self.shops = NameDeck(AIRPORT_SERVICES, rng, "Shop", lead=3)
         self.landside = NameDeck(AIRPORT_LANDSIDE, rng, "Service")
 
 
-def _landside(b: PlanBuilder, lay: AirportLayout, hall: Box, baggage: Box, rooms_top: float, names: _Names) -> None:
+def _landside(
+    b: PlanBuilder, lay: AirportLayout, hall: Box, baggage: Box, rooms_top: float, names: _Names
+) -> None:
     """Departures hall (check-in), baggage claim, the door between them, entrances, landside rooms."""
-    t = lay.wall
     hall_index = b.add_region("Departures Hall", "hall", hall)
     b.hint("checkin", hall)
     width, depth = box_size(hall)
     for f in (1 / 3, 2 / 3):
         b.wall_door((hall[0] + f * width, hall[1]), math.pi / 2, 3.0)
     b.add_place("Main Exit", "exit", (hall[0] + width / 3, hall[1] + 1.5), hall_index, search=hall)
-    islands = checkin_islands(hall)
+    islands = furniture.checkin_islands(hall)
     for i, x in enumerate(islands or [hall[0] - 1.5]):
         name = "Check-in" if len(islands) < 2 else f"Check-in {letter(i)}"
         b.add_place(name, "named", (x + 4.0, hall[1] + 0.55 * depth), hall_index, search=hall)
-    desk = information_desk(hall)
+    desk = furniture.information_desk(hall)
     b.add_place("Information", "named", (desk[0], desk[1] - 1.7), hall_index, repeatable=True, search=hall)
     bag_index = b.add_region("Baggage Claim", "hall", baggage)
     b.hint("baggage", baggage)
     b.open_door(baggage, "W", baggage[1] + 0.3 * depth, 3.0)
     b.wall_door((box_center(baggage)[0], baggage[1]), math.pi / 2, 3.0)
-    belts = carousel_xs(baggage)
+    belts = furniture.carousel_xs(baggage)
     goal_x = (baggage[0] + belts[0] - 0.9) / 2 if belts else box_center(baggage)[0]
     b.add_place("Baggage Claim", "named", (goal_x, box_center(baggage)[1]), bag_index, search=baggage)
     for i, x in enumerate(belts if len(belts) > 1 else []):
-        b.add_place(f"Belt {i + 1}", "named", (x + 2.6, box_center(baggage)[1] + 2.0), bag_index, search=baggage)
-    b.add_place("Arrivals Exit", "exit", (box_center(baggage)[0], baggage[1] + 1.5), bag_index, search=baggage)
+        b.add_place(
+            f"Belt {i + 1}", "named", (x + 2.6, box_center(baggage)[1] + 2.0), bag_index, search=baggage
+        )
+    b.add_place(
+        "Arrivals Exit", "exit", (box_center(baggage)[0], baggage[1] + 1.5), bag_index, search=baggage
+    )
     if lay.landside_rooms:
         _landside_rooms(b, lay, hall, "E", rooms_top, names)
         _landside_rooms(b, lay, baggage, "W", rooms_top, names)
 
 
-def _landside_rooms(b: PlanBuilder, lay: AirportLayout, hall: Box, side: str, top: float, names: _Names) -> None:
+def _landside_rooms(
+    b: PlanBuilder, lay: AirportLayout, hall: Box, side: str, top: float, names: _Names
+) -> None:
     """Rooms along the outer wall of a landside hall (west of check-in, east of baggage claim), facing in."""
     t, depth = lay.wall, min(6.0, lay.gate_size[1])
     face = hall[0] if side == "E" else hall[2]
-    slots = room_row(hall[1] + 1.0, min(hall[3] - 1.0, top), face, depth, side, t,
-                     np.random.default_rng([lay.seed, 5]), (4.0, 5.0), 0)
+    slots = room_row(
+        hall[1] + 1.0,
+        min(hall[3] - 1.0, top),
+        face,
+        depth,
+        side,
+        t,
+        np.random.default_rng([lay.seed, 5]),
+        (4.0, 5.0),
+        0,
+    )
     for slot in slots:
         b.open_place_room(slot, names.landside.draw(), "named", "room", 1.6)
-
-
-def checkin_islands(hall: Box) -> list[float]:
-    """x of the check-in islands (counters running north-south), 8 m apart in the west two thirds of the hall."""
-    width, depth = box_size(hall)
-    if depth < 9.0:
-        return []
-    return [float(x) for x in np.arange(hall[0] + 5.0, hall[0] + 0.65 * width, 8.0)]
-
-
-def information_desk(hall: Box) -> tuple[float, float]:
-    """Centre of the information desk: in the east of the hall, near the entrances."""
-    return (hall[0] + 0.83 * box_size(hall)[0], hall[1] + 5.0)
-
-
-def carousel_xs(baggage: Box) -> list[float]:
-    """x of the baggage carousels, about 8 m apart."""
-    width = box_size(baggage)[0]
-    count = max(1, int((width - 4.0) / 8.0))
-    return [baggage[0] + width * (i + 1) / (count + 1) for i in range(count)]
 
 
 def _checkpoints(b: PlanBuilder, hall: Box, security: Box, passport: Box) -> None:
@@ -246,11 +247,21 @@ def _checkpoints(b: PlanBuilder, hall: Box, security: Box, passport: Box) -> Non
     opening = max(1.2, min(4.0, box_size(passport)[0] - 1.0))
     b.open_door(passport, "N", box_center(passport)[0], opening)
     b.open_door(passport, "S", box_center(passport)[0], opening)
-    b.add_place("Passport Control", "named", (box_center(passport)[0], passport[3] - 1.2), index, search=passport)
+    b.add_place(
+        "Passport Control", "named", (box_center(passport)[0], passport[3] - 1.2), index, search=passport
+    )
 
 
-def _frontage(b: PlanBuilder, lay: AirportLayout, span: tuple[float, float], face: float, side: str,
-              depth: float, units: _Units, names: _Names) -> None:
+def _frontage(
+    b: PlanBuilder,
+    lay: AirportLayout,
+    span: tuple[float, float],
+    face: float,
+    side: str,
+    depth: float,
+    units: _Units,
+    names: _Names,
+) -> None:
     """Units side by side along a concourse or pier wall: gates, shops, toilets, lift lobbies, services.
 
     ``side`` is the units' door wall as in :func:`~signnav.scenes.procedural.builder.room_row`.
@@ -290,8 +301,8 @@ def _unit(b: PlanBuilder, kind: str, box: Box, side: str, names: _Names) -> None
     """One unit off a concourse or pier, with its opening, its place and what the furnishing step needs."""
     along = box_center(box)[0] if side in "NS" else box_center(box)[1]
     width = box_size(box)[0] if side in "NS" else box_size(box)[1]
-    inward = {"S": math.pi / 2, "N": -math.pi / 2, "W": 0.0, "E": math.pi}[side]
-    back = _back_wall_point(box, side)
+    inward = INTO_ROOM[side]
+    back = wall_point(box, side)
     if kind == "gate":
         _gate(b, box, side, names)
     elif kind == "lifts":
@@ -305,48 +316,48 @@ def _unit(b: PlanBuilder, kind: str, box: Box, side: str, names: _Names) -> None
         name = "Toilets" if kind == "toilets" else names.shops.draw()
         index = b.add_region(name, "room", box)
         b.open_door(box, side, along, 1.2 if kind == "toilets" else min(3.0, width - 1.5))
-        category = "toilets" if kind == "toilets" else ("cafe" if name in ("Cafe", "Bar", "Restaurant") else "named")
-        b.add_place(name, category, box_center(box), index, repeatable=kind == "toilets", search=box,
-                    names_region=True)
-        if name == "Food Court" or kind == "service":
+        category = (
+            "toilets" if kind == "toilets" else ("cafe" if name in ("Cafe", "Bar", "Restaurant") else "named")
+        )
+        b.add_place(
+            name,
+            category,
+            box_center(box),
+            index,
+            repeatable=kind == "toilets",
+            search=box,
+            names_region=True,
+        )
+        if name in ("Food Court", "Cafe", "Bar", "Restaurant"):
             b.hint("tables", box, side)
+        elif kind != "toilets":
+            b.hint("shelves", box, side)
 
 
 def _gate(b: PlanBuilder, box: Box, side: str, names: _Names) -> None:
     """A gate's seating area; a wide one is shared by two gates ("Gate 23", "Gate 24"), each with a jet bridge."""
     width = box_size(box)[0] if side in "NS" else box_size(box)[1]
     along = box_center(box)[0] if side in "NS" else box_center(box)[1]
-    fractions = gate_fractions(width)
+    fractions = furniture.gate_fractions(width)
     numbers = [next(names.gate) for _ in fractions]
     name = f"Gate {numbers[0]}" if len(numbers) == 1 else f"Gates {numbers[0]}-{numbers[-1]}"
     index = b.add_region(name, "gate", box)
     b.open_door(box, side, along, max(1.0, width - 2.0))
-    inward = {"S": math.pi / 2, "N": -math.pi / 2, "W": 0.0, "E": math.pi}[side]
+    inward = INTO_ROOM[side]
     for number, f in zip(numbers, fractions, strict=True):
         shift = (f - 0.5) * width
         offset = (shift, 0.0) if side in "NS" else (0.0, shift)
-        back, goal = _back_wall_point(box, side), _inside(box, side, 2.0)
+        back, goal = wall_point(box, side), inside_point(box, side, 2.0)
         b.wall_door((back[0] + offset[0], back[1] + offset[1]), inward + math.pi, 1.2)  # the jet bridge door
-        b.add_place(f"Gate {number}", "gate", (goal[0] + offset[0], goal[1] + offset[1]), index, search=box,
-                    names_region=len(numbers) == 1)
+        b.add_place(
+            f"Gate {number}",
+            "gate",
+            (goal[0] + offset[0], goal[1] + offset[1]),
+            index,
+            search=box,
+            names_region=len(numbers) == 1,
+        )
     b.hint("gate", box, side)
-
-
-def gate_fractions(width: float) -> tuple[float, ...]:
-    """Where the gates of a seating area ``width`` wide are, as fractions of its width."""
-    return (0.25, 0.75) if width >= 10.0 else (0.5,)
-
-
-def _back_wall_point(box: Box, side: str) -> tuple[float, float]:
-    cx, cy = box_center(box)
-    return {"S": (cx, box[3]), "N": (cx, box[1]), "W": (box[2], cy), "E": (box[0], cy)}[side]
-
-
-def _inside(box: Box, side: str, distance: float) -> tuple[float, float]:
-    """The point ``distance`` inside the door wall on ``side``, at the middle of the wall."""
-    cx, cy = box_center(box)
-    return {"S": (cx, box[1] + distance), "N": (cx, box[3] - distance), "W": (box[0] + distance, cy),
-            "E": (box[2] - distance, cy)}[side]
 
 
 def _piers(b: PlanBuilder, lay: AirportLayout, concourse: Box, units: _Units, names: _Names) -> list:
@@ -380,9 +391,9 @@ def _concourse_end(b: PlanBuilder, lay: AirportLayout, concourse: Box, names: _N
 def furnish(b: PlanBuilder, lay: AirportLayout, rng: np.random.Generator) -> None:
     """Pillars, check-in islands, seating, counters, carousels, booths and tables."""
     for hall, _ in b.hinted("checkin"):
-        furniture.checkin_hall(b, hall, checkin_islands(hall), information_desk(hall))
+        furniture.checkin_hall(b, hall, furniture.checkin_islands(hall), furniture.information_desk(hall))
     for box, _ in b.hinted("baggage"):
-        furniture.carousels(b, box, carousel_xs(box))
+        furniture.carousels(b, box, furniture.carousel_xs(box))
     for box, _ in b.hinted("security"):
         furniture.lanes(b, box, length=2.8, width=0.8, pitch=2.2)
     for box, _ in b.hinted("passport"):
@@ -391,8 +402,10 @@ def furnish(b: PlanBuilder, lay: AirportLayout, rng: np.random.Generator) -> Non
         furniture.colonnade(b, box, rng)
     for box, side in b.hinted("gate"):
         size = box_size(box)
-        furniture.gate_seating(b, box, side, gate_fractions(size[0] if side in "NS" else size[1]))
+        furniture.gate_seating(b, box, side, furniture.gate_fractions(size[0] if side in "NS" else size[1]))
     for box, _ in b.hinted("kiosk"):
         b.add_rect_obstacle("counter", box_center(box), box_size(box))
     for box, _ in b.hinted("tables"):
         furniture.tables(b, box)
+    for box, side in b.hinted("shelves"):
+        furniture.shelves(b, box, side)

@@ -10,7 +10,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from signnav.scenes.procedural.builder import Box, PlanBuilder, box_size
+from signnav.scenes.procedural.boxes import Box, box_size
+from signnav.scenes.procedural.builder import PlanBuilder
 
 Frame = Callable[[float, float], tuple[float, float]]
 
@@ -84,7 +85,9 @@ def colonnade(b: PlanBuilder, box: Box, rng: np.random.Generator) -> None:
                 b.add_round_obstacle("planter", at(mid, breadth / 2), 0.5)
 
 
-def gate_frame(box: Box, side: str) -> tuple[Frame, Callable[[float, float], tuple[float, float]], float, float]:
+def gate_frame(
+    box: Box, side: str
+) -> tuple[Frame, Callable[[float, float], tuple[float, float]], float, float]:
     """A local frame of a room entered through its wall ``side``: u along that wall, v inwards from it.
 
     Returns (point(u, v) -> (x, y), size(su, sv) -> (w, h), width along u, depth along v).
@@ -130,3 +133,38 @@ def tables(b: PlanBuilder, box: Box) -> None:
     for x in np.arange(x0 + 1.7, x1 - 1.65, 2.2):
         for y in np.arange(y0 + 1.7, y1 - 1.65, 2.2):
             b.add_rect_obstacle("clutter", (float(x), float(y)), (0.9, 0.9), height=0.75)
+
+
+def shelves(b: PlanBuilder, box: Box, side: str) -> None:
+    """Shop shelving: rows running in from the shopfront, 1.4 m aisles, the front 2.5 m kept clear."""
+    point, size, width, depth = gate_frame(box, side)
+    length = depth - 2.5 - 1.2
+    if length < 1.0:
+        return
+    for u in np.arange(1.5, width - 1.45, 2.0):
+        b.add_rect_obstacle("clutter", point(float(u), 2.5 + length / 2), size(0.6, length), height=1.6)
+
+
+def checkin_islands(hall: Box) -> list[float]:
+    """x of the check-in islands (counters running north-south), 8 m apart in the west two thirds of the hall."""
+    width, depth = box_size(hall)
+    if depth < 9.0:
+        return []
+    return [float(x) for x in np.arange(hall[0] + 5.0, hall[0] + 0.65 * width, 8.0)]
+
+
+def information_desk(hall: Box) -> tuple[float, float]:
+    """Centre of the information desk: in the east of the hall, near the entrances."""
+    return (hall[0] + 0.83 * box_size(hall)[0], hall[1] + 5.0)
+
+
+def carousel_xs(baggage: Box) -> list[float]:
+    """x of the baggage carousels, about 8 m apart."""
+    width = box_size(baggage)[0]
+    count = max(1, int((width - 4.0) / 8.0))
+    return [baggage[0] + width * (i + 1) / (count + 1) for i in range(count)]
+
+
+def gate_fractions(width: float) -> tuple[float, ...]:
+    """Where the gates of a seating area ``width`` wide are, as fractions of its width."""
+    return (0.25, 0.75) if width >= 10.0 else (0.5,)

@@ -13,16 +13,15 @@ obstacles, doors and goals), and finally becomes a :class:`~signnav.scenes.floor
 from __future__ import annotations
 
 import math
-from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
 import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
-from signnav.scenes.floorplan import Door, FloorPlan, Obstacle, Place, Region
-
-Box = tuple[float, float, float, float]
+from signnav.scenes.floorplan import Door, FloorPlan, Obstacle, Place, Region, Style
+from signnav.scenes.procedural.boxes import INTO_ROOM, Box, RoomSlot, box_center, make_box, snap
+from signnav.scenes.procedural.names import dedupe, unique_place_names
 
 OBSTACLE_CLEARANCE_M = 1.2  # free gap kept between an obstacle and walls or other obstacles
 GOAL_WALL_CLEARANCE_M = 0.6  # a goal's distance from walls and obstacle footprints, at least
@@ -32,136 +31,7 @@ DOOR_OBSTACLE_CLEARANCE_M = 1.2  # an obstacle's distance from a door's centre, 
 OPENING_OVERLAP_M = 0.01  # a door opening reaches this far into the spaces it joins, so the union joins them
 MARGIN_M = 1.0  # the finished plan's free space starts at (MARGIN_M, MARGIN_M)
 
-HEIGHTS_M = {"bench": 0.45, "counter": 1.1, "planter": 0.9, "desk": 0.75, "table": 0.75, "shelf": 1.6}
-
-# Heading across a door opening (corridor into room) for a room whose door is in its wall on this side.
-_INTO_ROOM = {"S": math.pi / 2, "N": -math.pi / 2, "W": 0.0, "E": math.pi}
-
-
-def snap(value: float) -> float:
-    """Round a coordinate to the centimetre, so that shared edges of rectangles coincide exactly."""
-    return round(float(value), 2)
-
-
-def make_box(x0: float, y0: float, x1: float, y1: float) -> Box:
-    """An ordered, snapped rectangle."""
-    return (snap(min(x0, x1)), snap(min(y0, y1)), snap(max(x0, x1)), snap(max(y0, y1)))
-
-
-def box_center(box: Box) -> tuple[float, float]:
-    return ((box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0)
-
-
-def box_size(box: Box) -> tuple[float, float]:
-    return (box[2] - box[0], box[3] - box[1])
-
-
-def merge_boxes(boxes: list[Box]) -> Box:
-    """The bounding rectangle of several rectangles (neighbouring rooms merged into one)."""
-    return make_box(min(b[0] for b in boxes), min(b[1] for b in boxes), max(b[2] for b in boxes),
-                    max(b[3] for b in boxes))
-
-
-def shrink(box: Box, margin: float) -> Box:
-    return (box[0] + margin, box[1] + margin, box[2] - margin, box[3] - margin)
-
-
-@dataclass
-class RoomSlot:
-    """A room of a row along a corridor.
-
-    Attributes:
-        box: the room's floor.
-        side: the room's wall that faces the corridor ("N", "E", "S" or "W"); its door is in that wall.
-        segment: index of the run of rooms between two breaks (cross corridors, halls); neighbours in one
-            segment may be merged into a larger room.
-    """
-
-    box: Box
-    side: str
-    segment: int
-
-    @property
-    def along(self) -> tuple[float, float]:
-        """The extent of the door wall along the corridor."""
-        return (self.box[0], self.box[2]) if self.side in "NS" else (self.box[1], self.box[3])
-
-
-def split_span(length: float, wall: float, rng: np.random.Generator, w_min: float, w_max: float) -> list[float]:
-    """Widths of rooms that fill ``length`` exactly, with a wall of thickness ``wall`` between neighbours."""
-    widths: list[float] = []
-    remaining = length
-    while remaining >= w_min:
-        width = snap(rng.uniform(w_min, w_max))
-        if remaining - width - wall < w_min:
-            width = remaining
-        widths.append(width)
-        remaining -= width + wall
-    return widths
-
-
-def room_row(start: float, end: float, face: float, depth: float, side: str, wall: float,
-             rng: np.random.Generator, widths: tuple[float, float], segment: int) -> list[RoomSlot]:
-    """Rooms along a corridor face, from ``start`` to ``end`` along it.
-
-    Args:
-        face: the corridor's wall face (a y for "N"/"S" rows, an x for "E"/"W" rows).
-        side: the rooms' door wall: "S" puts the rooms north of the face, "N" south, "W" east, "E" west.
-        wall: thickness of the wall band between the corridor and the rooms, and between rooms.
-    """
-    slots = []
-    position = start
-    for width in split_span(end - start, wall, rng, *widths):
-        a, b = position, position + width
-        near = face + wall if side in "SW" else face - wall
-        far = near + depth if side in "SW" else near - depth
-        box = make_box(a, near, b, far) if side in "NS" else make_box(near, a, far, b)
-        slots.append(RoomSlot(box, side, segment))
-        position = b + wall
-    return slots
-
-
-def spread_picks(points: np.ndarray, wanted: int, rng: np.random.Generator, avoid: np.ndarray | None = None) -> list[int]:
-    """Indices of up to ``wanted`` of ``points`` (N, 2), each far from those picked before and from ``avoid``.
-
-    Farthest-point sampling with a random weight per point, so that the picks spread over the building but
-    differ between buildings.
-    """
-    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    if len(points) == 0 or wanted <= 0:
-        return []
-    weights = rng.uniform(0.7, 1.0, len(points))
-    avoid = np.zeros((0, 2)) if avoid is None else np.asarray(avoid, dtype=np.float64).reshape(-1, 2)
-    nearest = np.full(len(points), 1e9)
-    for p in avoid:
-        nearest = np.minimum(nearest, np.hypot(*(points - p).T))
-    picks: list[int] = []
-    for _ in range(min(wanted, len(points))):
-        i = int(np.argmax(nearest * weights))
-        picks.append(i)
-        nearest = np.minimum(nearest, np.hypot(*(points - points[i]).T))
-        nearest[i] = -1.0
-    return picks
-
-
-def spread_mix(counts: dict[str, int], rng: np.random.Generator) -> list[str]:
-    """A sequence holding each key ``counts[key]`` times, each key spread evenly along it (random phases)."""
-    keyed = []
-    for name, count in counts.items():
-        phase = rng.random()
-        keyed += [((j + phase) / count, rng.random(), name) for j in range(count)]
-    return [name for _, _, name in sorted(keyed)]
-
-
-def compass_name(position: tuple[float, float], bounds: tuple[float, float, float, float]) -> str:
-    """"North", "South East", "Central"... for a point, relative to the middle of ``bounds``."""
-    cx, cy = (bounds[0] + bounds[2]) / 2.0, (bounds[1] + bounds[3]) / 2.0
-    dx = (position[0] - cx) / max((bounds[2] - bounds[0]) / 2.0, 1e-6)
-    dy = (position[1] - cy) / max((bounds[3] - bounds[1]) / 2.0, 1e-6)
-    if math.hypot(dx, dy) < 0.25:
-        return "Central"
-    sector = int(round(math.atan2(dy, dx) / (math.pi / 4))) % 8
-    return ("East", "North East", "North", "North West", "West", "South West", "South", "South East")[sector]
+HEIGHTS_M = {"bench": 0.45, "counter": 1.1, "planter": 0.9}  # pillars reach the ceiling; clutter says its own
 
 
 @dataclass
@@ -211,10 +81,6 @@ class PlanBuilder:
     def hinted(self, tag: str) -> list[tuple[Box, str]]:
         return [(box, side) for t, box, side in self.hints if t == tag]
 
-    def add_piece(self, box: Box) -> None:
-        """Add free space that is part of no region (a wide opening through a wall band)."""
-        self.pieces.append(box)
-
     def open_door(self, box: Box, side: str, along: float, width: float) -> None:
         """Cut a door opening of ``width`` through the wall band on ``side`` of the room ``box``."""
         width = snap(width)
@@ -229,36 +95,53 @@ class PlanBuilder:
         else:
             piece, centre = make_box(x1 - e, along - h, x1 + t + e, along + h), (x1 + t / 2, along)
         self.pieces.append(piece)
-        self.doors.append(Door((snap(centre[0]), snap(centre[1])), width, _INTO_ROOM[side], t))
+        self.doors.append(Door((snap(centre[0]), snap(centre[1])), width, INTO_ROOM[side], t))
 
     def close_door(self, box: Box, side: str, along: float, width: float) -> None:
         """Draw a closed door of ``width`` on the corridor face of the wall on ``side`` of the room ``box``."""
         t = self.wall
         x0, y0, x1, y1 = box
-        centre = {"S": (along, y0 - t), "N": (along, y1 + t), "W": (x0 - t, along), "E": (x1 + t, along)}[side]
-        self.wall_door(centre, _INTO_ROOM[side] + math.pi, width)  # pointing out of the room, into the corridor
+        faces = {"S": (along, y0 - t), "N": (along, y1 + t), "W": (x0 - t, along), "E": (x1 + t, along)}
+        # The door's heading points out of the room, into the corridor.
+        self.wall_door(faces[side], INTO_ROOM[side] + math.pi, width)
 
     def wall_door(self, position: tuple[float, float], heading: float, width: float) -> None:
         """Draw a closed door (lift, stair, entrance) whose centre is ``position`` on a wall face of the free
         space; ``heading`` points from the wall into the free space."""
         heading = math.atan2(math.sin(heading), math.cos(heading))
-        self.closed_doors.append(Door((snap(position[0]), snap(position[1])), snap(width), heading, self.wall))
+        self.closed_doors.append(
+            Door((snap(position[0]), snap(position[1])), snap(width), heading, self.wall)
+        )
 
-    def open_room(self, slot: RoomSlot, name: str, kind: str, door_width: float, along: float | None = None) -> int:
+    def open_room(
+        self, slot: RoomSlot, name: str, kind: str, door_width: float, along: float | None = None
+    ) -> int:
         """Make ``slot`` an open room with a door to its corridor; returns the region index."""
         index = self.add_region(name, kind, slot.box)
         a0, a1 = slot.along
         along = (a0 + a1) / 2.0 if along is None else along
-        self.open_door(slot.box, slot.side, min(max(along, a0 + door_width / 2 + 0.3), a1 - door_width / 2 - 0.3),
-                       door_width)
+        self.open_door(
+            slot.box,
+            slot.side,
+            min(max(along, a0 + door_width / 2 + 0.3), a1 - door_width / 2 - 0.3),
+            door_width,
+        )
         return index
 
-    def open_place_room(self, slot: RoomSlot, name: str, category: str, kind: str, door_width: float,
-                        repeatable: bool = False) -> int:
+    def open_place_room(
+        self, slot: RoomSlot, name: str, category: str, kind: str, door_width: float, repeatable: bool = False
+    ) -> int:
         """Open ``slot`` as a region named after the place at its centre; returns the region index."""
         index = self.open_room(slot, name, kind, door_width)
-        self.add_place(name, category, box_center(slot.box), index, repeatable=repeatable, search=slot.box,
-                       names_region=True)
+        self.add_place(
+            name,
+            category,
+            box_center(slot.box),
+            index,
+            repeatable=repeatable,
+            search=slot.box,
+            names_region=True,
+        )
         return index
 
     def close_room(self, slot: RoomSlot, door_width: float, along_fraction: float) -> None:
@@ -267,8 +150,16 @@ class PlanBuilder:
         along = a0 + door_width / 2 + 0.3 + along_fraction * max(0.0, a1 - a0 - door_width - 0.6)
         self.close_door(slot.box, slot.side, along, door_width)
 
-    def add_place(self, base: str, category: str, position: tuple[float, float], region: int | None = None,
-                  repeatable: bool = False, search: Box | None = None, names_region: bool = False) -> None:
+    def add_place(
+        self,
+        base: str,
+        category: str,
+        position: tuple[float, float],
+        region: int | None = None,
+        repeatable: bool = False,
+        search: Box | None = None,
+        names_region: bool = False,
+    ) -> None:
         """Ask for a place; its goal is checked (and moved within ``search`` if needed) at ``seal()``.
 
         ``repeatable`` places ("Toilets", "Lifts") get a compass word when there are several of them;
@@ -298,6 +189,8 @@ class PlanBuilder:
             self.goals.append(self._find_goal(request.position, request.search))
 
     def _find_goal(self, position: tuple[float, float], search: Box | None) -> tuple[float, float] | None:
+        """``position`` if it is a good goal (0.6 m from walls, 3 m from other goals), else the nearest good
+        point of a 0.4 m grid over ``search``, else None."""
         xs, ys = np.array([position[0]]), np.array([position[1]])
         if search is not None:
             gx = np.arange(search[0] + GOAL_WALL_CLEARANCE_M, search[2] - GOAL_WALL_CLEARANCE_M + 1e-9, 0.4)
@@ -324,7 +217,10 @@ class PlanBuilder:
         bounds = polygon.bounds
         if not shapely.contains(self._obstacle_zone, polygon):
             return False
-        if self._obstacle_bounds and _box_gaps(np.array(self._obstacle_bounds), bounds).min() < OBSTACLE_CLEARANCE_M:
+        if (
+            self._obstacle_bounds
+            and _box_gaps(np.array(self._obstacle_bounds), bounds).min() < OBSTACLE_CLEARANCE_M
+        ):
             return False
         goals = np.array([(*g, *g) for g in self.goals if g is not None]).reshape(-1, 4)
         if len(goals) and _box_gaps(goals, bounds).min() < GOAL_OBSTACLE_CLEARANCE_M:
@@ -336,15 +232,17 @@ class PlanBuilder:
         self._obstacle_bounds.append(bounds)
         return True
 
-    def add_rect_obstacle(self, kind: str, centre: tuple[float, float], size: tuple[float, float],
-                          height: float | None = None) -> bool:
+    def add_rect_obstacle(
+        self, kind: str, centre: tuple[float, float], size: tuple[float, float], height: float | None = None
+    ) -> bool:
         """An axis-aligned rectangular obstacle (bench, counter, desk, square pillar)."""
         (cx, cy), (w, h) = centre, size
         poly = shapely.box(snap(cx - w / 2), snap(cy - h / 2), snap(cx + w / 2), snap(cy + h / 2))
         return self.add_obstacle(kind, poly, self._height(kind, height))
 
-    def add_round_obstacle(self, kind: str, centre: tuple[float, float], radius: float,
-                           height: float | None = None) -> bool:
+    def add_round_obstacle(
+        self, kind: str, centre: tuple[float, float], radius: float, height: float | None = None
+    ) -> bool:
         """A round obstacle (planter, round pillar), as a 16-sided polygon."""
         poly = shapely.Point(snap(centre[0]), snap(centre[1])).buffer(radius, quad_segs=4)
         return self.add_obstacle(kind, poly, self._height(kind, height))
@@ -355,45 +253,72 @@ class PlanBuilder:
         return self.wall_height if kind == "pillar" else HEIGHTS_M[kind]
 
     # ---- finish ------------------------------------------------------------------------------------------
-    def finish(self, name: str, kind: str, style, metadata: dict) -> FloorPlan:
+    def finish(self, name: str, kind: str, style: Style, metadata: dict) -> FloorPlan:
         """The floor plan, moved so that its free space starts at (1 m, 1 m)."""
-        x0, y0, _, _ = self.free.bounds
-        dx, dy = snap(MARGIN_M - x0), snap(MARGIN_M - y0)
-
-        def move(geometry):
-            return shapely.set_precision(shapely.transform(geometry, lambda c: c + (dx, dy)), 0.001)
-
-        def move_point(p):
-            return (round(p[0] + dx, 3), round(p[1] + dy, 3))
-
-        def move_door(d):
-            return Door(move_point(d.position), d.width, d.heading, d.depth)
-
-        free = move(self.free)
-        place_names = _unique_names(self.requests, self.goals, self.free.bounds)
+        shift = _Shift(snap(MARGIN_M - self.free.bounds[0]), snap(MARGIN_M - self.free.bounds[1]))
+        free = shift.geometry(self.free)
+        place_names = unique_place_names(self.requests, self.goals, self.free.bounds)
+        region_names = self._region_names(place_names)
         regions = []
-        region_names = []
-        for index, (base, region_kind, box) in enumerate(self.regions):
-            place = self.region_place.get(index)
-            region_names.append(place_names[place] if place is not None and place_names[place] else base)
-        region_names = _dedupe(region_names)
         for index, (_, region_kind, box) in enumerate(self.regions):
-            polygon = move(shapely.box(*box))
+            polygon = shift.geometry(shapely.box(*box))
             if free.intersection(polygon).area > 0.5 * polygon.area:
                 regions.append(Region(region_names[index], region_kind, polygon))
         places = tuple(
-            Place(place_names[i], r.category, move_point(g), None if r.region is None else region_names[r.region])
+            Place(
+                place_names[i],
+                r.category,
+                shift.point(g),
+                None if r.region is None else region_names[r.region],
+            )
             for i, (r, g) in enumerate(zip(self.requests, self.goals, strict=True))
             if g is not None
         )
-        obstacles = tuple(Obstacle(o.kind, move(o.polygon), o.height) for o in self.obstacles)
         near_free = free.buffer(0.05)
-        doors = tuple(move_door(d) for d in self.doors if near_free.contains(shapely.Point(move_point(d.position))))
-        closed = tuple(move_door(d) for d in self.closed_doors
-                       if near_free.contains(shapely.Point(move_point(d.position))))
-        return FloorPlan(name=name, kind=kind, free_space=MultiPolygon([free]), obstacles=obstacles,
-                         regions=tuple(regions), places=places, doors=doors, closed_doors=closed,
-                         wall_height=self.wall_height, style=style, metadata=metadata)
+        shapely.prepare(near_free)
+
+        def kept(doors: list[Door]) -> tuple[Door, ...]:
+            moved = [shift.door(d) for d in doors]
+            return tuple(d for d in moved if shapely.contains_xy(near_free, *d.position))
+
+        return FloorPlan(
+            name=name,
+            kind=kind,
+            free_space=MultiPolygon([free]),
+            obstacles=tuple(Obstacle(o.kind, shift.geometry(o.polygon), o.height) for o in self.obstacles),
+            regions=tuple(regions),
+            places=places,
+            doors=kept(self.doors),
+            closed_doors=kept(self.closed_doors),
+            wall_height=self.wall_height,
+            style=style,
+            metadata=metadata,
+        )
+
+    def _region_names(self, place_names: list[str]) -> list[str]:
+        """Unique region names; a region named after its place takes the place's final name."""
+        names = []
+        for index, (base, _, _) in enumerate(self.regions):
+            place = self.region_place.get(index)
+            names.append(place_names[place] if place is not None and place_names[place] else base)
+        return dedupe(names)
+
+
+@dataclass(frozen=True)
+class _Shift:
+    """A translation by (dx, dy), applied to geometries, points and doors; millimetre precision."""
+
+    dx: float
+    dy: float
+
+    def geometry(self, geometry: shapely.Geometry) -> shapely.Geometry:
+        return shapely.set_precision(shapely.transform(geometry, lambda c: c + (self.dx, self.dy)), 0.001)
+
+    def point(self, p: tuple[float, float]) -> tuple[float, float]:
+        return (round(p[0] + self.dx, 3), round(p[1] + self.dy, 3))
+
+    def door(self, d: Door) -> Door:
+        return Door(self.point(d.position), d.width, d.heading, d.depth)
 
 
 def _box_array(boxes: list[Box]) -> np.ndarray:
@@ -406,30 +331,3 @@ def _box_gaps(boxes: np.ndarray, box: tuple[float, float, float, float]) -> np.n
     gx = np.maximum(0.0, np.maximum(boxes[:, 0] - box[2], box[0] - boxes[:, 2]))
     gy = np.maximum(0.0, np.maximum(boxes[:, 1] - box[3], box[1] - boxes[:, 3]))
     return np.hypot(gx, gy)
-
-
-def _unique_names(requests: list[_PlaceRequest], goals: list, bounds: tuple) -> list[str]:
-    """Final place names: repeated amenities get a compass word ("Toilets North"), then a number."""
-    kept = [r for r, g in zip(requests, goals, strict=True) if g is not None]
-    counts = Counter(r.base for r in kept)
-    names = []
-    for r, g in zip(requests, goals, strict=True):
-        if g is None:
-            names.append("")
-        elif r.repeatable and counts[r.base] > 1:
-            names.append(f"{r.base} {compass_name(g, bounds)}")
-        else:
-            names.append(r.base)
-    return _dedupe(names)
-
-
-def _dedupe(names: list[str]) -> list[str]:
-    used: set[str] = set()
-    out = []
-    for name in names:
-        unique, number = name, 2
-        while name and unique in used:
-            unique, number = f"{name} {number}", number + 1
-        used.add(unique)
-        out.append(unique)
-    return out

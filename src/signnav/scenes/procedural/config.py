@@ -48,7 +48,9 @@ class ProceduralConfig:
                 f"ProceduralConfig.layout must be one of {LAYOUTS[self.kind]} for a {self.kind}, got {self.layout!r}"
             )
         if not 20.0 <= self.area_per_place_m2 <= 400.0:
-            raise ValueError(f"ProceduralConfig.area_per_place_m2 must be in [20, 400], got {self.area_per_place_m2}")
+            raise ValueError(
+                f"ProceduralConfig.area_per_place_m2 must be in [20, 400], got {self.area_per_place_m2}"
+            )
         if not isinstance(self.name, str):
             raise ValueError(f"ProceduralConfig.name must be a string, got {self.name!r}")
 

@@ -37,8 +37,11 @@ def generate_floor_plan(config: ProceduralConfig, rng: np.random.Generator) -> F
     share = module.OBSTACLE_SHARE if config.furnish else 0.0
     best: tuple[float, PlanBuilder] | None = None
     for _ in range(3):
-        length = fit_length(lambda length: module.build_structure(layout, length).free_area(),
-                            target / (1.0 - share), module.length_bounds(layout))
+        length = fit_length(
+            lambda length: module.build_structure(layout, length).free_area(),
+            target / (1.0 - share),
+            module.length_bounds(layout),
+        )
         builder = module.build_structure(layout, length)
         builder.seal()
         if config.furnish:
@@ -80,7 +83,7 @@ def fit_length(area_of: Callable[[float], float], target: float, bounds: tuple[f
             # Stay strictly inside the bracket, so that every step shrinks it.
             length = min(max(step, l0 + 0.1 * (l1 - l0)), l1 - 0.1 * (l1 - l0))
         else:
-            length = min(max(length * (target / max(area, 1e-9)) ** 1.0, lo), hi)
+            length = min(max(length * target / max(area, 1e-9), lo), hi)
             if (below and length <= below[0]) or (above and length >= above[0]):
                 break
     return best[1]

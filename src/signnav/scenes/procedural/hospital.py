@@ -21,9 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from signnav.scenes.procedural.builder import (
+from signnav.scenes.procedural.boxes import (
     Box,
-    PlanBuilder,
     RoomSlot,
     box_center,
     box_size,
@@ -32,9 +31,10 @@ from signnav.scenes.procedural.builder import (
     room_row,
     shrink,
     snap,
-    spread_picks,
     spread_mix,
+    spread_picks,
 )
+from signnav.scenes.procedural.builder import PlanBuilder
 from signnav.scenes.procedural.config import ProceduralConfig
 from signnav.scenes.procedural.names import HOSPITAL_DEPARTMENTS, NameDeck, letter, room_number, ward_name
 
@@ -67,7 +67,7 @@ def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> Hospita
     layout = config.layout
     if layout == "auto":
         layout = "ring" if 700 <= target <= 2500 and rng.random() < 0.4 else "ladder"
-    corridors = 2 if layout == "ring" else int(np.clip(int(1.5 + target / 2000 + rng.random()), 2, 6))
+    corridors = 2 if layout == "ring" else int(np.clip(int(1.5 + target / 2000 + rng.random()), 2, 7))
     scale = math.sqrt(target / 1000.0)
     return HospitalLayout(
         seed=int(rng.integers(2**31)),
@@ -79,8 +79,10 @@ def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> Hospita
         corridors=corridors,
         cross_spacing=float(rng.uniform(14.0, 22.0)),
         courtyard_depth=snap(rng.uniform(6.0, 12.0)),
-        lobby_size=(snap(np.clip(13.0 * scale * rng.uniform(0.85, 1.15), 7.0, 32.0)),
-                    snap(np.clip(9.0 * scale * rng.uniform(0.85, 1.15), 6.0, 20.0))),
+        lobby_size=(
+            snap(np.clip(13.0 * scale * rng.uniform(0.85, 1.15), 7.0, 32.0)),
+            snap(np.clip(9.0 * scale * rng.uniform(0.85, 1.15), 6.0, 20.0)),
+        ),
         dead_end_chance=0.35 * min(1.0, target / 1500.0),
         floor=int(rng.integers(1, 6)),
         places=config.place_count,
@@ -104,7 +106,7 @@ def build_structure(lay: HospitalLayout, length: float) -> PlanBuilder:
     """Corridors, cross corridors, lobby, stubs and every room of a hospital whose corridors are ``length``."""
     b = PlanBuilder(lay.wall, lay.wall_height)
     length = snap(length)
-    cw, t = lay.corridor_width, lay.wall
+    cw = lay.corridor_width
     pitch = cw + _zone_depth(lay)
     ys = [snap(k * pitch) for k in range(lay.corridors)]
     ends = _corridor_ends(lay, length)
@@ -132,8 +134,9 @@ def _corridor_ends(lay: HospitalLayout, length: float) -> list[tuple[float, floa
     return ends
 
 
-def _middle_zone(b: PlanBuilder, lay: HospitalLayout, length: float, k: int, y_low: float,
-                 y_high: float) -> list[RoomSlot]:
+def _middle_zone(
+    b: PlanBuilder, lay: HospitalLayout, length: float, k: int, y_low: float, y_high: float
+) -> list[RoomSlot]:
     """Cross corridors between corridor k and k+1, and the two rows of rooms between them."""
     cw, t, rd = lay.corridor_width, lay.wall, lay.room_depth
     rng = np.random.default_rng([lay.seed, 100 + k])
@@ -148,7 +151,9 @@ def _middle_zone(b: PlanBuilder, lay: HospitalLayout, length: float, k: int, y_l
             xs.append(x)
     xs.sort()
     for i, x in enumerate(xs):
-        b.add_region(f"Corridor {letter(k)}{letter(k + 1)}{i + 1}", "corridor", make_box(x, y_low, x + cw, y_high + cw))
+        b.add_region(
+            f"Corridor {letter(k)}{letter(k + 1)}{i + 1}", "corridor", make_box(x, y_low, x + cw, y_high + cw)
+        )
     slots = []
     for i, (xa, xb) in enumerate(zip(xs[:-1], xs[1:], strict=True)):
         start, end, segment = xa + cw + t, xb - t, 1000 * (k + 1) + 10 * i
@@ -163,7 +168,13 @@ def _lobby(b: PlanBuilder, lay: HospitalLayout, length: float) -> Box:
     t, rd = lay.wall, lay.room_depth
     width, depth = lay.lobby_size
     depth = max(depth, rd + 1.5)
-    x0 = snap(np.clip(length * rng.uniform(0.3, 0.6) - width / 2, ROOM_WIDTHS[1] + 1, length - width - ROOM_WIDTHS[1] - 1))
+    x0 = snap(
+        np.clip(
+            length * rng.uniform(0.3, 0.6) - width / 2,
+            ROOM_WIDTHS[1] + 1,
+            length - width - ROOM_WIDTHS[1] - 1,
+        )
+    )
     lobby = make_box(x0, -t - depth, x0 + width, -t)
     index = b.add_region("Main Hall", "lobby", lobby)
     openings = [0.5] if width < 11 else [0.25, 0.75]
@@ -183,8 +194,15 @@ def _reception_desk(lobby: Box) -> tuple[float, float]:
     return (lobby[0] + max(0.3 * width, 3.2), lobby[1] + max(0.55 * depth, 4.6))
 
 
-def _outer_row(b: PlanBuilder, lay: HospitalLayout, ends: tuple[float, float], face: float, side: str,
-               lobby: Box | None, tag: int) -> list[RoomSlot]:
+def _outer_row(
+    b: PlanBuilder,
+    lay: HospitalLayout,
+    ends: tuple[float, float],
+    face: float,
+    side: str,
+    lobby: Box | None,
+    tag: int,
+) -> list[RoomSlot]:
     """Rooms along the outside of an outer corridor, broken by the lobby and by stair stubs."""
     rng = np.random.default_rng([lay.seed, 10 + tag])
     cw, t, rd = lay.corridor_width, lay.wall, lay.room_depth
@@ -239,14 +257,20 @@ def _assign_rooms(b: PlanBuilder, lay: HospitalLayout, slots: list[RoomSlot], lo
     centres = np.array([box_center(slots[i].box) for i in free])
     picks = spread_picks(centres, wanted, rng, np.array([r.position for r in b.requests]))
     program = _program(wanted, rng)
-    departments = NameDeck(tuple(d for d in HOSPITAL_DEPARTMENTS if d != "Pharmacy"), rng, "Clinic")
+    departments = NameDeck(tuple(d for d in HOSPITAL_DEPARTMENTS if d != "Pharmacy"), rng, "Clinic", lead=5)
     wards = 0
     for pick, item in zip(picks, program, strict=False):
         i = free[pick]
         if i in taken:
             continue
         group = [i]
-        if item == "department" and lay.places >= 12 and i + 1 < len(slots) and i + 1 not in taken and slots[i + 1].segment == slots[i].segment:
+        if (
+            item == "department"
+            and lay.places >= 12
+            and i + 1 < len(slots)
+            and i + 1 not in taken
+            and slots[i + 1].segment == slots[i].segment
+        ):
             group.append(i + 1)
         taken.update(group)
         slot = RoomSlot(merge_boxes([slots[j].box for j in group]), slots[i].side, slots[i].segment)
@@ -275,7 +299,9 @@ def _program(wanted: int, rng: np.random.Generator) -> list[str]:
     return spread_mix({"department": departments, "ward": wards, "toilets": toilets, "room": rooms}, rng)
 
 
-def _lobby_flanks(b: PlanBuilder, lay: HospitalLayout, slots: list[RoomSlot], lobby: Box, taken: set[int]) -> None:
+def _lobby_flanks(
+    b: PlanBuilder, lay: HospitalLayout, slots: list[RoomSlot], lobby: Box, taken: set[int]
+) -> None:
     """The rooms either side of the lobby: a cafe that opens on the lobby and the corridor, a pharmacy."""
     t = lay.wall
     for i, slot in enumerate(slots):
@@ -290,15 +316,22 @@ def _lobby_flanks(b: PlanBuilder, lay: HospitalLayout, slots: list[RoomSlot], lo
         elif abs(slot.box[2] - (lobby[0] - t)) < 0.02 and lay.places >= 12:
             b.add_region("Pharmacy", "room", slot.box)
             b.open_door(slot.box, "E", centre_y, 1.4)
-            b.add_place("Pharmacy", "department", box_center(slot.box), len(b.regions) - 1, search=slot.box,
-                        names_region=True)
+            b.add_place(
+                "Pharmacy",
+                "department",
+                box_center(slot.box),
+                len(b.regions) - 1,
+                search=slot.box,
+                names_region=True,
+            )
             taken.add(i)
 
 
 def _lift_lobbies(b: PlanBuilder, lay: HospitalLayout, slots: list[RoomSlot], taken: set[int]) -> None:
     """Alcoves open along their whole width onto a corridor, with lift doors in their back wall."""
-    inner = [i for i, s in enumerate(slots) if s.segment >= 1000 and i not in taken] or \
-        [i for i in range(len(slots)) if i not in taken]
+    inner = [i for i, s in enumerate(slots) if s.segment >= 1000 and i not in taken] or [
+        i for i in range(len(slots)) if i not in taken
+    ]
     xs = np.array([box_center(slots[i].box)[0] for i in inner])
     if not len(xs):
         return
@@ -330,7 +363,6 @@ def furnish(b: PlanBuilder, lay: HospitalLayout, rng: np.random.Generator) -> No
 def _furnish_lobby(b: PlanBuilder, lobby: Box, rng: np.random.Generator) -> None:
     x0, y0, x1, y1 = lobby
     width, depth = box_size(lobby)
-    cy = (y0 + y1) / 2
     b.add_rect_obstacle("counter", _reception_desk(lobby), (min(3.6, width - 6.0), 0.8))
     if width >= 12 and depth >= 9:
         for fx in (0.4, 0.6, 0.8):

@@ -21,9 +21,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from signnav.scenes.procedural.builder import (
+from signnav.scenes.procedural.boxes import (
     Box,
-    PlanBuilder,
     RoomSlot,
     box_center,
     box_size,
@@ -31,9 +30,10 @@ from signnav.scenes.procedural.builder import (
     room_row,
     shrink,
     snap,
-    spread_picks,
     spread_mix,
+    spread_picks,
 )
+from signnav.scenes.procedural.builder import PlanBuilder
 from signnav.scenes.procedural.config import ProceduralConfig
 from signnav.scenes.procedural.names import OFFICE_SERVICES, OFFICE_TREES, NameDeck, letter, room_number
 
@@ -79,9 +79,14 @@ def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> OfficeL
         core_width=snap(rng.uniform(4.5, 5.5) if small else rng.uniform(6.5, 9.5)),
         core_spacing=float(rng.uniform(30.0, 45.0)),
         lobby_width=snap(rng.uniform(3.0, 3.6)),
-        bay_length=float(rng.uniform(7.0, 9.0) if small else rng.uniform(9.0, 14.0) if target < 1500
-                         else rng.uniform(13.0, 22.0)),
-        bands=int(np.clip(int(target / 3000 + rng.uniform(0.4, 1.2)), 1, 4)),
+        bay_length=float(
+            rng.uniform(7.0, 9.0)
+            if small
+            else rng.uniform(9.0, 14.0)
+            if target < 1500
+            else rng.uniform(13.0, 22.0)
+        ),
+        bands=int(np.clip(round(math.sqrt(target / 800.0) + rng.uniform(-0.3, 0.3)), 1, 4)),
         ends=(False, True) if small else (bool(rng.random() < 0.8), bool(rng.random() < 0.8)),
         south_open_plan=not small,
         floor=int(rng.integers(1, 9)),
@@ -111,9 +116,9 @@ def build_structure(lay: OfficeLayout, length: float) -> PlanBuilder:
             break
         low = make_box(0.0, y + opd + t, length, y + opd + t + cw)
         high = make_box(0.0, low[3] + band_depth, length, low[3] + band_depth + cw)
-        b.add_region(f"Corridor {letter(2 * k)}", "corridor", low)
+        low_index = b.add_region(f"Corridor {letter(2 * k)}", "corridor", low)
         b.add_region(f"Corridor {letter(2 * k + 1)}", "corridor", high)
-        slots += _core_band(b, lay, length, k, low, high)
+        slots += _core_band(b, lay, length, k, (low, high), low_index)
         y = snap(high[3] + t)
     reception_bay = _reception_bay(lay, length)
     for k, (y0, y1) in enumerate(zones):
@@ -134,25 +139,37 @@ def _reception_bay(lay: OfficeLayout, length: float) -> int:
     return int(np.argmin(centres))
 
 
-def _core_band(b: PlanBuilder, lay: OfficeLayout, length: float, k: int, low: Box, high: Box) -> list[RoomSlot]:
-    """End links, cores with lift lobbies, and two rows of rooms between two corridors."""
+def _core_band(
+    b: PlanBuilder, lay: OfficeLayout, length: float, k: int, corridors: tuple[Box, Box], low_index: int
+) -> list[RoomSlot]:
+    """End links, cores with lift lobbies, and two rows of rooms between two corridors (south, north)."""
+    low, high = corridors
     t, cw, rd = lay.wall, lay.corridor_width, lay.room_depth
     rng = np.random.default_rng([lay.seed, 10 + k])
     breaks: list[tuple[float, float]] = []
     if lay.ends[0]:
-        b.add_region(f"Link {letter(2 * k)}{letter(2 * k + 1)} West", "corridor", make_box(0.0, low[1], cw, high[3]))
+        b.add_region(
+            f"Link {letter(2 * k)}{letter(2 * k + 1)} West", "corridor", make_box(0.0, low[1], cw, high[3])
+        )
         breaks.append((0.0, cw))
     if lay.ends[1]:
-        b.add_region(f"Link {letter(2 * k)}{letter(2 * k + 1)} East", "corridor",
-                     make_box(length - cw, low[1], length, high[3]))
+        b.add_region(
+            f"Link {letter(2 * k)}{letter(2 * k + 1)} East",
+            "corridor",
+            make_box(length - cw, low[1], length, high[3]),
+        )
         breaks.append((length - cw, length))
     cores = max(1, int(round(length / lay.core_spacing)))
     for i in range(cores):
         centre = snap(length * (i + 0.5) / cores + (0.5 if k % 2 else -0.5) * lay.lobby_width)
-        core = make_box(centre - lay.core_width / 2 + lay.lobby_width / 2, low[3],
-                        centre + lay.core_width / 2 + lay.lobby_width / 2, high[1])
+        core = make_box(
+            centre - lay.core_width / 2 + lay.lobby_width / 2,
+            low[3],
+            centre + lay.core_width / 2 + lay.lobby_width / 2,
+            high[1],
+        )
         lobby = make_box(core[0] - lay.lobby_width, low[1], core[0], high[3])
-        _core(b, core, lobby)
+        _core(b, core, lobby, low_index)
         breaks.append((lobby[0], core[2]))
     breaks.sort()
     slots, start = [], 0.0
@@ -165,26 +182,35 @@ def _core_band(b: PlanBuilder, lay: OfficeLayout, length: float, k: int, low: Bo
     return slots
 
 
-def _core(b: PlanBuilder, core: Box, lobby: Box) -> None:
+def _core(b: PlanBuilder, core: Box, lobby: Box, corridor: int) -> None:
     """A solid core (lifts, stairs, risers) and the lift lobby in front of its west face."""
     index = b.add_region("Lift Lobby", "lobby", lobby)
     cy = box_center(core)[1]
     for dy in (-1.6, 0.0, 1.6):
         if core[1] + 0.8 < cy + dy < core[3] - 0.8:
             b.wall_door((core[0], cy + dy), math.pi, 1.1)
-    b.add_place("Lifts", "lifts", (lobby[0] + 0.5 * box_size(lobby)[0], cy), index, repeatable=True, search=lobby)
+    b.add_place(
+        "Lifts", "lifts", (lobby[0] + 0.5 * box_size(lobby)[0], cy), index, repeatable=True, search=lobby
+    )
     cx = box_center(core)[0]
     b.wall_door((cx, core[1]), -math.pi / 2, 1.0)
     b.wall_door((cx, core[3]), math.pi / 2, 1.0)
-    b.add_place("Stairs", "stairs", (cx, core[1] - 1.0), None, repeatable=True,
-                search=make_box(cx - 3.0, core[1] - 3.0, cx + 3.0, core[1]))
+    b.add_place(
+        "Stairs",
+        "stairs",
+        (cx, core[1] - 1.0),
+        corridor,
+        repeatable=True,
+        search=make_box(cx - 3.0, core[1] - 3.0, cx + 3.0, core[1]),
+    )
 
 
-def _open_plan_zone(b: PlanBuilder, lay: OfficeLayout, length: float, k: int, span: tuple[float, float],
-                    reception: int | None) -> list[RoomSlot]:
+def _open_plan_zone(
+    b: PlanBuilder, lay: OfficeLayout, length: float, k: int, span: tuple[float, float], reception: int | None
+) -> list[RoomSlot]:
     """The bays of one open-plan zone: openings to the corridors beside it, doors between neighbours, and a row
     of rooms along the facade for the outermost zones."""
-    t, y0, y1 = lay.wall, *span
+    y0, y1 = span
     below, above = k > 0, k < lay.bands
     facade = None if (below and above) or y1 - y0 < 9.0 else ("S" if not below else "N")
     rng = np.random.default_rng([lay.seed, 20 + k])
@@ -197,14 +223,9 @@ def _open_plan_zone(b: PlanBuilder, lay: OfficeLayout, length: float, k: int, sp
         if i == reception:
             _reception(b, box)
             continue
-        if facade == "S":
-            slots += room_row(x0, x1, y0 + lay.facade_room_depth + t, lay.facade_room_depth, "N", t, rng,
-                              ROOM_WIDTHS, 100 * (k + 1) + i)
-            box = make_box(x0, y0 + lay.facade_room_depth + t, x1, y1)
-        elif facade == "N":
-            slots += room_row(x0, x1, y1 - lay.facade_room_depth - t, lay.facade_room_depth, "S", t, rng,
-                              ROOM_WIDTHS, 100 * (k + 1) + i)
-            box = make_box(x0, y0, x1, y1 - lay.facade_room_depth - t)
+        if facade:
+            rooms, box = _facade_rooms(lay, box, facade, rng, 100 * (k + 1) + i)
+            slots += rooms
         index = b.add_region("Open Plan", "open_plan", box)
         grid = desk_grid(box)
         b.add_place("Open Plan", "named", grid.goal, index, repeatable=True, search=box, names_region=True)
@@ -215,6 +236,19 @@ def _open_plan_zone(b: PlanBuilder, lay: OfficeLayout, length: float, k: int, sp
         if i + 1 < len(bays) and i + 1 != reception and rng.random() < 0.6:
             b.open_door(box, "E", box_center(box)[1], 1.4)
     return slots
+
+
+def _facade_rooms(
+    lay: OfficeLayout, bay: Box, facade: str, rng: np.random.Generator, segment: int
+) -> tuple[list[RoomSlot], Box]:
+    """A row of rooms along the facade wall (``facade`` "S" or "N") of a bay; returns them and the open rest."""
+    t, depth = lay.wall, lay.facade_room_depth
+    x0, y0, x1, y1 = bay
+    if facade == "S":
+        face = y0 + depth + t
+        return room_row(x0, x1, face, depth, "N", t, rng, ROOM_WIDTHS, segment), make_box(x0, face, x1, y1)
+    face = y1 - depth - t
+    return room_row(x0, x1, face, depth, "S", t, rng, ROOM_WIDTHS, segment), make_box(x0, y0, x1, face)
 
 
 @dataclass(frozen=True)
@@ -249,8 +283,9 @@ def desk_grid(bay: Box) -> DeskGrid:
     return DeskGrid(tuple(c for c in centres if c != goal), goal, tuple(openings))
 
 
-def _small_reception_zone(b: PlanBuilder, lay: OfficeLayout, length: float, span: tuple[float, float],
-                          rng: np.random.Generator) -> list[RoomSlot]:
+def _small_reception_zone(
+    b: PlanBuilder, lay: OfficeLayout, length: float, span: tuple[float, float], rng: np.random.Generator
+) -> list[RoomSlot]:
     """On a short floor the south zone is a reception about 8 m wide between rows of rooms (at most 6 m deep:
     plant rooms fill the rest)."""
     t, (y0, y1) = lay.wall, span
@@ -288,8 +323,12 @@ def _assign_rooms(b: PlanBuilder, lay: OfficeLayout, slots: list[RoomSlot]) -> N
     wanted = max(0, lay.places - len(b.requests) + 2)
     centres = np.array([box_center(s.box) for s in slots])
     picks = set(spread_picks(centres, wanted, rng, np.array([r.position for r in b.requests])))
-    counts = {"meeting": round(0.45 * wanted), "toilets": max(1, round(0.12 * wanted)),
-              "kitchen": max(1, round(0.08 * wanted)), "service": round(0.15 * wanted)}
+    counts = {
+        "meeting": round(0.45 * wanted),
+        "toilets": max(1, round(0.12 * wanted)),
+        "kitchen": max(1, round(0.08 * wanted)),
+        "service": round(0.15 * wanted),
+    }
     counts["office"] = max(0, wanted - sum(counts.values()))
     program = iter(spread_mix(counts, rng))
     trees = NameDeck(OFFICE_TREES, rng, "Meeting Room")
@@ -299,8 +338,13 @@ def _assign_rooms(b: PlanBuilder, lay: OfficeLayout, slots: list[RoomSlot]) -> N
         item = next(program, "office") if i in picks else None
         if item == "meeting":
             name = trees.draw()
-            b.open_place_room(slot, name if name.startswith("Meeting") else f"Meeting Room {name}", "meeting",
-                              "meeting", 1.0)
+            b.open_place_room(
+                slot,
+                name if name.startswith("Meeting") else f"Meeting Room {name}",
+                "meeting",
+                "meeting",
+                1.0,
+            )
         elif item == "toilets":
             b.open_place_room(slot, "Toilets", "toilets", "room", 1.0, repeatable=True)
         elif item == "kitchen":
@@ -323,8 +367,9 @@ def furnish(b: PlanBuilder, lay: OfficeLayout, rng: np.random.Generator) -> None
     for box, side in b.hinted("kitchen"):
         x0, y0, x1, y1 = shrink(box, 1.2)
         if x1 - x0 >= 1.0 and y1 - y0 >= 0.6:
-            b.add_rect_obstacle("counter", ((x0 + x1) / 2, y1 - 0.3 if side == "S" else y0 + 0.3),
-                                (x1 - x0, 0.6))
+            b.add_rect_obstacle(
+                "counter", ((x0 + x1) / 2, y1 - 0.3 if side == "S" else y0 + 0.3), (x1 - x0, 0.6)
+            )
 
 
 def _desks(b: PlanBuilder, bay: Box, rng: np.random.Generator) -> None:
