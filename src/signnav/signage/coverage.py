@@ -1,10 +1,12 @@
 """Signage coverage: does every choice along a reference path have a sign that tells the way?
 
-For every decision point with a choice that a reference path passes (it enters the decision area, and did
-not start inside it), a face turned to the approach the path comes by must be within reading distance of
-the path before the decision point, in line of sight, facing it, and its row for the destination must
-show the arrow that the path takes there (the same class, or a neighbouring class when the path's turn lies
-within ``tolerance_deg`` of the boundary between the two).
+For every decision point with a choice that a reference path passes (it enters the decision area, the part
+of the disc of ``radius`` around the centre that no wall hides from it, and did not start within the disc;
+"before the decision point" is the path up to where it comes nearest the centre on that pass), a face of that decision point turned to the approach the path comes by (one that is
+within reading distance of the path before the decision point, in line of sight, and facing it within
+``facing_deg``) must show, in its row for the destination, the arrow that the path takes there as its reader
+sees it: the path's turn relative to the face's reading heading (the same class, or a neighbouring class
+when the turn lies within ``tolerance_deg`` of the boundary between the two).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ import numpy as np
 from signnav.geometry import heading_vector, wrap_angle
 from signnav.navigation.grid import NavGrid
 from signnav.scenes.semantics import DecisionPoint, Scene, SignFace
-from signnav.signage.arrows import approach_of, arrow_class, entry_index, path_turn
+from signnav.signage.arrows import arrow_class, entry_index, path_turn
 
 
 @dataclass
@@ -50,27 +52,22 @@ def path_coverage(
     """Coverage of one reference path (N, 2 or 3) to ``place`` by the scene's signs."""
     path = np.asarray(path, dtype=np.float64)[:, :2]
     report = CoverageReport()
-    faces_by_point: dict[tuple[int, int], list[SignFace]] = {}
+    faces_by_point: dict[int, list[SignFace]] = {}
     for face in scene.sign_faces:
         if face.decision_point is not None:
-            faces_by_point.setdefault((face.decision_point, face.approach), []).append(face)
+            faces_by_point.setdefault(face.decision_point, []).append(face)
     for point in scene.decision_points:
         if not point.has_choice:
             continue
         centre = np.asarray(point.position)
         entry = entry_index(path, centre, point.radius, grid)
-        if entry is None or entry == 0:
-            continue
+        if entry is None or entry == 0 or np.linalg.norm(path[0] - centre) <= point.radius:
+            continue  # never there, or starting at it: no way there to have read a sign on
         report.choices += 1
-        branch = approach_of(path, entry, centre, point.approaches, point.radius)
-        problem = "no clear approach" if branch is None else None
-        if branch is not None:
-            problem = _check_faces(
-                grid, path[: entry + 1], place, point, branch,
-                faces_by_point.get((point.index, branch), []),
-                path_turn(path, centre, point.radius, point.approaches[branch] + math.pi, grid=grid),
-                reading_distance, facing_deg, tolerance_deg,
-            )
+        problem = _check_faces(
+            grid, path, entry, place, point, faces_by_point.get(point.index, []),
+            reading_distance, facing_deg, tolerance_deg,
+        )
         if problem is None:
             report.covered += 1
         else:
@@ -79,21 +76,25 @@ def path_coverage(
 
 
 def _check_faces(
-    grid: NavGrid, before: np.ndarray, place: str, point: DecisionPoint, branch: int, faces: list[SignFace],
-    turn: float, reading_distance: float, facing_deg: float, tolerance_deg: float,
+    grid: NavGrid, path: np.ndarray, entry: int, place: str, point: DecisionPoint, faces: list[SignFace],
+    reading_distance: float, facing_deg: float, tolerance_deg: float,
 ) -> str | None:
-    """None if some face covers the choice, else why not."""
-    if not faces:
-        return "no face on this approach"
-    wanted = _acceptable_arrows(turn, tolerance_deg)
+    """None if a face legible from the path before the decision point shows the way, else why not."""
     problem = "no face legible from the path"
+    centre = np.asarray(point.position)
+    # The path before the decision point: up to where it comes nearest the centre on this pass, where it decides.
+    distance = np.linalg.norm(path - centre, axis=1)
+    outside = np.flatnonzero(distance[entry:] > point.radius)
+    end = entry + (int(outside[0]) if len(outside) else len(path) - entry)
+    nearest = entry + int(np.argmin(distance[entry:end]))
     for face in faces:
-        arrow = face.arrow_for(place)
-        if arrow not in wanted:
-            problem = f"face {face.index} shows {arrow} but the path goes {arrow_class(turn)}"
+        if not _legible_from(grid, face, path[: nearest + 1], reading_distance, facing_deg):
             continue
-        if _legible_from(grid, face, before, reading_distance, facing_deg):
+        turn = path_turn(path, centre, point.radius, face.normal_heading + math.pi, grid=grid)
+        arrow = face.arrow_for(place)
+        if arrow in _acceptable_arrows(turn, tolerance_deg):
             return None
+        problem = f"face {face.index} shows {arrow} but the path goes {arrow_class(turn)}"
     return problem
 
 
@@ -106,8 +107,8 @@ def _legible_from(grid: NavGrid, face: SignFace, points: np.ndarray, reading_dis
     candidates = points[(distance <= reading_distance) & (cos_facing >= math.cos(math.radians(facing_deg)))]
     if len(candidates) == 0:
         return False
-    # Sight is checked to a point just in front of the face, so that a wall-mounted face is not hidden by its wall.
-    target = centre + 0.1 * normal
+    # Sight is checked to a point just in front of a wall face, so that its own wall does not hide it.
+    target = centre + 0.1 * normal if face.mount == "wall" else centre
     return bool(grid.line_of_sight(candidates, np.repeat(target[None], len(candidates), axis=0)).any())
 
 

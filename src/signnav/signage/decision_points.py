@@ -25,6 +25,10 @@ from signnav.scenes.semantics import DecisionPoint
 # A decision area reaches this many times the clearance at its centre, so that paths that cut the inner
 # corner of a junction still pass through it.
 RADIUS_FACTOR = 1.3
+# Two neighbouring clusters closer than this fraction of their summed decision radii are one decision point.
+OVERLAP_TO_JOIN = 0.6
+# A joined decision point spans at most this many times the largest clearance of its parts.
+MAX_JOIN_WIDTH = 2.5
 
 
 @dataclass(frozen=True)
@@ -66,7 +70,7 @@ def find_decision_points(grid: NavGrid, config: DecisionPointConfig | None = Non
     skeleton, clearance, res, origin = _skeleton(grid, config.skeleton_resolution)
     graph = _skeleton_graph(skeleton, clearance, res, origin)
     _prune_spurs(graph, config.spur_factor)
-    clusters = _merge_junctions(graph)
+    clusters = _join_overlapping(graph, _merge_junctions(graph))
     points = []
     for members in clusters:
         point = _decision_point(graph, members, config)
@@ -170,13 +174,57 @@ def _merge_junctions(graph: nx.MultiGraph) -> list[list[int]]:
     return clusters
 
 
+def _join_overlapping(graph: nx.MultiGraph, clusters: list[list[int]]) -> list[list[int]]:
+    """Join pairs of neighbouring clusters whose decision areas mostly overlap (two junctions of an offset
+    crossing, the two ends of a hall's medial axis): one choice, not two. Each cluster joins at most once."""
+    owner = {n: i for i, members in enumerate(clusters) for n in members}
+    centres = [graph.nodes[max(m, key=lambda n: graph.nodes[n]["clearance"])] for m in clusters]
+    neighbours = {
+        tuple(sorted((owner[a], owner[b])))
+        for a, b in graph.edges()
+        if a in owner and b in owner and owner[a] != owner[b]
+    }
+    candidates = []
+    for i, j in neighbours:
+        distance = float(np.linalg.norm(centres[i]["xy"] - centres[j]["xy"]))
+        reach = RADIUS_FACTOR * (centres[i]["clearance"] + centres[j]["clearance"])
+        if distance < OVERLAP_TO_JOIN * reach:
+            candidates.append((distance, i, j))
+    # Union-find, refusing a join that would make a group wider than a few clearances (no chains along a concourse).
+    group = list(range(len(clusters)))
+    spots: dict[int, list[dict]] = {i: [centres[i]] for i in range(len(clusters))}
+
+    def find(i: int) -> int:
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    for _, i, j in sorted(candidates):
+        a, b = find(i), find(j)
+        if a == b:
+            continue
+        merged = spots[a] + spots[b]
+        width = max(float(np.linalg.norm(p["xy"] - q["xy"])) for p in merged for q in merged)
+        if width > MAX_JOIN_WIDTH * max(p["clearance"] for p in merged):
+            continue
+        group[b] = a
+        spots[a] = merged
+    out: dict[int, list[int]] = {}
+    for i, members in enumerate(clusters):
+        out.setdefault(find(i), []).extend(members)
+    return [sorted(m) for m in out.values()]
+
+
 def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPointConfig):
     """(kind, position, radius, approach headings) of one cluster, or None if it is no decision point."""
     inside = set(members)
     best = max(members, key=lambda n: graph.nodes[n]["clearance"])
-    centre = graph.nodes[best]["xy"]
     clearance = graph.nodes[best]["clearance"]
-    radius = max(RADIUS_FACTOR * clearance, 0.8)
+    xy = np.array([graph.nodes[n]["xy"] for n in members])
+    weights = np.array([graph.nodes[n]["clearance"] for n in members])
+    centre = (xy * weights[:, None]).sum(axis=0) / weights.sum()
+    spread = max(float(np.linalg.norm(p - centre)) + c for p, c in zip(xy, weights, strict=True))
+    radius = max(RADIUS_FACTOR * clearance, spread if len(members) > 1 else 0.0, 0.8)
     headings = []
     for a, b, data in graph.edges(members, data=True):
         if a in inside and b in inside and a != b:

@@ -1,6 +1,7 @@
 """Where sign faces go and what they show.
 
-Every decision point gets one face per approach branch, turned towards walkers who arrive by that branch:
+Every decision point gets one face per approach branch (and, in open halls, more between them), turned
+towards walkers who arrive that way:
 on the wall that closes the junction ahead of them when there is one (the far wall of a T seen from its stem,
 the wall of a corner), else hanging from the ceiling inside the decision area, on the approach's side. A
 face has a row per arrow class; each place of the building is served by the row of the arrow that the
@@ -16,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from shapely.geometry import LineString
 
-from signnav.geometry import heading_of, heading_vector, round_heading
+from signnav.geometry import heading_of, heading_vector, round_heading, wrap_angle
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import PathPlanner
 from signnav.scenes.floorplan import FloorPlan
@@ -24,6 +25,8 @@ from signnav.scenes.semantics import DecisionPoint, SignFace, SignRow
 from signnav.scenes.textures import sign_face_size
 from signnav.signage.arrows import ROW_ORDER, arrow_class, path_turn
 
+# A hanging face keeps this far (m) from walls, so that it does not hang in a doorway where its jambs hide it.
+MIN_HANGING_CLEARANCE_M = 0.45
 # A face is put on the wall ahead of walkers only if that wall is at most this far (m) beyond the centre.
 MAX_WALL_SIGN_DISTANCE_M = 3.0
 
@@ -40,6 +43,7 @@ class SignageConfig:
         approach_distance: arrows are computed from a start this far (m) beyond the decision area (close, so
             that the path from there does not leave by another junction first).
         head_clearance: the lowest edge of a hanging face is at least this high (m) where the ceiling allows.
+        max_face_gap_deg: in open space, faces of a decision point are turned at most this far apart.
         labels: draw place names beside the arrows (the paper's signs carry arrows only).
         corners: put signs at corners too (they have no choice, but tell the walker which way the corridor goes).
     """
@@ -52,6 +56,7 @@ class SignageConfig:
     labels: bool = False
     corners: bool = True
     head_clearance: float = 1.9
+    max_face_gap_deg: float = 90.0
 
     def __post_init__(self) -> None:
         if self.reading_distance <= 0:
@@ -73,13 +78,34 @@ def place_signs(
     for point in decision_points:
         if point.kind == "corner" and not config.corners:
             continue
-        for branch, heading in enumerate(point.approaches):
+        for branch, heading in face_headings(grid, point, config):
             rows = _rows_for_approach(plan, grid, planner, point, heading, config)
             if rows:
                 faces.append(_mount_face(plan, grid, point, branch, heading, rows, len(faces), config))
     for place in plan.places:
         faces.append(_arrival_face(plan, grid, planner, decision_points, place, len(faces), config))
     return tuple(faces)
+
+
+def face_headings(grid: NavGrid, point: DecisionPoint, config: SignageConfig) -> list[tuple[int, float]]:
+    """(approach index, heading) of each face of a decision point: one per approach branch, and, where
+    walkers can come from between two branches more than ``config.max_face_gap_deg`` apart (an open hall),
+    more faces in between, each filed under the nearest branch."""
+    out = [(i, float(h)) for i, h in enumerate(point.approaches)]
+    if len(point.approaches) < 2:
+        return out
+    order = sorted(point.approaches)
+    centre = np.asarray(point.position)
+    for a, b in zip(order, order[1:] + [order[0] + 2.0 * math.pi], strict=True):
+        gap = b - a
+        extra = int(math.ceil(gap / math.radians(config.max_face_gap_deg))) - 1
+        for k in range(1, extra + 1):
+            heading = float(wrap_angle(a + k * gap / (extra + 1)))
+            start = approach_start(grid, point, heading, point.radius + config.approach_distance)
+            if np.linalg.norm(start - centre) >= point.radius:  # open floor: someone may come from there
+                nearest = int(np.argmin([abs(float(wrap_angle(heading - h))) for h in point.approaches]))
+                out.append((nearest, heading))
+    return out
 
 
 def approach_start(grid: NavGrid, point: DecisionPoint, heading: float, distance: float) -> np.ndarray:
@@ -156,6 +182,7 @@ def _hanging_position(grid: NavGrid, point: DecisionPoint, heading: float, confi
         candidate = centre + d * heading_vector(heading)
         if (
             grid.sample(grid.sight, candidate, outside=False)
+            and float(grid.clearance_at(candidate)) >= MIN_HANGING_CLEARANCE_M
             and grid.wall_line_of_sight(centre, candidate).all()
             and grid.line_of_sight(start, candidate).all()
         ):
