@@ -99,10 +99,17 @@ def face_headings(grid: NavGrid, point: DecisionPoint, config: SignageConfig) ->
     for a, b in zip(order, order[1:] + [order[0] + 2.0 * math.pi], strict=True):
         gap = b - a
         extra = int(math.ceil(gap / math.radians(config.max_face_gap_deg))) - 1
+        slot = gap / (extra + 1)
         for k in range(1, extra + 1):
-            heading = float(wrap_angle(a + k * gap / (extra + 1)))
-            start = approach_start(grid, point, heading, point.radius + config.approach_distance)
-            if np.linalg.norm(start - centre) >= point.radius:  # open floor: someone may come from there
+            # The most open heading near this slot's middle: someone may come from there.
+            tries = [a + k * slot + t for t in np.linspace(-0.4 * slot, 0.4 * slot, 7)]
+            reach = [
+                float(np.linalg.norm(approach_start(grid, point, h, point.radius + config.approach_distance) - centre))
+                for h in tries
+            ]
+            best = int(np.argmax(reach))
+            if reach[best] >= point.radius:
+                heading = float(wrap_angle(tries[best]))
                 nearest = int(np.argmin([abs(float(wrap_angle(heading - h))) for h in point.approaches]))
                 out.append((nearest, heading))
     return out
