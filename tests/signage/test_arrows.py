@@ -91,12 +91,14 @@ def test_a_destination_in_the_decision_area_or_before_it() -> None:
     assert _turn_from_west(_path((-8, 0), (0.1, 0))) == 0.0
     # Ends just north of the centre, inside the area: the turn is towards the goal.
     assert arrow_class(_turn_from_west(_path((-8, 0), (0, 0), (0, 1.5)))) == "left"
-    # Never reaches the area (the way to the place turns off before the junction): the sign at the junction
-    # sends the walker back the way they came.
+    # Never reaches the area (the place is in a side room before the junction): the heading to the point
+    # SET_OFF_M = 2 m along, here (-7.5, 1.5), 72 deg to the left.
     before = _path((-8, 0), (-7.5, 0), (-7.5, 4))
     assert entry_index(before, CENTRE, RADIUS) is None
-    assert _turn_from_west(before) == pytest.approx(math.pi)
-    assert arrow_class(_turn_from_west(before)) == "back"
+    assert _turn_from_west(before) == pytest.approx(math.atan2(1.5, 0.5), abs=1e-6)
+    assert arrow_class(_turn_from_west(before)) == "left"
+    # Going back the way it came: back.
+    assert arrow_class(_turn_from_west(_path((-8, 0), (-12, 0)))) == "back"
 
 
 def test_entry_index_is_the_first_point_inside() -> None:

@@ -54,7 +54,7 @@ def test_removing_a_decision_points_faces_shows_in_the_coverage(small_building_w
     assert report.ratio < 1.0
     assert report.choices - report.covered == len(report.failures)
     assert {f["decision_point"] for f in report.failures} == {busiest}
-    assert {f["problem"] for f in report.failures} == {"no face on this approach"}
+    assert {f["problem"] for f in report.failures} == {"no face legible from the path"}
 
 
 def _path_through(world: World, point, branch: int, place: str) -> np.ndarray:
@@ -111,7 +111,9 @@ def test_a_face_turned_away_is_not_legible(small_building_world) -> None:
     place = face.rows[0].places[0]
     path = _path_through(world, point, face.approach, place)
     turned = replace(face, normal_heading=face.normal_heading + math.pi)
-    faces = tuple(turned if f.index == face.index else f for f in scene.sign_faces)
+    # The turned face is the decision point's only face, so that no other face of it can show the way instead.
+    faces = tuple(turned if f.index == face.index else f for f in scene.sign_faces if f.decision_point != point.index)
+    faces = (*faces, turned)
     report = path_coverage(replace(scene, sign_faces=faces), world.grid, path, place)
     problems = [f["problem"] for f in report.failures if f["decision_point"] == point.index]
     assert problems == ["no face legible from the path"]

@@ -26,7 +26,7 @@ class EpisodeSamplingConfig:
     """
 
     min_geodesic: float = 4.0
-    max_geodesic: float = 16.0
+    max_geodesic: float = 15.0
     goal_radius: float = 1.0
     start_clearance: float = 0.1
     max_detour: float = 1.4

@@ -18,6 +18,8 @@ from signnav.geometry import heading_of, wrap_angle
 STRAIGHT_MAX_DEG = 30.0
 DIAGONAL_MAX_DEG = 65.0
 TURN_MAX_DEG = 150.0
+# Where a path does not reach the decision area, its turn is read from the way it sets off: this far along (m).
+SET_OFF_M = 2.0
 # Order of rows on a face, top to bottom, as real wayfinding signs list them.
 ROW_ORDER = ("straight", "straight_left", "left", "straight_right", "right", "back", "arrival")
 
@@ -47,21 +49,33 @@ def inside_area(path: np.ndarray, centre: np.ndarray, radius: float, grid=None) 
 
 
 def path_turn(
-    path: np.ndarray, centre: np.ndarray, radius: float, heading_in: float, exit_margin: float = 1.0, grid=None
+    path: np.ndarray,
+    centre: np.ndarray,
+    radius: float,
+    heading_in: float,
+    exit_margin: float = 1.0,
+    grid=None,
+    unreached: float | None = None,
 ) -> float:
     """Turn (radians) that ``path`` takes at a decision point of ``centre`` and ``radius``, arriving along
     ``heading_in``.
 
     If the path enters the decision area, the turn is measured to the first point after it that is
-    ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it,
-    the way on is back where the walker came from: the turn is pi.
+    ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it
+    (the way turns off before the decision point, or back), to the point ``SET_OFF_M`` along the path: arrows are read
+    from starts just outside the area, so that is the way the walker sets off. ``unreached``, if given, is
+    the turn to report instead (pi at a corner, where the only other way is back).
     """
     path = np.asarray(path, dtype=np.float64)[:, :2]
     centre = np.asarray(centre, dtype=np.float64)
     d = np.linalg.norm(path - centre, axis=1)
     inside = np.flatnonzero(inside_area(path, centre, radius, grid))
+    if len(inside) == 0 and unreached is not None:
+        return float(unreached)
     if len(inside) == 0:
-        return math.pi
+        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        target = path[min(int(np.searchsorted(arc, SET_OFF_M)), len(path) - 1)]
+        return float(wrap_angle(heading_of(target - path[0]) - heading_in))
     after = np.flatnonzero((np.arange(len(path)) > inside[0]) & (d >= radius + exit_margin))
     target = path[after[0]] if len(after) else path[-1]
     if np.linalg.norm(target - centre) < 0.3:  # the goal is at the centre: keep going straight on

@@ -89,16 +89,16 @@ def place_signs(
 
 def face_headings(grid: NavGrid, point: DecisionPoint, config: SignageConfig) -> list[tuple[int, float]]:
     """(approach index, heading) of each face of a decision point: one per approach branch, and, where
-    walkers can come from between two branches more than ``config.max_face_gap_deg`` apart (an open hall),
+    walkers can come from between two branches of a hall more than ``config.max_face_gap_deg`` apart,
     more faces in between, each filed under the nearest branch."""
     out = [(i, float(h)) for i, h in enumerate(point.approaches)]
-    if len(point.approaches) < 2:
+    if len(point.approaches) < 2 or point.kind != "hall_entrance":
         return out
     order = sorted(point.approaches)
     centre = np.asarray(point.position)
     for a, b in zip(order, order[1:] + [order[0] + 2.0 * math.pi], strict=True):
         gap = b - a
-        extra = int(math.ceil(gap / math.radians(config.max_face_gap_deg))) - 1
+        extra = int(math.ceil(gap / math.radians(config.max_face_gap_deg) - 1e-6)) - 1
         slot = gap / (extra + 1)
         for k in range(1, extra + 1):
             # The most open heading near this slot's middle: someone may come from there.
@@ -136,7 +136,9 @@ def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[Sig
         path = planner.reference_path(start, goal)
         if path is None:
             continue
-        arrow = arrow_class(path_turn(path, np.asarray(point.position), point.radius, heading_in, grid=grid))
+        unreached = math.pi if point.kind == "corner" else None  # a corner has one way on; any other is back
+        turn = path_turn(path, np.asarray(point.position), point.radius, heading_in, grid=grid, unreached=unreached)
+        arrow = arrow_class(turn)
         served.setdefault(arrow, []).append(place.name)
     return tuple(SignRow(arrow, tuple(served[arrow])) for arrow in ROW_ORDER if arrow in served)
 
