@@ -18,8 +18,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not hasattr(args, "run"):
         parser.print_help()
         return 2
+    import warnings
+
     from signnav.errors import SignnavError
 
+    warnings.showwarning = _one_line_warning
     try:
         return int(args.run(args) or 0)
     except SignnavError as exc:
@@ -67,6 +70,8 @@ def _parser() -> argparse.ArgumentParser:
     imp.add_argument("--agent-radius", type=float, default=0.2)
     imp.add_argument("--name", default="")
     imp.add_argument("--seed", type=int, default=0)
+    imp.add_argument("--free-thresh", type=float, default=None, help="override the map's free_thresh")
+    imp.add_argument("--occupied-thresh", type=float, default=None, help="override the map's occupied_thresh")
     imp.add_argument("--out", required=True, type=Path)
     imp.set_defaults(run=_scenes_import)
     show = scenes.add_parser("show", help="draw a saved scene from above (PNG)")
@@ -76,6 +81,10 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(run=_scenes_show)
     return parser
+
+
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    print(f"signnav: warning: {message}", file=sys.stderr)
 
 
 def _version() -> str:
@@ -119,7 +128,10 @@ def _scenes_generate(args: argparse.Namespace) -> int:
 def _scenes_import(args: argparse.Namespace) -> int:
     from signnav.episodes.scenes import import_map_scene
 
-    summary = import_map_scene(args.map, args.out, args.places, args.agent_radius, args.name, args.seed)
+    summary = import_map_scene(
+        args.map, args.out, args.places, args.agent_radius, args.name, args.seed, args.free_thresh,
+        args.occupied_thresh,
+    )
     print(json.dumps(summary, indent=1))
     return 0
 

@@ -27,16 +27,24 @@ def generate_scene(kind: str, area_m2: float, seed: int, out: Path, name: str = 
 
 
 def import_map_scene(
-    yaml_path: Path, out: Path, places: Path | None = None, agent_radius: float = 0.2, name: str = "", seed: int = 0
+    yaml_path: Path,
+    out: Path,
+    places: Path | None = None,
+    agent_radius: float = 0.2,
+    name: str = "",
+    seed: int = 0,
+    free_thresh: float | None = None,
+    occupied_thresh: float | None = None,
 ) -> dict[str, Any]:
-    """Import a ROS map_server map as a signed scene; write it into ``out`` and report its signage coverage."""
+    """Import a ROS map_server map as a signed scene; write it into ``out`` and report its signage coverage
+    (measured over 200 sampled reference paths; on an imported map it is reported, not forced)."""
     from signnav.scenes.mapimport import MapImportConfig, import_map
 
     try:
         config = MapImportConfig(agent_radius=agent_radius, name=name)
     except ValueError as exc:
         raise SignnavError(str(exc)) from None
-    plan = import_map(yaml_path, config, places)
+    plan = import_map(yaml_path, config, places, free_thresh=free_thresh, occupied_thresh=occupied_thresh)
     if len(plan.places) < 2:
         raise SignnavError(f"{yaml_path}: found {len(plan.places)} place(s); a scene needs at least 2 (give a places file)")
     rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))

@@ -233,11 +233,19 @@ def load_places_file(path: str | Path) -> list[tuple[str, float, float]]:
 
 
 def import_map(
-    yaml_path: str | Path, config: MapImportConfig, places_path: str | Path | None = None
+    yaml_path: str | Path,
+    config: MapImportConfig,
+    places_path: str | Path | None = None,
+    free_thresh: float | None = None,
+    occupied_thresh: float | None = None,
 ) -> FloorPlan:
-    """Load a ``map_server`` map (and optionally a places file) and make a floor plan: the CLI's one call."""
+    """Load a ``map_server`` map (and optionally a places file) and make a floor plan: the CLI's one call.
+
+    ``free_thresh`` / ``occupied_thresh`` override the YAML's thresholds when given.
+    """
     places = load_places_file(places_path) if places_path is not None else None
-    return occupancy_to_floor_plan(load_occupancy_map(yaml_path), config, places)
+    occ = load_occupancy_map(yaml_path, free_thresh=free_thresh, occupied_thresh=occupied_thresh)
+    return occupancy_to_floor_plan(occ, config, places)
 
 
 def clean_free_mask(free: np.ndarray, resolution: float, config: MapImportConfig) -> np.ndarray:

@@ -73,8 +73,13 @@ class OccupancyMap:
         return height - 0.5 - local_y / self.resolution, local_x / self.resolution - 0.5
 
 
-def load_occupancy_map(yaml_path: str | Path) -> OccupancyMap:
+def load_occupancy_map(
+    yaml_path: str | Path, free_thresh: float | None = None, occupied_thresh: float | None = None
+) -> OccupancyMap:
     """Read a ``map_server`` map: the YAML description and the image it names.
+
+    ``free_thresh`` and ``occupied_thresh``, when given, replace the YAML's (to fix a map whose unknown grey
+    falls under its free threshold without editing the file).
 
     Keys: ``image`` (absolute, or relative to the YAML's folder), ``resolution``, ``origin`` [x, y, yaw],
     ``negate``, ``occupied_thresh``, ``free_thresh``, and optional ``mode`` ("trinary", the default, or
@@ -87,6 +92,11 @@ def load_occupancy_map(yaml_path: str | Path) -> OccupancyMap:
     """
     path = Path(yaml_path)
     doc = read_yaml_mapping(path)
+    doc = dict(doc)
+    if free_thresh is not None:
+        doc["free_thresh"] = free_thresh
+    if occupied_thresh is not None:
+        doc["occupied_thresh"] = occupied_thresh
     missing = [key for key in REQUIRED_YAML_KEYS if key not in doc]
     if missing:
         raise SignnavError(

@@ -89,10 +89,11 @@ def place_signs(
 
 def face_headings(grid: NavGrid, point: DecisionPoint, config: SignageConfig) -> list[tuple[int, float]]:
     """(approach index, heading) of each face of a decision point: one per approach branch, and, where
-    walkers can come from between two branches of a hall more than ``config.max_face_gap_deg`` apart,
-    more faces in between, each filed under the nearest branch."""
+    walkers can come from between two branches more than ``config.max_face_gap_deg`` apart (open floor
+    beyond the decision area, as in a hall or an open-plan bay), more faces in between, each filed under the
+    nearest branch."""
     out = [(i, float(h)) for i, h in enumerate(point.approaches)]
-    if len(point.approaches) < 2 or point.kind != "hall_entrance":
+    if len(point.approaches) < 2:
         return out
     order = sorted(point.approaches)
     centre = np.asarray(point.position)
@@ -101,15 +102,16 @@ def face_headings(grid: NavGrid, point: DecisionPoint, config: SignageConfig) ->
         extra = int(math.ceil(gap / math.radians(config.max_face_gap_deg) - 1e-6)) - 1
         slot = gap / (extra + 1)
         for k in range(1, extra + 1):
-            # The most open heading near this slot's middle: someone may come from there.
-            tries = [a + k * slot + t for t in np.linspace(-0.4 * slot, 0.4 * slot, 7)]
+            tries = [
+                h for h in (a + k * slot + t for t in np.linspace(-0.25 * slot, 0.25 * slot, 5))
+                if min(abs(float(wrap_angle(h - x))) for x in point.approaches) >= math.radians(45.0)
+            ]
             reach = [
                 float(np.linalg.norm(approach_start(grid, point, h, point.radius + config.approach_distance) - centre))
                 for h in tries
             ]
-            best = int(np.argmax(reach))
-            if reach[best] >= point.radius:
-                heading = float(wrap_angle(tries[best]))
+            if reach and max(reach) >= point.radius + 0.3:  # open floor there: someone may come from it
+                heading = float(wrap_angle(tries[int(np.argmax(reach))]))
                 nearest = int(np.argmin([abs(float(wrap_angle(heading - h))) for h in point.approaches]))
                 out.append((nearest, heading))
     return out
@@ -182,21 +184,29 @@ def _hanging_height(plan: FloorPlan, config: SignageConfig, width: float, height
 
 
 def _hanging_position(grid: NavGrid, point: DecisionPoint, heading: float, config: SignageConfig) -> np.ndarray:
-    """Where a hanging face turned to one approach goes: at the edge of the decision area on that approach's
-    side (so that walkers coming by it read it ahead of them, even at an angle), moved in towards the centre
-    where a pillar or a wall would hide it from the approach."""
+    """Where a hanging face turned to one approach goes: on the approach's side of the centre, as far out as
+    ``hanging_inset`` of the decision radius, at the spot that the most of a fan of approach points (the
+    approach line and 10 and 20 degrees either side of it) see past pillars and walls."""
     centre = np.asarray(point.position)
-    start = approach_start(grid, point, heading, point.radius + config.approach_distance)
+    fan = np.array([
+        approach_start(grid, point, heading + math.radians(delta), point.radius + config.approach_distance)
+        for delta in (0.0, -10.0, 10.0, -20.0, 20.0)
+    ])
+    best, best_seen = None, -1
     for d in np.arange(config.hanging_inset * point.radius, 0.2, -0.2):
         candidate = centre + d * heading_vector(heading)
-        if (
+        if not (
             grid.sample(grid.sight, candidate, outside=False)
             and float(grid.clearance_at(candidate)) >= MIN_HANGING_CLEARANCE_M
             and grid.wall_line_of_sight(centre, candidate).all()
-            and grid.line_of_sight(start, candidate).all()
         ):
-            return candidate
-    return approach_start(grid, point, heading, 0.5 * point.radius)
+            continue
+        seen = int(grid.line_of_sight(fan, np.repeat(candidate[None], len(fan), axis=0)).sum())
+        if seen > best_seen:
+            best, best_seen = candidate, seen
+        if seen == len(fan):
+            break
+    return best if best is not None else approach_start(grid, point, heading, 0.5 * point.radius)
 
 
 def _arrival_face(plan, grid, planner, decision_points, place, index, config) -> SignFace:
