@@ -149,7 +149,11 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool]) -> str:
     record = {
         "scene": _scene_summary(spec, world),
         "episodes": episodes,
-        "coverage": {"choices": coverage.choices, "covered": coverage.covered, "failures": coverage.failures},
+        "coverage": {
+            "choices": coverage.choices,
+            "covered": coverage.covered,
+            "failures": [{"scene_id": spec.scene_id, **f} for f in coverage.failures],
+        },
         "files": files,
     }
     atomic_write_bytes(out / BUILD_DIR / f"{spec.scene_id}.json", json.dumps(record, sort_keys=True).encode())

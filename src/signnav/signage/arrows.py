@@ -20,6 +20,8 @@ DIAGONAL_MAX_DEG = 65.0
 TURN_MAX_DEG = 150.0
 # Where a path does not reach the decision area, its turn is read from the way it sets off: this far along (m).
 SET_OFF_M = 2.0
+# A path leaving within this angle (degrees) of a branch's heading leaves by that branch.
+BRANCH_SNAP_DEG = 40.0
 # Order of rows on a face, top to bottom, as real wayfinding signs list them.
 ROW_ORDER = ("straight", "straight_left", "left", "straight_right", "right", "back", "arrival")
 
@@ -56,6 +58,7 @@ def path_turn(
     exit_margin: float = 1.0,
     grid=None,
     unreached: float | None = None,
+    branches: tuple[float, ...] | None = None,
 ) -> float:
     """Turn (radians) that ``path`` takes at a decision point of ``centre`` and ``radius``, arriving along
     ``heading_in``.
@@ -64,7 +67,9 @@ def path_turn(
     ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it
     (the way turns off before the decision point, or back), to the point ``SET_OFF_M`` along the path: arrows are read
     from starts just outside the area, so that is the way the walker sets off. ``unreached``, if given, is
-    the turn to report instead (pi at a corner, where the only other way is back).
+    the turn to report instead (pi at a corner, where the only other way is back). With ``branches`` (the
+    decision point's approach headings), a path that leaves by a branch turns by that branch's heading, as
+    a sign's arrow points along the way out, not along the path's exact line through the junction.
     """
     path = np.asarray(path, dtype=np.float64)[:, :2]
     centre = np.asarray(centre, dtype=np.float64)
@@ -80,7 +85,12 @@ def path_turn(
     target = path[after[0]] if len(after) else path[-1]
     if np.linalg.norm(target - centre) < 0.3:  # the goal is at the centre: keep going straight on
         return 0.0
-    return float(wrap_angle(heading_of(target - centre) - heading_in))
+    out = heading_of(target - centre)
+    if branches and len(after):  # it leaves the area (the goal is not inside): by which branch?
+        gaps = [abs(float(wrap_angle(out - b))) for b in branches]
+        if min(gaps) <= math.radians(BRANCH_SNAP_DEG):
+            out = float(branches[int(np.argmin(gaps))])
+    return float(wrap_angle(out - heading_in))
 
 
 def entry_index(path: np.ndarray, centre: np.ndarray, radius: float, grid=None) -> int | None:
@@ -102,3 +112,17 @@ def approach_of(path: np.ndarray, entry: int, centre: np.ndarray, approaches: tu
     gaps = [abs(float(wrap_angle(heading - a))) for a in approaches]
     best = int(np.argmin(gaps))
     return best if gaps[best] <= math.radians(60.0) else None
+
+
+def exit_branch(path: np.ndarray, entry: int, centre: np.ndarray, radius: float, approaches: tuple[float, ...]):
+    """Index of the branch by which ``path`` leaves the decision area after ``entry``, or None if it ends
+    inside (its goal is there) or leaves where no branch is."""
+    path = np.asarray(path)[:, :2]
+    d = np.linalg.norm(path - centre, axis=1)
+    after = np.flatnonzero((np.arange(len(path)) > entry) & (d >= radius + 1.0))
+    if len(after) == 0:
+        return None
+    heading = heading_of(path[after[0]] - centre)
+    gaps = [abs(float(wrap_angle(heading - a))) for a in approaches]
+    best = int(np.argmin(gaps))
+    return best if gaps[best] <= math.radians(BRANCH_SNAP_DEG) else None

@@ -2,7 +2,8 @@
 
 For every decision point with a choice that a reference path passes (it enters the decision area, the part
 of the disc of ``radius`` around the centre that no wall hides from it, and did not start within the disc;
-"before the decision point" is the path up to where it comes nearest the centre on that pass), a face of that decision point turned to the approach the path comes by (one that is
+"before the decision point" is the path up to where it comes nearest the centre on that pass; a path that
+comes in and goes out by the same branch only brushes the area and is not counted), a face of that decision point turned to the approach the path comes by (one that is
 within reading distance of the path before the decision point, in line of sight, and facing it within
 ``facing_deg``) must show, in its row for the destination, the arrow that the path takes there as its reader
 sees it: the path's turn relative to the face's reading heading (the same class, or a neighbouring class
@@ -19,7 +20,7 @@ import numpy as np
 from signnav.geometry import heading_vector, wrap_angle
 from signnav.navigation.grid import NavGrid
 from signnav.scenes.semantics import DecisionPoint, Scene, SignFace
-from signnav.signage.arrows import arrow_class, entry_index, path_turn
+from signnav.signage.arrows import approach_of, arrow_class, entry_index, exit_branch, path_turn
 
 
 @dataclass
@@ -63,6 +64,9 @@ def path_coverage(
         entry = entry_index(path, centre, point.radius, grid)
         if entry is None or entry == 0 or np.linalg.norm(path[0] - centre) <= point.radius:
             continue  # never there, or starting at it: no way there to have read a sign on
+        way_in = approach_of(path, entry, centre, point.approaches, point.radius)
+        if way_in is not None and way_in == exit_branch(path, entry, centre, point.radius, point.approaches):
+            continue  # in and out by the same way: it brushes the area's rim, it does not pass the decision point
         report.choices += 1
         problem = _check_faces(
             grid, path, entry, place, point, faces_by_point.get(point.index, []),
@@ -90,7 +94,7 @@ def _check_faces(
     for face in faces:
         if not _legible_from(grid, face, path[: nearest + 1], reading_distance, facing_deg):
             continue
-        turn = path_turn(path, centre, point.radius, face.normal_heading + math.pi, grid=grid)
+        turn = path_turn(path, centre, point.radius, face.normal_heading + math.pi, grid=grid, branches=point.approaches)
         arrow = face.arrow_for(place)
         if arrow in _acceptable_arrows(turn, tolerance_deg):
             return None

@@ -139,7 +139,10 @@ def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[Sig
         if path is None:
             continue
         unreached = math.pi if point.kind == "corner" else None  # a corner has one way on; any other is back
-        turn = path_turn(path, np.asarray(point.position), point.radius, heading_in, grid=grid, unreached=unreached)
+        turn = path_turn(
+            path, np.asarray(point.position), point.radius, heading_in, grid=grid, unreached=unreached,
+            branches=point.approaches,
+        )
         arrow = arrow_class(turn)
         served.setdefault(arrow, []).append(place.name)
     return tuple(SignRow(arrow, tuple(served[arrow])) for arrow in ROW_ORDER if arrow in served)
