@@ -137,3 +137,18 @@ def test_coverage_report_adds_counts_and_keeps_a_few_failures() -> None:
     assert (total.choices, total.covered) == (60, 30)
     assert total.ratio == pytest.approx(0.5)
     assert len(total.failures) == 20
+
+
+def test_a_path_that_only_brushes_the_area_is_not_asked_about_it(plus_world) -> None:
+    # The plus crossing: its decision area is a disc about the centre. A path that dips into it from the west
+    # arm and goes back out west does not pass the junction; one that goes on east does.
+    world = plus_world
+    (point,) = [p for p in world.scene.decision_points if p.has_choice]
+    centre = np.asarray(point.position)
+    west = centre + np.array([-6.0, 0.0])
+    dip = centre + np.array([-0.8 * point.radius, 0.3])
+    brushing = np.array([west, dip, west + np.array([0.0, 0.4])])
+    through = np.array([west, centre, centre + np.array([6.0, 0.0])])
+    place = world.scene.plan.places[0].name
+    assert path_coverage(world.scene, world.grid, brushing, place).choices == 0
+    assert path_coverage(world.scene, world.grid, through, place).choices == 1

@@ -25,6 +25,8 @@ from signnav.scenes.semantics import DecisionPoint, SignFace, SignRow
 from signnav.scenes.textures import sign_face_size
 from signnav.signage.arrows import ROW_ORDER, arrow_class, path_turn
 
+# A place this close (m) to where arrows are read from is behind a walker who comes that way.
+PASSED_PLACE_M = 1.5
 # A hanging face keeps this far (m) from walls, so that it does not hang in a doorway where its jambs hide it.
 MIN_HANGING_CLEARANCE_M = 0.45
 # A face is put on the wall ahead of walkers only if that wall is at most this far (m) beyond the centre.
@@ -135,6 +137,9 @@ def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[Sig
     served: dict[str, list[str]] = {}
     for place in plan.places:
         goal = np.asarray(place.position)
+        if np.linalg.norm(goal - start) < PASSED_PLACE_M:  # the walker has just come from it
+            served.setdefault("back", []).append(place.name)
+            continue
         path = planner.reference_path(start, goal)
         if path is None:
             continue
