@@ -25,6 +25,8 @@ from signnav.scenes.semantics import DecisionPoint
 # A decision area reaches this many times the clearance at its centre, so that paths that cut the inner
 # corner of a junction still pass through it.
 RADIUS_FACTOR = 1.3
+# A branch heading this close (degrees) to an opening seen from the centre is corrected to it.
+OPENING_SNAP_DEG = 35.0
 # Two neighbouring clusters closer than this fraction of their summed decision radii are one decision point.
 OVERLAP_TO_JOIN = 0.6
 # A joined decision point spans at most this many times the largest clearance of its parts.
@@ -77,6 +79,7 @@ def find_decision_points(grid: NavGrid, config: DecisionPointConfig | None = Non
         if point is not None:
             points.append(point)
     points.extend(_branch_corners(graph, config))
+    points = [_refine_with_openings(grid, p) for p in points]
     points.sort(key=lambda p: (round(p[1][0], 2), round(p[1][1], 2)))
     return tuple(
         DecisionPoint(i, kind, (round(pos[0], 3), round(pos[1], 3)), round(radius, 3), approaches)
@@ -241,6 +244,56 @@ def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPo
     else:
         return None
     return kind, (float(centre[0]), float(centre[1])), float(radius), tuple(round_heading(h) for h in headings)
+
+
+def _refine_with_openings(grid: NavGrid, point: tuple) -> tuple:
+    """Correct a junction's or corner's approach headings with the openings seen from its centre.
+
+    The medial axis can bend near a junction, so that a branch's heading is off, or a branch can join the
+    axis just outside the cluster and be missed. Rays cast from the centre over the walls-only floor show
+    the ways out directly: each run of directions in which the floor goes on past the area is one. A branch
+    heading within ``OPENING_SNAP_DEG`` of an opening takes the opening's heading; an opening with no branch
+    near it is added. Halls (open all round) keep their branches.
+    """
+    kind, centre, radius, headings = point
+    if kind == "hall_entrance":
+        return point
+    openings = _openings(grid, np.asarray(centre), radius)
+    if not openings:
+        return point
+    out = list(headings)
+    for opening in openings:
+        gaps = [abs(float(wrap_angle(opening - h))) for h in out]
+        best = int(np.argmin(gaps)) if gaps else -1
+        if best >= 0 and gaps[best] <= math.radians(OPENING_SNAP_DEG):
+            out[best] = opening
+        else:
+            out.append(opening)
+    out = _distinct(out)
+    if kind == "corner" and len(out) >= 3:
+        kind = "junction"
+    return kind, centre, radius, tuple(round_heading(h) for h in out)
+
+
+def _openings(grid: NavGrid, centre: np.ndarray, radius: float, step_deg: float = 3.0) -> list[float]:
+    """Headings of the runs of directions in which the floor reaches 1 m past a decision area's edge."""
+    angles = np.radians(np.arange(0.0, 360.0, step_deg))
+    steps = np.arange(0.0, radius + 1.0, 0.5 * grid.resolution)
+    directions = np.stack([np.cos(angles), np.sin(angles)], axis=-1)
+    points = centre + steps[None, :, None] * directions[:, None, :]
+    open_ = grid.sample(grid.floor, points, outside=False).all(axis=1)
+    if open_.all() or not open_.any():
+        return []
+    shift = int(np.argmin(open_))  # start the circle on a closed direction
+    open_, angles = np.roll(open_, -shift), np.roll(angles, -shift)
+    runs, start = [], None
+    for i, is_open in enumerate([*open_, False]):
+        if is_open and start is None:
+            start = i
+        elif not is_open and start is not None:
+            runs.append(angles[start:i])
+            start = None
+    return [float(np.arctan2(np.sin(r).mean(), np.cos(r).mean())) for r in runs if len(r) >= 2]
 
 
 def _has_short_leaf(graph: nx.MultiGraph, members: list[int], min_length: float = 3.0) -> bool:
