@@ -20,8 +20,9 @@ DIAGONAL_MAX_DEG = 65.0
 TURN_MAX_DEG = 150.0
 # Where a path does not reach the decision area, its turn is read from the way it sets off: this far along (m).
 SET_OFF_M = 2.0
-# A path leaving within this angle (degrees) of a branch's heading leaves by that branch.
-BRANCH_SNAP_DEG = 40.0
+# A path that leaves the area leaves by the branch whose heading is nearest its own, within this angle
+# (degrees): 180, always the nearest, so that two paths out through one opening read the same arrow.
+BRANCH_SNAP_DEG = 180.0
 # Order of rows on a face, top to bottom, as real wayfinding signs list them.
 ROW_ORDER = ("straight", "straight_left", "left", "straight_right", "right", "back", "arrival")
 
