@@ -42,7 +42,11 @@ def test_layout_and_manifest(tiny: Path) -> None:
         assert (tiny / "scenes" / f"{scene['id']}.json").exists()
         assert (tiny / "pictures" / f"{scene['id']}.png").exists()
         assert scene["places"] >= 8 and scene["sign_faces"] > scene["places"]
-    assert 0.0 <= manifest["signage_coverage"] <= 1.0
+    # Every kept episode is guided by the signs; what was drawn before that is reported beside it.
+    assert manifest["signage_coverage"] == 1.0 and manifest["signage_choices"] > 0
+    assert 0.0 < manifest["signage_coverage_drawn"] <= 1.0
+    assert manifest["signage_choices_drawn"] >= manifest["signage_choices"]
+    assert manifest["episodes_redrawn_for_signage"] >= 0
     assert not (tiny / ".build").exists()
 
 

@@ -34,7 +34,9 @@ class CheckReport:
             f"mean floor area {m['mean_floor_area_m2']} m2, mean navigable area {m['mean_navigable_area_m2']} m2",
             "episodes: " + ", ".join(f"{k} {v}" for k, v in m["episodes"].items())
             + f"; mean reference path {m['mean_reference_length_m']} m",
-            f"signage coverage: {100 * m['signage_coverage']:.2f}% of {m['signage_choices']} choices",
+            f"signage coverage: {100 * m['signage_coverage']:.2f}% of {m['signage_choices']} choices "
+            f"({100 * m.get('signage_coverage_drawn', m['signage_coverage']):.2f}% of all drawn; "
+            f"{m.get('episodes_redrawn_for_signage', 0)} episodes drawn again)",
             f"checked: {self.files_checked} files, {self.episodes_checked} episodes",
         ]
         lines.append("status: OK" if self.ok else f"status: {len(self.problems)} problem(s)")

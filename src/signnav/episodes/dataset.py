@@ -131,13 +131,25 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool]) -> str:
     coverage = CoverageReport()
     used: set = set()
     seen_scenes = len(preset.kinds) - preset.unseen_scenes
+    drawn_coverage = CoverageReport()
+    redrawn = [0]
+
+    def signed(episode) -> bool:
+        # Every drawn episode is measured; one whose reference path the signs do not guide is drawn again, so
+        # that a procedural dataset's episodes can all be done by following its signs.
+        report = path_coverage(world.scene, world.grid, episode.reference_path, episode.goal.place)
+        drawn_coverage.add(report)
+        if report.covered == report.choices:
+            coverage.add(report)
+            return True
+        redrawn[0] += 1
+        return False
+
     for split in spec.splits:
         position = spec.index if split != "val_unseen" else spec.index - seen_scenes
         count = preset.episodes_per_scene(split, seen_scenes if split != "val_unseen" else preset.unseen_scenes)[position]
         split_rng = np.random.default_rng(np.random.SeedSequence([seed, 2, spec.index, SPLITS.index(split)]))
-        drawn = sampler.sample(count, preset.sampling, split_rng, used)
-        for episode in drawn:
-            coverage.add(path_coverage(world.scene, world.grid, episode.reference_path, episode.goal.place))
+        drawn = sampler.sample(count, preset.sampling, split_rng, used, accept=signed)
         episodes[split] = [e.to_dict() for e in drawn]
     files = {str(p.relative_to(out)): _sha256(p) for p in (glb, semantics)}
     if pictures:
@@ -152,7 +164,10 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool]) -> str:
         "coverage": {
             "choices": coverage.choices,
             "covered": coverage.covered,
-            "failures": [{"scene_id": spec.scene_id, **f} for f in coverage.failures],
+            "drawn_choices": drawn_coverage.choices,
+            "drawn_covered": drawn_coverage.covered,
+            "redrawn": redrawn[0],
+            "failures": [{"scene_id": spec.scene_id, **f} for f in drawn_coverage.failures],
         },
         "files": files,
     }
@@ -185,6 +200,8 @@ def _finish(out: Path, preset: DatasetPreset, options: BuildOptions, specs: list
         lengths.extend(e.reference_length_m for e in episodes)
     choices = sum(r["coverage"]["choices"] for r in records)
     covered = sum(r["coverage"]["covered"] for r in records)
+    drawn_choices = sum(r["coverage"]["drawn_choices"] for r in records)
+    drawn_covered = sum(r["coverage"]["drawn_covered"] for r in records)
     files: dict[str, str] = {}
     for r in records:
         files.update(r["files"])
@@ -204,6 +221,10 @@ def _finish(out: Path, preset: DatasetPreset, options: BuildOptions, specs: list
         "mean_navigable_area_m2": round(float(np.mean([s["navigable_area_m2"] for s in scenes])), 1),
         "signage_coverage": round(covered / choices, 5) if choices else 1.0,
         "signage_choices": choices,
+        # Over every episode drawn, before those the signs do not guide were drawn again:
+        "signage_coverage_drawn": round(drawn_covered / drawn_choices, 5) if drawn_choices else 1.0,
+        "signage_choices_drawn": drawn_choices,
+        "episodes_redrawn_for_signage": sum(r["coverage"]["redrawn"] for r in records),
         "coverage_failures": [f for r in records for f in r["coverage"]["failures"]][:20],
         "files": dict(sorted(files.items())),
     }

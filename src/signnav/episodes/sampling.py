@@ -58,10 +58,16 @@ class EpisodeSampler:
         return self._fields[place.name]
 
     def sample(
-        self, count: int, config: EpisodeSamplingConfig, rng: np.random.Generator, exclude: set | None = None
+        self,
+        count: int,
+        config: EpisodeSamplingConfig,
+        rng: np.random.Generator,
+        exclude: set | None = None,
+        accept=None,
     ) -> list[Episode]:
         """``count`` episodes (episode_id 0..count-1, renumbered by the caller); ``exclude`` holds the
-        (start cell, place) keys already used, and is updated."""
+        (start cell, place) keys already used, and is updated. ``accept(episode) -> bool``, if given, refuses
+        episodes (they are drawn again)."""
         exclude = exclude if exclude is not None else set()
         clear = self.grid.clearance[self._starts[:, 0], self._starts[:, 1]] >= (
             self.grid.agent_radius + config.start_clearance
@@ -77,7 +83,7 @@ class EpisodeSampler:
                     f"{config.min_geodesic}-{config.max_geodesic} m; the building may be too small"
                 )
             episode = self._draw(starts, config, rng, exclude)
-            if episode is not None:
+            if episode is not None and (accept is None or accept(episode)):
                 episodes.append(episode)
         return episodes
 
