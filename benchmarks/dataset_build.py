@@ -51,6 +51,9 @@ def main() -> None:
         "mean_reference_length_m": manifest["mean_reference_length_m"],
         "signage_coverage": manifest["signage_coverage"],
         "signage_choices": manifest["signage_choices"],
+        "signage_coverage_drawn": manifest.get("signage_coverage_drawn"),
+        "signage_choices_drawn": manifest.get("signage_choices_drawn"),
+        "episodes_redrawn_for_signage": manifest.get("episodes_redrawn_for_signage"),
         "out": str(out),
     }, indent=1))
 

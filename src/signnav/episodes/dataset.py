@@ -123,7 +123,8 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool]) -> str:
     preset_name, out_str, seed, spec, pictures = job
     preset, out = get_preset(preset_name), Path(out_str)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1, spec.index]))
-    plan = generate_floor_plan(ProceduralConfig(kind=spec.kind, target_area_m2=spec.target_area_m2, name=spec.scene_id), rng)
+    config = ProceduralConfig(kind=spec.kind, target_area_m2=spec.target_area_m2, name=spec.scene_id)
+    plan = generate_floor_plan(config, rng).as_saved()
     world = build_world(plan, graph_seed=int(rng.integers(2**31)))
     glb, semantics = save_scene(world.scene, out / "scenes")
     sampler = EpisodeSampler(spec.scene_id, plan.places, world.grid, world.planner)

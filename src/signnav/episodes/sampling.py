@@ -106,7 +106,10 @@ class EpisodeSampler:
         goal = np.asarray(place.position, dtype=np.float64)
         path = self.planner.reference_path(start, goal)
         geodesic = float(field[cell[0], cell[1]])
-        if path is None or not self.planner.path_clear(path):
+        if path is None:
+            return None
+        path = np.round(path, 3)  # as the episode file stores it: the stored path must be the clear one
+        if not self.planner.path_clear(path):
             return None
         if polyline_length(path) > config.max_detour * geodesic + 1.0:
             return None

@@ -71,6 +71,7 @@ def _sign_and_save(plan: FloorPlan, out: Path, rng, labels: bool, agent_radius: 
     from signnav.signage.world import WorldConfig, build_world
     from signnav.viz.topdown import save_topdown
 
+    plan = plan.as_saved()
     config = WorldConfig(nav=NavGridConfig(agent_radius=agent_radius), signage=SignageConfig(labels=labels))
     try:
         world = build_world(plan, config, graph_seed=int(rng.integers(2**31)))

@@ -196,6 +196,13 @@ class FloorPlan:
             "metadata": self.metadata,
         }
 
+    def as_saved(self) -> FloorPlan:
+        """This plan as it reads back from its saved form (coordinates rounded to the millimetre): build on
+        this, so that what is computed from a plan is what a later load of it computes again."""
+        import json
+
+        return FloorPlan.from_dict(json.loads(json.dumps(self.to_dict())))
+
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> FloorPlan:
         """Inverse of :meth:`to_dict`; raises KeyError/ValueError on malformed input."""
