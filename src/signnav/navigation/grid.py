@@ -11,7 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from signnav.scenes.floorplan import FloorPlan, rasterize
+from signnav.scenes.floorplan import FloorPlan, largest_component, rasterize
 
 # Obstacles at least this tall (m) hide a sign hung above head height from a camera at 1.25 m.
 SIGHT_BLOCKING_HEIGHT = 1.8
@@ -176,16 +176,6 @@ def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavG
     clearance[~free] = 0.0
     navigable = largest_component(clearance >= config.agent_radius)
     return NavGrid(origin, res, floor, sight, free, clearance, navigable, config.agent_radius)
-
-
-def largest_component(mask: np.ndarray) -> np.ndarray:
-    """The largest 4-connected part of a boolean mask (an empty mask stays empty)."""
-    labels, count = ndimage.label(mask)
-    if count <= 1:
-        return mask.copy()
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    return labels == int(np.argmax(sizes))
 
 
 def _rasterize_local(polygon, origin, shape_rc, res) -> np.ndarray:

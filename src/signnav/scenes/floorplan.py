@@ -277,6 +277,18 @@ def rasterize(
     return mask
 
 
+def largest_component(mask: np.ndarray) -> np.ndarray:
+    """The largest 4-connected part of a boolean raster (an empty one stays empty)."""
+    from scipy import ndimage
+
+    labels, count = ndimage.label(mask)
+    if count <= 1:
+        return mask.copy()
+    sizes = np.bincount(labels.ravel())
+    sizes[0] = 0
+    return labels == int(np.argmax(sizes))
+
+
 def _round(values: Any, ndigits: int = 3) -> list[float]:
     return [round(float(v), ndigits) for v in values]
 

@@ -34,7 +34,7 @@ from skimage import measure
 
 from signnav.errors import SignnavError
 from signnav.scenes import placefinding
-from signnav.scenes.floorplan import FloorPlan, Obstacle, Place, Region, Style
+from signnav.scenes.floorplan import FloorPlan, Obstacle, Place, Region, Style, largest_component
 from signnav.scenes.occupancy import FREE, OccupancyMap, is_number, load_occupancy_map, read_yaml_mapping
 
 __all__ = [
@@ -256,7 +256,7 @@ def clean_free_mask(free: np.ndarray, resolution: float, config: MapImportConfig
     # keeps passages of 5 px and more, drops 1-4 px streaks, and a 0.7 m door (7 px) keeps 1 px to spare.
     radius_px = max(1, math.ceil(round(config.min_passage_m / (2.0 * resolution), 6)))
     free = _open_by_disk(free, radius_px)
-    free = _largest_component(free)
+    free = largest_component(free)
     return _fill_enclosed_specks(free, speck_px)
 
 
@@ -279,15 +279,6 @@ def _open_by_disk(free: np.ndarray, radius_px: int) -> np.ndarray:
     if not seeds.any():
         return np.zeros_like(free)
     return (ndimage.distance_transform_edt(~seeds) < radius_px) & free
-
-
-def _largest_component(free: np.ndarray) -> np.ndarray:
-    labels, count = ndimage.label(free)
-    if count <= 1:
-        return free.copy()
-    sizes = np.bincount(labels.ravel())
-    sizes[0] = 0
-    return labels == int(np.argmax(sizes))
 
 
 def mask_to_polygon(mask: np.ndarray, occ: OccupancyMap, simplify_m: float = 0.0) -> Polygon:
