@@ -129,3 +129,21 @@ def test_console_script_prints_no_traceback(tmp_path: Path) -> None:
     )
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and "no such dataset folder" in result.stderr
+
+
+def test_import_map_threshold_override(capsys, tmp_path: Path) -> None:
+    # Unknown grey (205) around the rooms: p = 50/255 = 0.196, unknown under free_thresh 0.196, free under 0.25.
+    folder = tmp_path / "map"
+    yaml = write_map(folder)
+    pixels = np.asarray(Image.open(folder / "map.pgm")).copy()
+    pixels[pixels == 0] = 205
+    pixels[15:185, 15:285][pixels[15:185, 15:285] == 205] = 0  # walls stay occupied around the building
+    pixels[40:80, 15:20] = 205  # an unknown gap in the west wall joins the grey ring to the first room
+    Image.fromarray(pixels).save(folder / "map.pgm")
+    code, stdout, _ = run(capsys, "scenes", "import-map", str(yaml), "--out", str(tmp_path / "a"))
+    assert code == 0
+    plain = json.loads(stdout)["floor_area_m2"]
+    code, stdout, _ = run(capsys, "scenes", "import-map", str(yaml), "--free-thresh", "0.25", "--out", str(tmp_path / "b"))
+    assert code == 0
+    # Read as free, the grey ring joins the building: more floor.
+    assert json.loads(stdout)["floor_area_m2"] > plain + 20.0
