@@ -147,3 +147,14 @@ def test_import_map_threshold_override(capsys, tmp_path: Path) -> None:
     assert code == 0
     # Read as free, the grey ring joins the building: more floor.
     assert json.loads(stdout)["floor_area_m2"] > plain + 20.0
+
+
+def test_dataset_build_with_labels(capsys, tmp_path: Path) -> None:
+    out = tmp_path / "labelled"
+    code, stdout, _ = run(capsys, "dataset", "build", "--preset", "tiny", "--out", str(out), "--quiet", "--workers", "1",
+                          "--labels", "--no-pictures")
+    assert code == 0 and json.loads(stdout)["labels"] is True
+    scene = json.loads(next((out / "scenes").glob("*.json")).read_text())
+    # Faces that carry names are sized for text, wider than arrow-only faces.
+    assert min(f["width"] for f in scene["sign_faces"] if f["mount"] == "wall") > 0.5
+    assert not (out / "pictures").exists()

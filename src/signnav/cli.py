@@ -46,6 +46,7 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--workers", type=int, default=2, help="processes building scenes in parallel")
     build.add_argument("--overwrite", action="store_true", help="replace whatever the output folder holds")
     build.add_argument("--no-pictures", action="store_true", help="do not write top-down pictures")
+    build.add_argument("--labels", action="store_true", help="signs show place names beside the arrows")
     build.add_argument("--quiet", action="store_true", help="no progress bar")
     build.set_defaults(run=_dataset_build)
     check = dataset.add_parser("check", help="verify a dataset's files and episodes")
@@ -101,7 +102,7 @@ def _dataset_build(args: argparse.Namespace) -> int:
         raise SignnavError(f"--workers must be at least 1, got {args.workers}")
     options = BuildOptions(
         preset=args.preset, out=args.out, seed=args.seed, overwrite=args.overwrite, workers=args.workers,
-        pictures=not args.no_pictures, progress=not args.quiet,
+        pictures=not args.no_pictures, progress=not args.quiet, labels=args.labels,
     )
     manifest = build_dataset(options)
     summary = {k: v for k, v in manifest.items() if k not in ("files", "scenes", "coverage_failures")}

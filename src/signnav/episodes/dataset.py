@@ -53,6 +53,7 @@ class BuildOptions:
     overwrite: bool = False
     workers: int = 1
     pictures: bool = True
+    labels: bool = False
     progress: bool = True
 
 
@@ -60,7 +61,13 @@ def build_dataset(options: BuildOptions) -> dict[str, Any]:
     """Build the dataset of ``options.preset`` into ``options.out``; returns the manifest."""
     preset = get_preset(options.preset)
     out = Path(options.out)
-    state = {"format": DATASET_FORMAT, "preset": preset.name, "seed": int(options.seed), "version": DATASET_VERSION}
+    state = {
+        "format": DATASET_FORMAT,
+        "preset": preset.name,
+        "seed": int(options.seed),
+        "version": DATASET_VERSION,
+        "labels": bool(options.labels),
+    }
     _prepare_folder(out, state, options.overwrite)
     specs = preset.scenes(options.seed)
     todo = [s for s in specs if not _scene_done(out, s)]
@@ -100,7 +107,9 @@ def _scene_done(out: Path, spec: SceneSpec) -> bool:
 def _run_scenes(preset: DatasetPreset, options: BuildOptions, todo: list[SceneSpec]) -> None:
     from tqdm import tqdm
 
-    jobs = [(preset.name, str(options.out), int(options.seed), spec, options.pictures) for spec in todo]
+    jobs = [
+        (preset.name, str(options.out), int(options.seed), spec, options.pictures, options.labels) for spec in todo
+    ]
     bar = tqdm(total=len(jobs), desc="buildings", unit="scene", disable=not options.progress or not jobs)
     if options.workers <= 1 or len(jobs) <= 1:
         for job in jobs:
@@ -113,20 +122,22 @@ def _run_scenes(preset: DatasetPreset, options: BuildOptions, todo: list[SceneSp
     bar.close()
 
 
-def build_scene_job(job: tuple[str, str, int, SceneSpec, bool]) -> str:
+def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
     """Build one building of a dataset, its episodes and picture; record it in ``.build/``."""
     from signnav.scenes.io import save_scene
     from signnav.scenes.procedural import ProceduralConfig, generate_floor_plan
     from signnav.signage.coverage import CoverageReport, path_coverage
-    from signnav.signage.world import build_world
+    from signnav.signage.placement import SignageConfig
+    from signnav.signage.world import WorldConfig, build_world
 
-    preset_name, out_str, seed, spec, pictures = job
+    preset_name, out_str, seed, spec, pictures, labels = job
     preset, out = get_preset(preset_name), Path(out_str)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1, spec.index]))
     config = ProceduralConfig(kind=spec.kind, target_area_m2=spec.target_area_m2, name=spec.scene_id)
     plan = generate_floor_plan(config, rng).as_saved()
-    world = build_world(plan, graph_seed=int(rng.integers(2**31)))
-    glb, semantics = save_scene(world.scene, out / "scenes")
+    config = WorldConfig(signage=SignageConfig(labels=labels))
+    world = build_world(plan, config, graph_seed=int(rng.integers(2**31)))
+    glb, semantics = save_scene(world.scene, out / "scenes", labels=labels)
     sampler = EpisodeSampler(spec.scene_id, plan.places, world.grid, world.planner)
     episodes: dict[str, list[dict]] = {}
     coverage = CoverageReport()
@@ -215,6 +226,7 @@ def _finish(out: Path, preset: DatasetPreset, options: BuildOptions, specs: list
         "signnav_version": __version__,
         "preset": preset.name,
         "seed": int(options.seed),
+        "labels": bool(options.labels),
         "scenes": scenes,
         "episodes": counts,
         "mean_reference_length_m": round(float(np.mean(lengths)), 3) if lengths else 0.0,
