@@ -100,7 +100,9 @@ def entry_index(path: np.ndarray, centre: np.ndarray, radius: float, grid=None) 
     return int(inside[0]) if len(inside) else None
 
 
-def approach_of(path: np.ndarray, entry: int, centre: np.ndarray, approaches: tuple[float, ...], radius: float):
+def approach_of(
+    path: np.ndarray, entry: int, centre: np.ndarray, approaches: tuple[float, ...], radius: float
+) -> int | None:
     """Index of the approach branch by which ``path`` comes into the decision area, or None if unclear.
 
     The branch is the one whose heading is nearest the heading from the centre to the last point of the path
@@ -115,7 +117,9 @@ def approach_of(path: np.ndarray, entry: int, centre: np.ndarray, approaches: tu
     return best if gaps[best] <= math.radians(60.0) else None
 
 
-def exit_branch(path: np.ndarray, entry: int, centre: np.ndarray, radius: float, approaches: tuple[float, ...]):
+def exit_branch(
+    path: np.ndarray, entry: int, centre: np.ndarray, radius: float, approaches: tuple[float, ...]
+) -> int | None:
     """Index of the branch by which ``path`` leaves the decision area after ``entry``, or None if it ends
     inside (its goal is there) or leaves where no branch is."""
     path = np.asarray(path)[:, :2]

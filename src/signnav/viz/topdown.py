@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -16,11 +17,21 @@ from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
 from signnav.episodes.format import atomic_write_bytes  # noqa: E402
 from signnav.geometry import heading_vector  # noqa: E402
 
+if TYPE_CHECKING:
+    from collections.abc import Sequence
+
+    from matplotlib.figure import Figure
+
+    from signnav.episodes.format import Episode
+    from signnav.signage.world import World
+
 _ARROW_TURN = {"straight": 0.0, "straight_left": 45.0, "left": 90.0, "straight_right": -45.0, "right": -90.0, "back": 180.0}
 _DP_COLOURS = {"junction": "#d62728", "corner": "#ff7f0e", "hall_entrance": "#9467bd"}
 
 
-def save_topdown(world, path: str | Path, episodes=(), graph: bool = True, dpi: int = 110) -> Path:
+def save_topdown(
+    world: World, path: str | Path, episodes: Sequence[Episode] = (), graph: bool = True, dpi: int = 110
+) -> Path:
     """Draw ``world`` (a :class:`signnav.signage.world.World`) from above and save it as a PNG atomically."""
     fig = draw_topdown(world, episodes=episodes, graph=graph)
     path = Path(path)
@@ -33,7 +44,7 @@ def save_topdown(world, path: str | Path, episodes=(), graph: bool = True, dpi: 
     return path
 
 
-def draw_topdown(world, episodes=(), graph: bool = True):
+def draw_topdown(world: World, episodes: Sequence[Episode] = (), graph: bool = True) -> Figure:
     """A matplotlib Figure of the scene seen from above (x east, y north)."""
     scene, grid = world.scene, world.grid
     plan = scene.plan
