@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from signnav.episodes.dataset import _sha256, read_manifest
+from signnav.episodes.dataset import read_manifest, sha256_file
 from signnav.episodes.format import SPLITS, episodes_path, read_episodes
 from signnav.errors import SignnavError
 
@@ -55,7 +55,7 @@ def check_dataset(root: str | Path, episodes_per_split: int | None = None) -> Ch
         path = root / name
         if not path.exists():
             report.problems.append(f"{name}: missing")
-        elif _sha256(path) != digest:
+        elif sha256_file(path) != digest:
             report.problems.append(f"{name}: checksum differs from the manifest (changed or corrupt)")
         report.files_checked += 1
     if report.problems:

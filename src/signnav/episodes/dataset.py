@@ -19,7 +19,7 @@ import json
 import shutil
 import time
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -99,7 +99,7 @@ def _scene_done(out: Path, spec: SceneSpec) -> bool:
         return False
     try:
         data = _read_json(record)
-        return all(_sha256(out / name) == digest for name, digest in data["files"].items())
+        return all(sha256_file(out / name) == digest for name, digest in data["files"].items())
     except (OSError, KeyError, ValueError):
         return False
 
@@ -163,13 +163,13 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
         split_rng = np.random.default_rng(np.random.SeedSequence([seed, 2, spec.index, SPLITS.index(split)]))
         drawn = sampler.sample(count, preset.sampling, split_rng, used, accept=signed)
         episodes[split] = [e.to_dict() for e in drawn]
-    files = {str(p.relative_to(out)): _sha256(p) for p in (glb, semantics)}
+    files = {str(p.relative_to(out)): sha256_file(p) for p in (glb, semantics)}
     if pictures:
         from signnav.viz.topdown import save_topdown
 
         sample = [Episode.from_dict(e) for e in next(iter(episodes.values()))[:6]]
         picture = save_topdown(world, out / "pictures" / f"{spec.scene_id}.png", episodes=sample)
-        files[str(picture.relative_to(out))] = _sha256(picture)
+        files[str(picture.relative_to(out))] = sha256_file(picture)
     record = {
         "scene": _scene_summary(spec, world),
         "episodes": episodes,
@@ -218,7 +218,7 @@ def _finish(out: Path, preset: DatasetPreset, options: BuildOptions, specs: list
     for r in records:
         files.update(r["files"])
     for split in SPLITS:
-        files[str(episodes_path(out, split).relative_to(out))] = _sha256(episodes_path(out, split))
+        files[str(episodes_path(out, split).relative_to(out))] = sha256_file(episodes_path(out, split))
     scenes = [r["scene"] for r in records]
     manifest = {
         "format": DATASET_FORMAT,
@@ -247,10 +247,11 @@ def _finish(out: Path, preset: DatasetPreset, options: BuildOptions, specs: list
 
 
 def _renumber(episode: Episode, index: int) -> Episode:
-    return Episode(**{**episode.__dict__, "episode_id": index})
+    return replace(episode, episode_id=index)
 
 
-def _sha256(path: Path) -> str:
+def sha256_file(path: Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
     digest = hashlib.sha256()
     with open(path, "rb") as f:
         for chunk in iter(lambda: f.read(1 << 20), b""):

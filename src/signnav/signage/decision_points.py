@@ -27,6 +27,8 @@ from signnav.scenes.semantics import DecisionPoint
 RADIUS_FACTOR = 1.3
 # A branch heading this close (degrees) to an opening seen from the centre is corrected to it.
 OPENING_SNAP_DEG = 35.0
+# Consecutive pixels of a medial-axis branch are at most a diagonal step apart; a longer jump ends a chain.
+MAX_CHAIN_GAP_M = 0.5
 # Two neighbouring clusters closer than this fraction of their summed decision radii are one decision point.
 OVERLAP_TO_JOIN = 0.6
 # A joined decision point spans at most this many times the largest clearance of its parts.
@@ -335,19 +337,17 @@ def _branch_corners(graph: nx.MultiGraph, config: DecisionPointConfig) -> list:
 
 
 def _order_chain(xy: np.ndarray, clear: np.ndarray, start: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Order the pixels of one branch into a chain, from the end nearest ``start``."""
-    remaining = list(range(len(xy)))
-    tree_xy = xy.copy()
-    current = int(np.argmin(np.linalg.norm(tree_xy - start, axis=1)))
+    """Order the pixels of one branch into a chain, walking from the end nearest ``start`` to the nearest
+    unvisited pixel each step; a jump longer than ``MAX_CHAIN_GAP_M`` ends the walk."""
+    current = int(np.argmin(np.linalg.norm(xy - start, axis=1)))
     order = [current]
     used = np.zeros(len(xy), dtype=bool)
     used[current] = True
-    step = 1.5 * float(np.min(np.linalg.norm(np.diff(xy[:2], axis=0), axis=1))) if len(xy) > 1 else 0.0
-    for _ in range(len(remaining) - 1):
-        d = np.linalg.norm(tree_xy - tree_xy[current], axis=1)
+    for _ in range(len(xy) - 1):
+        d = np.linalg.norm(xy - xy[current], axis=1)
         d[used] = np.inf
         nxt = int(np.argmin(d))
-        if not np.isfinite(d[nxt]) or (step and d[nxt] > 10 * step):
+        if d[nxt] > MAX_CHAIN_GAP_M:
             break
         used[nxt] = True
         order.append(nxt)
