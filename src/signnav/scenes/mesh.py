@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import zlib
+from dataclasses import dataclass
 
 import numpy as np
 import shapely
@@ -56,6 +57,80 @@ _ATLAS_PAD_PX = 2
 Part = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+@dataclass(frozen=True)
+class MeshPart:
+    """One material part of a scene's mesh: triangles, texture coordinates and the texture they index.
+
+    Attributes:
+        name: the part, one of ``MESH_PARTS``.
+        material: the material's name in the GLB.
+        vertices: (N, 3) float64, world frame.
+        faces: (M, 3) int64, counter-clockwise seen from the front.
+        uv: (N, 2) float64, trimesh's convention (v up).
+        image: (H, W, 3) uint8 texture.
+        quads: the part's vertical quads as (vertices, faces, uv) of whole quads (four corners each, left-bottom,
+            right-bottom, right-top, left-top seen from the front), for renderers that use the 2.5-D structure;
+            the part's other triangles (obstacle caps) are the rest of ``faces``.
+        caps: for "obstacles", (vertices, faces, uv) of the horizontal caps and each cap triangle's height.
+    """
+
+    name: str
+    material: str
+    vertices: np.ndarray
+    faces: np.ndarray
+    uv: np.ndarray
+    image: np.ndarray
+    quads: Part
+    caps: Part | None = None
+
+
+def scene_parts(
+    scene: Scene, labels: bool = False, sign_px_per_m: float = SIGN_ATLAS_PX_PER_M
+) -> list[MeshPart]:
+    """The parts of ``scene``'s mesh in ``MESH_PARTS`` order, empty parts left out.
+
+    Args:
+        scene: floor plan and sign faces.
+        labels: draw place names beside the arrows on the signs.
+        sign_px_per_m: resolution of the sign atlas (the GLB uses ``SIGN_ATLAS_PX_PER_M``; a renderer may ask
+            for more, so that arrows stay sharp in a close-up).
+    """
+    plan = scene.plan
+    seed = zlib.crc32(plan.name.encode())
+    walls, frames = _walls(plan)
+    signs, atlas = _signs(scene.sign_faces, labels, sign_px_per_m)
+    sides, caps = _obstacles(plan)
+    empty = _merge([])
+    built = {
+        "walls": (walls, None, "wall"),
+        "door_frames": (frames, None, "door_frame"),
+        "floor": (empty, _flat(plan.free_space, 0.0, True, material_tile_m("floor", plan.style)), "floor"),
+        "ceiling": (
+            empty,
+            _flat(plan.free_space, plan.wall_height, False, material_tile_m("ceiling", plan.style)),
+            "ceiling",
+        ),
+        "obstacles": (sides, caps, "obstacle"),
+        "doors": (_door_leaves(plan), None, "door"),
+        "signs": (signs, None, "sign_atlas"),
+        "sign_backs": (_sign_backs(scene.sign_faces), None, "sign_back"),
+    }
+    parts = []
+    for name in MESH_PARTS:
+        quads, flat, material = built[name]
+        vertices, faces, uv = _merge([quads, flat]) if flat is not None else quads
+        if len(faces) == 0:
+            continue
+        if material == "sign_atlas":
+            image = atlas
+        else:
+            image = material_texture(material, plan.style, seed=seed)
+            material = f"floor_{plan.style.floor_pattern}" if material == "floor" else material
+        caps_part = flat if name == "obstacles" else None
+        parts.append(MeshPart(name, material, vertices, faces, uv, image, quads, caps_part))
+    return parts
+
+
 def build_scene_mesh(scene: Scene, labels: bool = False) -> trimesh.Scene:
     """The textured mesh of ``scene``, in the world frame (z up), one named geometry per part.
 
@@ -63,46 +138,21 @@ def build_scene_mesh(scene: Scene, labels: bool = False) -> trimesh.Scene:
         scene: floor plan and sign faces.
         labels: draw place names beside the arrows on the signs (the paper's signs carry arrows only).
     """
-    plan = scene.plan
-    seed = zlib.crc32(plan.name.encode())
-    walls, frames = _walls(plan)
-    signs, atlas = _signs(scene.sign_faces, labels)
-    built = {
-        "walls": (walls, "wall"),
-        "door_frames": (frames, "door_frame"),
-        "floor": (_flat(plan.free_space, 0.0, True, material_tile_m("floor", plan.style)), "floor"),
-        "ceiling": (
-            _flat(plan.free_space, plan.wall_height, False, material_tile_m("ceiling", plan.style)),
-            "ceiling",
-        ),
-        "obstacles": (_obstacles(plan), "obstacle"),
-        "doors": (_door_leaves(plan), "door"),
-        "signs": (signs, "sign_atlas"),
-        "sign_backs": (_sign_backs(scene.sign_faces), "sign_back"),
-    }
     result = trimesh.Scene()
-    for part in MESH_PARTS:
-        (vertices, faces, uv), material = built[part]
-        if len(faces) == 0:
-            continue
-        if material == "sign_atlas":
-            image, name = atlas, "sign_atlas"
-        else:
-            image = material_texture(material, plan.style, seed=seed)
-            name = f"floor_{plan.style.floor_pattern}" if material == "floor" else material
+    for part in scene_parts(scene, labels):
         pbr = trimesh.visual.material.PBRMaterial(
-            name=name,
-            baseColorTexture=Image.fromarray(image),
+            name=part.material,
+            baseColorTexture=Image.fromarray(part.image),
             metallicFactor=0.0,
-            roughnessFactor=0.6 if part == "signs" else 0.9,
+            roughnessFactor=0.6 if part.name == "signs" else 0.9,
         )
         mesh = trimesh.Trimesh(
-            vertices=vertices,
-            faces=faces,
-            visual=trimesh.visual.TextureVisuals(uv=uv, material=pbr),
+            vertices=part.vertices,
+            faces=part.faces,
+            visual=trimesh.visual.TextureVisuals(uv=part.uv, material=pbr),
             process=False,
         )
-        result.add_geometry(mesh, geom_name=part, node_name=part)
+        result.add_geometry(mesh, geom_name=part.name, node_name=part.name)
     return result
 
 
@@ -235,9 +285,11 @@ def _flat(geometry: shapely.Geometry, z: float, up: bool, tile: tuple[float, flo
     return _merge(parts)
 
 
-def _obstacles(plan: FloorPlan) -> Part:
+def _obstacles(plan: FloorPlan) -> tuple[Part, Part]:
+    """(sides, caps) of the obstacles: footprints extruded to their heights, and a cap on each one lower than
+    the ceiling (a cap under the ceiling would never be seen)."""
     tile = material_tile_m("obstacle", plan.style)
-    parts = []
+    sides, caps = [], []
     for obstacle in plan.obstacles:
         height = min(obstacle.height, plan.wall_height)
         if height <= 0:
@@ -247,10 +299,10 @@ def _obstacles(plan: FloorPlan) -> Part:
                 xy = np.asarray(ring.coords)
                 segments = np.column_stack([xy[:-1], xy[1:]])
                 segments = segments[np.hypot(*(segments[:, 2:] - segments[:, :2]).T) > 1e-9]
-                parts.append(_extrude(segments, _along_ring(segments), 0.0, height, tile))
-            if height < plan.wall_height - 1e-6:  # a cap under the ceiling would never be seen
-                parts.append(_flat(polygon, height, True, tile))
-    return _merge(parts)
+                sides.append(_extrude(segments, _along_ring(segments), 0.0, height, tile))
+            if height < plan.wall_height - 1e-6:
+                caps.append(_flat(polygon, height, True, tile))
+    return _merge(sides), _merge(caps)
 
 
 def _vertical_quad(
@@ -295,19 +347,26 @@ def _wall_face_distance(plan: FloorPlan, door: Door, normal: np.ndarray) -> floa
     return max(distance, 0.0) if distance <= door.depth + 0.05 else None
 
 
-def _signs(faces: tuple[SignFace, ...], labels: bool) -> tuple[Part, np.ndarray]:
-    """Sign quads textured from one atlas of all face images, and the atlas."""
+def _signs(faces: tuple[SignFace, ...], labels: bool, px_per_m: float) -> tuple[Part, np.ndarray]:
+    """Sign quads textured from one atlas of all face images, and the atlas.
+
+    Two faces hung back to back are drawn half of ``SIGN_BACK_OFFSET_M`` in front of their common plane, so
+    that each is seen only from its own side, by any renderer.
+    """
     if not faces:
         return _merge([]), np.zeros((1, 1, 3), dtype=np.uint8)
-    images = [sign_face_image(f, px_per_m=SIGN_ATLAS_PX_PER_M, labels=labels) for f in faces]
+    images = [sign_face_image(f, px_per_m=px_per_m, labels=labels) for f in faces]
     atlas, offsets = _pack(images)
     atlas_h, atlas_w = atlas.shape[:2]
     corners, uv = [], []
     for face, image, (x0, y0) in zip(faces, images, offsets, strict=True):
         half = face.height / 2.0
+        center = np.asarray(face.center[:2], dtype=np.float64)
+        if any(_back_to_back(face, other) for other in faces if other is not face):
+            center = center + heading_vector(face.normal_heading) * (SIGN_BACK_OFFSET_M / 2.0)
         corners.append(
             _vertical_quad(
-                np.asarray(face.center),
+                center,
                 face.normal_heading,
                 face.width,
                 face.center[2] - half,

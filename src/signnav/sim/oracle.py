@@ -1,0 +1,257 @@
+"""The oracle: the expert action from any pose, for teacher forcing and DAgger.
+
+From a pose the oracle weighs the forward move the agent would make after each of its reachable turns: for
+15-degree turns, the 24 headings ``heading + k * 15 deg``, k = -11..12, each moved 0.25 m with the agent's
+own motion (:func:`signnav.sim.agent.move`, sliding along walls). It then picks one heading:
+
+- **On the reference path** (within ``on_path_m`` of it, with a clear straight line to the look-ahead point
+  ``lookahead_m`` further along the path than the nearest point): the heading closest to the direction of
+  the look-ahead point, among the moves that lower the geodesic distance to the goal and hit no wall.
+- **Off it**, or where no such move exists: the heading whose move lowers the geodesic distance most (a
+  move that touches a wall counts ``collision_penalty`` metres less).
+
+Among the headings within a slack of the best (``heading_slack`` on the path, ``progress_slack`` off it) it
+takes the one that needs the fewest turns, so the current heading is kept while it is nearly as good, and the
+agent does not dither. It then turns towards that heading (TURN_LEFT or TURN_RIGHT, whichever is shorter, left
+for a half turn) or, when it is the current one, moves forward. Within ``stop_distance`` (geodesic) of the
+goal, or where no move gets closer, it stops.
+
+Why it never loops: the choice is a pure function of the pose, and at a fixed position the set of headings
+within the slack does not depend on the current heading; so turning brings the agent monotonically to the
+chosen heading (at most 12 turns), and every forward move it makes strictly lowers the geodesic distance.
+Each rollout therefore ends in a STOP, whatever the start pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from signnav.geometry import Action, Pose2, heading_of, heading_vector, wrap_angle
+from signnav.navigation.grid import NavGrid
+from signnav.navigation.paths import field_value, geodesic_field
+from signnav.sim.agent import MotionConfig, move
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    """How the oracle picks actions.
+
+    Attributes:
+        stop_distance: geodesic distance to the goal (m) within which the oracle stops; keep it well inside
+            the success radius (1 m in the paper).
+        lookahead_m: how far along the reference path, beyond the point nearest the agent, it steers to (m).
+        on_path_m: distance to the reference path (m) within which the agent counts as on it.
+        heading_slack: radians by which the current heading may be further from the look-ahead direction than
+            the best heading before the oracle turns (on the path).
+        progress_slack: metres of progress per move by which the current heading may fall short of the best
+            before the oracle turns (off the path).
+        collision_penalty: metres of progress a move that touches a wall is counted short (off the path), so
+            that the expert keeps clear of walls where it can.
+    """
+
+    stop_distance: float = 0.5
+    lookahead_m: float = 1.0
+    on_path_m: float = 0.5
+    heading_slack: float = math.radians(10.0)
+    progress_slack: float = 0.02
+    collision_penalty: float = 0.1
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.stop_distance <= 5.0:
+            raise ValueError(f"OracleConfig.stop_distance must be in (0, 5] m, got {self.stop_distance}")
+        if not 0.0 < self.lookahead_m <= 10.0:
+            raise ValueError(f"OracleConfig.lookahead_m must be in (0, 10] m, got {self.lookahead_m}")
+        if self.on_path_m < 0:
+            raise ValueError(f"OracleConfig.on_path_m must be >= 0 m (0: never follow the path), got {self.on_path_m}")
+        if not 0.0 <= self.heading_slack < math.pi:
+            raise ValueError(f"OracleConfig.heading_slack must be in [0, pi) radians, got {self.heading_slack}")
+        if self.progress_slack < 0:
+            raise ValueError(f"OracleConfig.progress_slack must be >= 0 m, got {self.progress_slack}")
+        if self.collision_penalty < 0:
+            raise ValueError(f"OracleConfig.collision_penalty must be >= 0 m, got {self.collision_penalty}")
+
+
+class Oracle:
+    """The expert for one goal (and, optionally, the reference path to it) in one navigable grid.
+
+    Args:
+        grid: the scene's navigable grid.
+        goal: goal point, (x, y) or (x, y, z) in metres, world frame; it must be navigable.
+        reference_path: (N, 2) or (N, 3) reference path ending at the goal, or None to follow the geodesic
+            field alone.
+        config: how actions are picked.
+        motion: the agent's motion (step length, turn angle, sliding), as the simulator applies it.
+        field: the goal's geodesic field (:func:`signnav.navigation.paths.geodesic_field`), if already known
+            (see :class:`GoalFieldCache`); computed otherwise.
+    """
+
+    def __init__(
+        self,
+        grid: NavGrid,
+        goal: np.ndarray,
+        reference_path: np.ndarray | None = None,
+        config: OracleConfig | None = None,
+        motion: MotionConfig | None = None,
+        field: np.ndarray | None = None,
+    ) -> None:
+        goal = np.asarray(goal, dtype=np.float64)
+        if goal.shape not in ((2,), (3,)):
+            raise ValueError(f"Oracle goal must have shape (2,) or (3,), got {goal.shape}")
+        self.grid = grid
+        self.goal = goal[:2].copy()
+        self.config = config or OracleConfig()
+        self.motion = motion or MotionConfig()
+        if field is None:
+            field = geodesic_field(grid, self.goal)
+        elif field.shape != grid.shape:
+            raise ValueError(f"Oracle field has shape {field.shape}, the grid {grid.shape}")
+        self.field = field
+        self._turns = _turn_counts(self.motion.turn_angle)
+        self._path = None if reference_path is None else _Polyline(reference_path)
+
+    def distance_to_goal(self, xy: np.ndarray) -> float:
+        """Geodesic distance (m) from a point (x, y) or (x, y, z) to the goal; inf where it is unreachable."""
+        xy = np.asarray(xy, dtype=np.float64)
+        return float(field_value(self.grid, self.field, xy[:2]))
+
+    def action(self, pose: Pose2) -> Action:
+        """The expert action at ``pose``."""
+        position = pose.position
+        distance = self.distance_to_goal(position)
+        if distance <= self.config.stop_distance or not math.isfinite(distance):
+            return Action.STOP
+        headings = pose.heading + self._turns * self.motion.turn_angle
+        progress, collided = self._moves(position, headings, distance)
+        turns = self._path_turns(position, headings, progress, collided)
+        if turns is None:
+            turns = self._field_turns(progress, collided)
+        if turns is None:  # no move gets closer: this is as near as the agent can come
+            return Action.STOP
+        if turns == 0:
+            return Action.MOVE_FORWARD
+        return Action.TURN_LEFT if turns > 0 else Action.TURN_RIGHT
+
+    def _moves(self, position: np.ndarray, headings: np.ndarray, distance: float) -> tuple[np.ndarray, np.ndarray]:
+        """Progress (m, geodesic) and collision of the forward move along each heading."""
+        ends, collided = [], []
+        for heading in headings:
+            end, hit = move(self.grid, position, heading_vector(heading) * self.motion.forward_step, self.motion.slide)
+            ends.append(end)
+            collided.append(hit)
+        progress = distance - field_value(self.grid, self.field, np.array(ends)).astype(np.float64)
+        return progress, np.array(collided)
+
+    def _path_turns(
+        self, position: np.ndarray, headings: np.ndarray, progress: np.ndarray, collided: np.ndarray
+    ) -> int | None:
+        """Turns to the heading that follows the reference path, or None where the agent is not on it."""
+        if self._path is None:
+            return None
+        offset, along = self._path.nearest(position)
+        if offset > self.config.on_path_m:
+            return None
+        target = self._path.point_at(along + self.config.lookahead_m)
+        if np.linalg.norm(target - position) < 1e-6 or not self.grid.segment_clear(position, target):
+            return None
+        gap = np.abs(wrap_angle(headings - heading_of(target - position)))
+        valid = (progress > 0) & ~collided
+        return self._fewest_turns(np.where(valid, -gap, -np.inf), self.config.heading_slack)
+
+    def _field_turns(self, progress: np.ndarray, collided: np.ndarray) -> int | None:
+        """Turns to the heading that descends the geodesic field, or None where no move gets closer."""
+        score = progress - self.config.collision_penalty * collided
+        return self._fewest_turns(np.where(progress > 0, score, -np.inf), self.config.progress_slack)
+
+    def _fewest_turns(self, score: np.ndarray, slack: float) -> int | None:
+        """Among the headings scoring within ``slack`` of the best, the turn count of the nearest one (left on
+        a tie); None if every score is -inf."""
+        best = float(score.max())
+        if not math.isfinite(best):
+            return None
+        near = self._turns[score >= best - slack]
+        return int(near[np.lexsort((-near, np.abs(near)))[0]])
+
+
+class GoalFieldCache:
+    """Geodesic fields of recent goals, least recently used first out, so that episodes to the same goal
+    share one field.
+
+    A field is the grid's size in float32 (about 1.5 MB for a 35 m x 27 m building at 0.05 m cells), and takes
+    tens of milliseconds to compute there (about 40 ms for the test building's 532 x 700 cells). Cached fields
+    are read-only.
+
+    Args:
+        max_fields: how many fields to keep.
+    """
+
+    def __init__(self, max_fields: int = 16) -> None:
+        if max_fields < 1:
+            raise ValueError(f"GoalFieldCache.max_fields must be >= 1, got {max_fields}")
+        self.max_fields = max_fields
+        self._fields: OrderedDict[tuple, np.ndarray] = OrderedDict()
+
+    def field(self, scene_id: str, grid: NavGrid, goal: np.ndarray) -> np.ndarray:
+        """The geodesic field of ``goal`` ((x, y) or (x, y, z), m) in scene ``scene_id``, whose grid is ``grid``."""
+        goal = np.asarray(goal, dtype=np.float64)[:2]
+        # The grid's shape and agent radius join the key, so that two grids of one scene cannot mix.
+        key = (scene_id, round(float(goal[0]), 3), round(float(goal[1]), 3), grid.shape, grid.agent_radius)
+        if key in self._fields:
+            self._fields.move_to_end(key)
+            return self._fields[key]
+        field = geodesic_field(grid, goal)
+        field.flags.writeable = False
+        self._fields[key] = field
+        if len(self._fields) > self.max_fields:
+            self._fields.popitem(last=False)
+        return field
+
+    def __len__(self) -> int:
+        return len(self._fields)
+
+    def clear(self) -> None:
+        self._fields.clear()
+
+
+class _Polyline:
+    """A reference path as a polyline in the floor plane: nearest points and points by arc length."""
+
+    def __init__(self, points: np.ndarray) -> None:
+        points = np.asarray(points, dtype=np.float64)
+        if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) < 2:
+            raise ValueError(f"reference_path must have shape (N, 2) or (N, 3) with N >= 2, got {points.shape}")
+        points = points[:, :2]
+        seg = np.diff(points, axis=0)
+        length = np.linalg.norm(seg, axis=1)
+        keep = length > 1e-9
+        if not keep.any():
+            raise ValueError("reference_path has no length")
+        self.starts, self.segments, self.lengths = points[:-1][keep], seg[keep], length[keep]
+        self.arc = np.concatenate([[0.0], np.cumsum(self.lengths)])  # arc length at each segment's start
+        self.end = points[-1]
+
+    def nearest(self, xy: np.ndarray) -> tuple[float, float]:
+        """Distance (m) from ``xy`` to the polyline and the arc length (m) of the nearest point."""
+        t = np.clip(((xy - self.starts) * self.segments).sum(axis=1) / self.lengths**2, 0.0, 1.0)
+        gaps = np.linalg.norm(self.starts + t[:, None] * self.segments - xy, axis=1)
+        i = int(np.argmin(gaps))
+        return float(gaps[i]), float(self.arc[i] + t[i] * self.lengths[i])
+
+    def point_at(self, along: float) -> np.ndarray:
+        """The point at arc length ``along`` (clamped to the polyline's ends)."""
+        if along >= self.arc[-1]:
+            return self.end.copy()
+        i = int(np.clip(np.searchsorted(self.arc, along, side="right") - 1, 0, len(self.lengths) - 1))
+        t = max(0.0, along - self.arc[i]) / self.lengths[i]
+        return self.starts[i] + t * self.segments[i]
+
+
+def _turn_counts(turn_angle: float) -> np.ndarray:
+    """Signed turn counts k (left positive) of the distinct headings reachable by turning: k = -11..12 for
+    15-degree turns (a half turn is counted as left)."""
+    most = int(math.floor(math.pi / turn_angle + 1e-9))
+    lowest = -most + 1 if abs(most * turn_angle - math.pi) < 1e-9 else -most
+    return np.arange(lowest, most + 1)
