@@ -32,7 +32,7 @@ REFERENCE = np.array([[0.0, 0.0], [1.0, 0.0], [2.0, 0.0], [3.0, 0.0], [4.0, 0.0]
 def brute_force_dtw(a: np.ndarray, b: np.ndarray) -> float:
     """DTW by its recursive definition, memoised: the reference the vectorised one is checked against."""
 
-    @functools.lru_cache(maxsize=None)
+    @functools.cache
     def cost(i: int, j: int) -> float:
         d = float(np.linalg.norm(a[i] - b[j]))
         if i == 0 and j == 0:
@@ -49,7 +49,7 @@ def brute_force_dtw(a: np.ndarray, b: np.ndarray) -> float:
     return cost(len(a) - 1, len(b) - 1)
 
 
-# --- clean_path and path_length ---------------------------------------------------------------------------
+# --- clean_path and path_length -----------------------------------------------------------------------------
 
 
 def test_clean_path_drops_consecutive_repeats_only() -> None:
@@ -95,7 +95,7 @@ def test_navigation_error_is_the_distance_function_at_the_final_position() -> No
         navigation_error(np.array([0.0, 0.0]), lambda xy: -1.0)
 
 
-# --- SPL -------------------------------------------------------------------------------------------------------
+# --- SPL ----------------------------------------------------------------------------------------------------
 
 
 def test_spl_is_shortest_over_longest_when_successful() -> None:
@@ -114,7 +114,7 @@ def test_spl_edge_cases() -> None:
             spl(True, *bad)
 
 
-# --- DTW, NDTW, SDTW -------------------------------------------------------------------------------------------
+# --- DTW, NDTW, SDTW ----------------------------------------------------------------------------------------
 
 
 def test_ndtw_of_the_reference_itself_is_one() -> None:
@@ -174,7 +174,7 @@ def test_dtw_of_long_paths_is_fast() -> None:
     assert time.perf_counter() - begin < 0.05
 
 
-# --- trajectory error ------------------------------------------------------------------------------------------
+# --- trajectory error ---------------------------------------------------------------------------------------
 
 
 def test_trajectory_error_of_the_reference_itself_is_zero() -> None:
@@ -202,7 +202,7 @@ def test_trajectory_error_against_a_single_point_reference() -> None:
     assert trajectory_error(path, np.array([[0.0, 0.0]])) == pytest.approx(math.sqrt(25 / 2))
 
 
-# --- validation ------------------------------------------------------------------------------------------------
+# --- validation ---------------------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(

@@ -112,7 +112,7 @@ def dtw(path: np.ndarray, reference: np.ndarray) -> float:
     prefixes = np.cumsum(cost, axis=1)
     row = prefixes[0]
     diagonal = np.empty_like(row)
-    for c, prefix in zip(cost[1:], prefixes[1:]):
+    for c, prefix in zip(cost[1:], prefixes[1:], strict=True):
         # From the row above, D(i-1, j) or D(i-1, j-1): t_j = c_j + min(those). Then the moves along the row,
         # D(i, j) = min(t_j, c_j + D(i, j-1)), unrolled: D(i, j) = C_j + min_{k <= j}(t_k - C_k), C = cumsum(c).
         diagonal[0], diagonal[1:] = np.inf, row[:-1]

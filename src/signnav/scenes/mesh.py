@@ -348,35 +348,34 @@ def _wall_face_distance(plan: FloorPlan, door: Door, normal: np.ndarray) -> floa
 
 
 def _signs(faces: tuple[SignFace, ...], labels: bool, px_per_m: float) -> tuple[Part, np.ndarray]:
-    """Sign quads textured from one atlas of all face images, and the atlas.
-
-    Two faces hung back to back are drawn half of ``SIGN_BACK_OFFSET_M`` in front of their common plane, so
-    that each is seen only from its own side, by any renderer.
-    """
+    """Sign quads (:func:`sign_face_corners`) textured from one atlas of all face images, and the atlas."""
     if not faces:
         return _merge([]), np.zeros((1, 1, 3), dtype=np.uint8)
     images = [sign_face_image(f, px_per_m=px_per_m, labels=labels) for f in faces]
     atlas, offsets = _pack(images)
     atlas_h, atlas_w = atlas.shape[:2]
-    corners, uv = [], []
-    for face, image, (x0, y0) in zip(faces, images, offsets, strict=True):
+    corners, uv = sign_face_corners(faces), []
+    for image, (x0, y0) in zip(images, offsets, strict=True):
+        u0, u1 = x0 / atlas_w, (x0 + image.shape[1]) / atlas_w
+        v_top, v_bottom = 1.0 - y0 / atlas_h, 1.0 - (y0 + image.shape[0]) / atlas_h
+        uv.append([(u0, v_bottom), (u1, v_bottom), (u1, v_top), (u0, v_top)])
+    return _quads(corners, np.asarray(uv)), atlas
+
+
+def sign_face_corners(faces: tuple[SignFace, ...]) -> np.ndarray:
+    """Corners (F, 4, 3) of each face's quad as drawn: left-bottom, right-bottom, right-top, left-top as its
+    reader sees them. Two faces hung back to back are drawn half of ``SIGN_BACK_OFFSET_M`` in front of their
+    common plane, so that each is seen only from its own side, by any renderer."""
+    corners = []
+    for face in faces:
         half = face.height / 2.0
         center = np.asarray(face.center[:2], dtype=np.float64)
         if any(_back_to_back(face, other) for other in faces if other is not face):
             center = center + heading_vector(face.normal_heading) * (SIGN_BACK_OFFSET_M / 2.0)
         corners.append(
-            _vertical_quad(
-                center,
-                face.normal_heading,
-                face.width,
-                face.center[2] - half,
-                face.center[2] + half,
-            )
+            _vertical_quad(center, face.normal_heading, face.width, face.center[2] - half, face.center[2] + half)
         )
-        u0, u1 = x0 / atlas_w, (x0 + image.shape[1]) / atlas_w
-        v_top, v_bottom = 1.0 - y0 / atlas_h, 1.0 - (y0 + image.shape[0]) / atlas_h
-        uv.append([(u0, v_bottom), (u1, v_bottom), (u1, v_top), (u0, v_top)])
-    return _quads(np.asarray(corners), np.asarray(uv)), atlas
+    return np.asarray(corners, dtype=np.float64).reshape(-1, 4, 3)
 
 
 def _pack(images: list[np.ndarray]) -> tuple[np.ndarray, list[tuple[int, int]]]:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from signnav.geometry import FORWARD_STEP_M, TURN_ANGLE, Action, Pose2, heading_vector, wrap_angle
@@ -79,41 +80,131 @@ def move(grid: NavGrid, start: np.ndarray, motion: np.ndarray, slide: bool = Tru
     Returns the end point and whether the motion was cut short or deflected.
     """
     start = np.asarray(start, dtype=np.float64)
-    reached = _free_part(grid, start, motion)
-    if reached >= 1.0:
-        return start + motion, False
-    stop = start + reached * motion
-    if not slide:
-        return stop, True
-    normal = _wall_normal(grid, start + min(1.0, reached + 0.1) * motion, stop)
-    rest = (1.0 - reached) * motion
-    along = rest - (rest @ normal) * normal if normal is not None and rest @ normal < 0 else np.zeros(2)
-    if np.linalg.norm(along) < 1e-6:
-        return stop, True
-    return stop + _free_part(grid, stop, along) * along, True
+    motion = np.asarray(motion, dtype=np.float64)
+    ends, collided = move_many(grid, start, motion[None], slide)
+    return ends[0], bool(collided[0])
 
 
-def _free_part(grid: NavGrid, start: np.ndarray, motion: np.ndarray) -> float:
-    """The largest fraction t in [0, 1] such that every sample of start + s * motion, s <= t, is navigable."""
-    length = float(np.linalg.norm(motion))
+def move_many(
+    grid: NavGrid, start: np.ndarray, motions: np.ndarray, slide: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`move` from one start by each of ``motions`` (N, 2): end points (N, 2) and collisions (N,)."""
+    motions = np.ascontiguousarray(motions, dtype=np.float64).reshape(-1, 2)
+    ends = np.empty_like(motions)
+    collided = np.empty(len(motions), dtype=np.bool_)
+    navigable, clearance = _arrays(grid)
+    _move_kernel(
+        navigable, clearance, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution),
+        float(start[0]), float(start[1]), motions, bool(slide), ends, collided,
+    )
+    return ends, collided
+
+
+def _arrays(grid: NavGrid) -> tuple[np.ndarray, np.ndarray]:
+    """The grid's navigable mask and clearance as contiguous arrays for the compiled kernel (cached on it)."""
+    cached = grid.__dict__.get("_motion_arrays")
+    if cached is None:
+        cached = (
+            np.ascontiguousarray(grid.navigable, dtype=np.bool_),
+            np.ascontiguousarray(grid.clearance, dtype=np.float64),
+        )
+        grid.__dict__["_motion_arrays"] = cached
+    return cached
+
+
+@numba.njit(cache=True)
+def _navigable_at(navigable, ox, oy, res, x, y) -> bool:
+    col = int(math.floor((x - ox) / res))
+    row = int(math.floor((y - oy) / res))
+    if row < 0 or col < 0 or row >= navigable.shape[0] or col >= navigable.shape[1]:
+        return False
+    return navigable[row, col]
+
+
+@numba.njit(cache=True)
+def _free_part(navigable, ox, oy, res, sx, sy, mx, my) -> float:
+    """The largest fraction t in [0, 1] such that every sample of start + s * motion, s <= t, is navigable
+    (samples half a cell apart)."""
+    length = math.hypot(mx, my)
     if length < 1e-9:
         return 1.0
-    count = max(2, int(math.ceil(length / (0.5 * grid.resolution))) + 1)
-    t = np.linspace(0.0, 1.0, count)
-    ok = grid.is_navigable(start + t[:, None] * motion)
-    if ok.all():
-        return 1.0
-    first_blocked = int(np.argmin(ok))
-    return float(t[first_blocked - 1]) if first_blocked > 0 else 0.0
+    count = max(2, int(math.ceil(length / (0.5 * res))) + 1)
+    previous = 0.0
+    for i in range(count):
+        t = i / (count - 1)
+        if not _navigable_at(navigable, ox, oy, res, sx + t * mx, sy + t * my):
+            return previous
+        previous = t
+    return 1.0
 
 
-def _wall_normal(grid: NavGrid, blocked: np.ndarray, near: np.ndarray) -> np.ndarray | None:
-    """Unit normal of the wall that blocked a move: the clearance gradient near the blocking point."""
-    h = grid.resolution
-    for point in (near, blocked):
-        gx = float(grid.clearance_at(point + [h, 0.0]) - grid.clearance_at(point - [h, 0.0]))
-        gy = float(grid.clearance_at(point + [0.0, h]) - grid.clearance_at(point - [0.0, h]))
-        norm = math.hypot(gx, gy)
-        if norm > 1e-9:
-            return np.array([gx, gy]) / norm
-    return None
+@numba.njit(cache=True)
+def _clearance_at(clearance, ox, oy, res, x, y) -> float:
+    """Clearance bilinear between cell centres, 0 beyond the grid."""
+    fr = (y - oy) / res - 0.5
+    fc = (x - ox) / res - 0.5
+    r0 = int(math.floor(fr))
+    c0 = int(math.floor(fc))
+    ar = fr - r0
+    ac = fc - c0
+    total = 0.0
+    for dr in range(2):
+        for dc in range(2):
+            r = r0 + dr
+            c = c0 + dc
+            if 0 <= r < clearance.shape[0] and 0 <= c < clearance.shape[1]:
+                w = (ar if dr else 1.0 - ar) * (ac if dc else 1.0 - ac)
+                total += w * clearance[r, c]
+    return total
+
+
+@numba.njit(cache=True)
+def _move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends, collided) -> None:
+    for k in range(motions.shape[0]):
+        mx = motions[k, 0]
+        my = motions[k, 1]
+        reached = _free_part(navigable, ox, oy, res, sx, sy, mx, my)
+        if reached >= 1.0:
+            ends[k, 0] = sx + mx
+            ends[k, 1] = sy + my
+            collided[k] = False
+            continue
+        px = sx + reached * mx
+        py = sy + reached * my
+        collided[k] = True
+        ends[k, 0] = px
+        ends[k, 1] = py
+        if not slide:
+            continue
+        # The wall's normal: the clearance gradient near where the move was blocked.
+        ahead = min(1.0, reached + 0.1)
+        bx = sx + ahead * mx
+        by = sy + ahead * my
+        nx = 0.0
+        ny = 0.0
+        found = False
+        for which in range(2):
+            qx = px if which == 0 else bx
+            qy = py if which == 0 else by
+            gx = _clearance_at(clearance, ox, oy, res, qx + res, qy) - _clearance_at(clearance, ox, oy, res, qx - res, qy)
+            gy = _clearance_at(clearance, ox, oy, res, qx, qy + res) - _clearance_at(clearance, ox, oy, res, qx, qy - res)
+            norm = math.hypot(gx, gy)
+            if norm > 1e-9:
+                nx = gx / norm
+                ny = gy / norm
+                found = True
+                break
+        if not found:
+            continue
+        rx = (1.0 - reached) * mx
+        ry = (1.0 - reached) * my
+        dot = rx * nx + ry * ny
+        if dot >= 0:
+            continue
+        ax = rx - dot * nx
+        ay = ry - dot * ny
+        if math.hypot(ax, ay) < 1e-6:
+            continue
+        part = _free_part(navigable, ox, oy, res, px, py, ax, ay)
+        ends[k, 0] = px + part * ax
+        ends[k, 1] = py + part * ay

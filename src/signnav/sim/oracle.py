@@ -17,9 +17,10 @@ for a half turn) or, when it is the current one, moves forward. Within ``stop_di
 goal, or where no move gets closer, it stops.
 
 Why it never loops: the choice is a pure function of the pose, and at a fixed position the set of headings
-within the slack does not depend on the current heading; so turning brings the agent monotonically to the
-chosen heading (at most 12 turns), and every forward move it makes strictly lowers the geodesic distance.
-Each rollout therefore ends in a STOP, whatever the start pose.
+within the slack does not depend on the current heading (for a turn angle that divides a full turn, as 15
+degrees does); so turning brings the agent monotonically to the chosen heading (at most 12 turns), and every
+forward move it makes strictly lowers the geodesic distance. Without actuation noise each rollout therefore
+ends in a STOP, whatever the start pose.
 """
 
 from __future__ import annotations
@@ -30,10 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from signnav.geometry import Action, Pose2, heading_of, heading_vector, wrap_angle
+from signnav.geometry import Action, Pose2, heading_of, wrap_angle
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import field_value, geodesic_field
-from signnav.sim.agent import MotionConfig, move
+from signnav.sim.agent import MotionConfig, move_many
 
 
 @dataclass(frozen=True)
@@ -44,6 +45,8 @@ class OracleConfig:
         stop_distance: geodesic distance to the goal (m) within which the oracle stops; keep it well inside
             the success radius (1 m in the paper).
         lookahead_m: how far along the reference path, beyond the point nearest the agent, it steers to (m).
+            A longer look-ahead cuts the path's curves: on the tests' building, mean NDTW 0.94 at 0.5 m,
+            0.92 at 1 m, 0.89 at 1.5 m.
         on_path_m: distance to the reference path (m) within which the agent counts as on it.
         heading_slack: radians by which the current heading may be further from the look-ahead direction than
             the best heading before the oracle turns (on the path).
@@ -54,7 +57,7 @@ class OracleConfig:
     """
 
     stop_distance: float = 0.5
-    lookahead_m: float = 1.0
+    lookahead_m: float = 0.5
     on_path_m: float = 0.5
     heading_slack: float = math.radians(10.0)
     progress_slack: float = 0.02
@@ -119,7 +122,7 @@ class Oracle:
         return float(field_value(self.grid, self.field, xy[:2]))
 
     def action(self, pose: Pose2) -> Action:
-        """The expert action at ``pose``."""
+        """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
         position = pose.position
         distance = self.distance_to_goal(position)
         if distance <= self.config.stop_distance or not math.isfinite(distance):
@@ -137,13 +140,10 @@ class Oracle:
 
     def _moves(self, position: np.ndarray, headings: np.ndarray, distance: float) -> tuple[np.ndarray, np.ndarray]:
         """Progress (m, geodesic) and collision of the forward move along each heading."""
-        ends, collided = [], []
-        for heading in headings:
-            end, hit = move(self.grid, position, heading_vector(heading) * self.motion.forward_step, self.motion.slide)
-            ends.append(end)
-            collided.append(hit)
-        progress = distance - field_value(self.grid, self.field, np.array(ends)).astype(np.float64)
-        return progress, np.array(collided)
+        motions = np.column_stack([np.cos(headings), np.sin(headings)]) * self.motion.forward_step
+        ends, collided = move_many(self.grid, position, motions, self.motion.slide)
+        progress = distance - field_value(self.grid, self.field, ends).astype(np.float64)
+        return progress, collided
 
     def _path_turns(
         self, position: np.ndarray, headings: np.ndarray, progress: np.ndarray, collided: np.ndarray
@@ -180,9 +180,9 @@ class GoalFieldCache:
     """Geodesic fields of recent goals, least recently used first out, so that episodes to the same goal
     share one field.
 
-    A field is the grid's size in float32 (about 1.5 MB for a 35 m x 27 m building at 0.05 m cells), and takes
-    tens of milliseconds to compute there (about 40 ms for the test building's 532 x 700 cells). Cached fields
-    are read-only.
+    A field is the grid's size in float32 and takes a while to compute (measured on one core: about 40 ms and
+    1.5 MB for the 532 x 700 cells of the tests' 34 m x 25 m building; 140 to 160 ms and 3 to 6 MB for the
+    0.8 to 1.4 million cells of a procedural building of about 1,400 m2). Cached fields are read-only.
 
     Args:
         max_fields: how many fields to keep.
