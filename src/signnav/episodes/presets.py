@@ -85,6 +85,14 @@ PRESETS: dict[str, DatasetPreset] = {
         episodes={"train": 24, "val_seen": 10, "val_unseen": 8},
         sampling=EpisodeSamplingConfig(min_geodesic=3.0, max_geodesic=12.0),
     ),
+    # Two lsi-sized buildings for `signnav bench sim`: a hospital (seen) and an airport (unseen).
+    "bench": DatasetPreset(
+        name="bench",
+        kinds=(_H, _A),
+        area_range_m2=(1300.0, 1500.0),
+        unseen_scenes=1,
+        episodes={"train": 20, "val_seen": 20, "val_unseen": 40},
+    ),
 }
 
 

@@ -29,9 +29,11 @@ def geodesic_field(grid: NavGrid, goal: np.ndarray) -> np.ndarray:
     goal = np.asarray(goal, dtype=np.float64)
     if not grid.is_navigable(goal):
         raise ValueError(f"goal {goal.tolist()} is not navigable")
-    centres = grid.to_world(np.indices(grid.shape).transpose(1, 2, 0))
+    rows, cols = grid.shape
+    xs = grid.origin[0] + (np.arange(cols) + 0.5) * grid.resolution
+    ys = grid.origin[1] + (np.arange(rows) + 0.5) * grid.resolution
     radius = grid.resolution
-    phi = np.hypot(centres[..., 0] - goal[0], centres[..., 1] - goal[1]) - radius
+    phi = np.hypot(xs[None, :] - goal[0], ys[:, None] - goal[1]) - radius
     field = skfmm.distance(np.ma.MaskedArray(phi, ~grid.navigable), dx=grid.resolution)
     out = np.where(np.ma.getmaskarray(field), np.inf, np.ma.getdata(field) + radius).astype(np.float32)
     out[~grid.navigable] = np.inf

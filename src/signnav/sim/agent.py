@@ -92,15 +92,43 @@ def move_many(
     motions = np.ascontiguousarray(motions, dtype=np.float64).reshape(-1, 2)
     ends = np.empty_like(motions)
     collided = np.empty(len(motions), dtype=np.bool_)
-    navigable, clearance = _arrays(grid)
-    _move_kernel(
+    navigable, clearance = motion_arrays(grid)
+    move_kernel(
         navigable, clearance, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution),
         float(start[0]), float(start[1]), motions, bool(slide), ends, collided,
     )
     return ends, collided
 
 
-def _arrays(grid: NavGrid) -> tuple[np.ndarray, np.ndarray]:
+def segment_navigable(grid: NavGrid, a: np.ndarray, b: np.ndarray) -> bool:
+    """True if every sample (half a cell apart) of segment a-b is navigable, as ``grid.segment_clear``."""
+    navigable, _ = motion_arrays(grid)
+    return free_part(
+        navigable, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution),
+        float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1]),
+    ) >= 1.0
+
+
+def sample_layer(grid: NavGrid, layer: np.ndarray, xy: np.ndarray, outside: float) -> np.ndarray:
+    """Nearest-cell values of a float (rows, cols) layer at points (N, 2), as ``grid.sample``, compiled."""
+    xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
+    out = np.empty(len(xy))
+    _sample_kernel(layer, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution), xy, float(outside), out)
+    return out
+
+
+@numba.njit(cache=True)
+def _sample_kernel(layer, ox, oy, res, xy, outside, out) -> None:
+    for k in range(xy.shape[0]):
+        col = int(math.floor((xy[k, 0] - ox) / res))
+        row = int(math.floor((xy[k, 1] - oy) / res))
+        if row < 0 or col < 0 or row >= layer.shape[0] or col >= layer.shape[1]:
+            out[k] = outside
+        else:
+            out[k] = layer[row, col]
+
+
+def motion_arrays(grid: NavGrid) -> tuple[np.ndarray, np.ndarray]:
     """The grid's navigable mask and clearance as contiguous arrays for the compiled kernel (cached on it)."""
     cached = grid.__dict__.get("_motion_arrays")
     if cached is None:
@@ -122,7 +150,7 @@ def _navigable_at(navigable, ox, oy, res, x, y) -> bool:
 
 
 @numba.njit(cache=True)
-def _free_part(navigable, ox, oy, res, sx, sy, mx, my) -> float:
+def free_part(navigable, ox, oy, res, sx, sy, mx, my) -> float:
     """The largest fraction t in [0, 1] such that every sample of start + s * motion, s <= t, is navigable
     (samples half a cell apart)."""
     length = math.hypot(mx, my)
@@ -159,11 +187,11 @@ def _clearance_at(clearance, ox, oy, res, x, y) -> float:
 
 
 @numba.njit(cache=True)
-def _move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends, collided) -> None:
+def move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends, collided) -> None:
     for k in range(motions.shape[0]):
         mx = motions[k, 0]
         my = motions[k, 1]
-        reached = _free_part(navigable, ox, oy, res, sx, sy, mx, my)
+        reached = free_part(navigable, ox, oy, res, sx, sy, mx, my)
         if reached >= 1.0:
             ends[k, 0] = sx + mx
             ends[k, 1] = sy + my
@@ -205,6 +233,6 @@ def _move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends
         ay = ry - dot * ny
         if math.hypot(ax, ay) < 1e-6:
             continue
-        part = _free_part(navigable, ox, oy, res, px, py, ax, ay)
+        part = free_part(navigable, ox, oy, res, px, py, ax, ay)
         ends[k, 0] = px + part * ax
         ends[k, 1] = py + part * ay

@@ -20,6 +20,7 @@ import math
 from dataclasses import dataclass
 from typing import Protocol
 
+import numba
 import numpy as np
 
 from signnav.scenes.mesh import sign_face_corners
@@ -208,37 +209,20 @@ class HintFinder:
         found, corners, centres, normals, samples = self._arrays(place)
         if len(found) == 0:
             return None
-        eye = np.array([pose[0], pose[1], cam.height_m])
-        to_eye = eye - centres
-        distance = np.sqrt((to_eye**2).sum(axis=1))
-        flat = np.sqrt((to_eye[:, :2] ** 2).sum(axis=1))
-        facing = (to_eye[:, :2] * normals).sum(axis=1) >= math.cos(math.radians(config.max_view_angle_deg)) * flat
-        keep = np.flatnonzero((distance <= config.reading_distance) & (flat > 1e-6) & facing)
-        if len(keep) == 0:
+        box = np.zeros(4)
+        best = _best_visible(
+            corners, centres, normals, samples, float(pose[0]), float(pose[1]), float(pose[2]),
+            cam.height_m, cam.width, cam.height, cam.focal_px, cam.max_depth,
+            config.reading_distance, math.cos(math.radians(config.max_view_angle_deg)), config.min_pixels,
+            np.ascontiguousarray(depth), box,
+        )
+        if best < 0:
             return None
-        u, v, d = cam.project(pose, corners[keep])
-        cu, cv, _ = cam.project(pose, centres[keep])
-        tall = v.max(axis=1) - v.min(axis=1)
-        ok = (d > 0.05).all(axis=1) & (cu >= 0) & (cu < cam.width) & (cv >= 0) & (cv < cam.height)
-        ok &= tall >= config.min_pixels
-        if not ok.any():
+        clipped = self._clip(box)
+        if clipped is None:
             return None
-        # Occlusion: most of five points across the glyph (its centre among them) must be what depth sees.
-        su, sv, sd = cam.project(pose, samples[keep])
-        inside = (su >= 0) & (su < cam.width) & (sv >= 0) & (sv < cam.height) & (sd > 0.05)
-        cols = np.clip(su, 0, cam.width - 1).astype(np.int64)
-        rows = np.clip(sv, 0, cam.height - 1).astype(np.int64)
-        expected = np.minimum(sd, cam.max_depth)
-        seen = inside & (depth[rows, cols] >= expected - np.maximum(0.05, 0.02 * expected))
-        ok &= seen[:, 0] & (seen.sum(axis=1) * 2 > inside.sum(axis=1))
-        if not ok.any():
-            return None
-        best = int(np.argmax(np.where(ok, tall, -1.0)))
-        box = self._clip(np.array([u[best].min(), v[best].min(), u[best].max(), v[best].max()]))
-        if box is None:
-            return None
-        face, row = (int(x) for x in found[keep[best]])
-        return face, row, box
+        face, row = (int(x) for x in found[best])
+        return face, row, clipped
 
     def _box(self, pose: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
         u, v, d = self.camera.project(pose, corners)
@@ -254,3 +238,80 @@ class HintFinder:
         if clipped[2] - clipped[0] < 0.5 or clipped[3] - clipped[1] < 0.5:
             return None
         return clipped
+
+
+@numba.njit(cache=True, inline="always")
+def _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, x, y, z):
+    """(u, v, depth) of a world point in the image of a camera at (px, py) looking along (fx, fy)."""
+    dx = x - px
+    dy = y - py
+    d = dx * fx + dy * fy
+    safe = d if abs(d) > 1e-9 else 1e-9
+    u = width / 2.0 + focal * (dx * rx + dy * ry) / safe
+    v = height / 2.0 - focal * (z - cam_h) / safe
+    return u, v, d
+
+
+@numba.njit(cache=True)
+def _best_visible(
+    corners, centres, normals, samples, px, py, heading, cam_h, width, height, focal, max_depth,
+    reading_distance, cos_max_angle, min_pixels, depth, box,
+) -> int:
+    """Index of the visible glyph that looks tallest (its box into ``box``), or -1. See the module's rules."""
+    fx = math.cos(heading)
+    fy = math.sin(heading)
+    rx = math.sin(heading)
+    ry = -math.cos(heading)
+    best = -1
+    best_tall = -1.0
+    for k in range(corners.shape[0]):
+        ex = px - centres[k, 0]
+        ey = py - centres[k, 1]
+        ez = cam_h - centres[k, 2]
+        flat = math.sqrt(ex * ex + ey * ey)
+        if flat < 1e-6 or math.sqrt(flat * flat + ez * ez) > reading_distance:
+            continue
+        if ex * normals[k, 0] + ey * normals[k, 1] < cos_max_angle * flat:
+            continue
+        cu, cv, cd = _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, centres[k, 0], centres[k, 1], centres[k, 2])
+        if cd <= 0.05 or cu < 0 or cu >= width or cv < 0 or cv >= height:
+            continue
+        umin = 1e30
+        umax = -1e30
+        vmin = 1e30
+        vmax = -1e30
+        behind = False
+        for j in range(4):
+            u, v, d = _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, corners[k, j, 0], corners[k, j, 1], corners[k, j, 2])
+            if d <= 0.05:
+                behind = True
+            umin = min(umin, u)
+            umax = max(umax, u)
+            vmin = min(vmin, v)
+            vmax = max(vmax, v)
+        tall = vmax - vmin
+        if behind or tall < min_pixels or tall <= best_tall:
+            continue
+        # Occlusion: most of five points across the glyph, its centre among them, must be what depth sees.
+        inside = 0
+        seen = 0
+        centre_seen = False
+        for j in range(samples.shape[1]):
+            u, v, d = _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, samples[k, j, 0], samples[k, j, 1], samples[k, j, 2])
+            if d <= 0.05 or u < 0 or u >= width or v < 0 or v >= height:
+                continue
+            inside += 1
+            expected = min(d, max_depth)
+            if depth[int(v), int(u)] >= expected - max(0.05, 0.02 * expected):
+                seen += 1
+                if j == 0:
+                    centre_seen = True
+        if not centre_seen or 2 * seen <= inside:
+            continue
+        best = k
+        best_tall = tall
+        box[0] = umin
+        box[1] = vmin
+        box[2] = umax
+        box[3] = vmax
+    return best

@@ -29,12 +29,13 @@ import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
-from signnav.geometry import Action, Pose2, heading_of, wrap_angle
+from signnav.geometry import Action, Pose2
 from signnav.navigation.grid import NavGrid
-from signnav.navigation.paths import field_value, geodesic_field
-from signnav.sim.agent import MotionConfig, move_many
+from signnav.navigation.paths import geodesic_field
+from signnav.sim.agent import MotionConfig, free_part, motion_arrays, move_kernel, sample_layer
 
 
 @dataclass(frozen=True)
@@ -119,61 +120,132 @@ class Oracle:
     def distance_to_goal(self, xy: np.ndarray) -> float:
         """Geodesic distance (m) from a point (x, y) or (x, y, z) to the goal; inf where it is unreachable."""
         xy = np.asarray(xy, dtype=np.float64)
-        return float(field_value(self.grid, self.field, xy[:2]))
+        return float(sample_layer(self.grid, self.field, xy[:2], np.inf)[0])
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
-        position = pose.position
-        distance = self.distance_to_goal(position)
-        if distance <= self.config.stop_distance or not math.isfinite(distance):
-            return Action.STOP
-        headings = pose.heading + self._turns * self.motion.turn_angle
-        progress, collided = self._moves(position, headings, distance)
-        turns = self._path_turns(position, headings, progress, collided)
-        if turns is None:
-            turns = self._field_turns(progress, collided)
-        if turns is None:  # no move gets closer: this is as near as the agent can come
-            return Action.STOP
-        if turns == 0:
-            return Action.MOVE_FORWARD
-        return Action.TURN_LEFT if turns > 0 else Action.TURN_RIGHT
+        navigable, clearance = motion_arrays(self.grid)
+        path = self._path
+        has_path = path is not None
+        code = _decide(
+            navigable, clearance, self.field, float(self.grid.origin[0]), float(self.grid.origin[1]),
+            float(self.grid.resolution), float(pose.x), float(pose.y), float(pose.heading), self._turns,
+            float(self.motion.turn_angle), float(self.motion.forward_step), bool(self.motion.slide),
+            self.config.stop_distance, has_path,
+            path.starts if has_path else _NO_PATH, path.segments if has_path else _NO_PATH,
+            path.lengths if has_path else _NO_LENGTHS, path.arc if has_path else _NO_LENGTHS,
+            path.end if has_path else _NO_END,
+            self.config.on_path_m, self.config.lookahead_m, self.config.heading_slack,
+            self.config.progress_slack, self.config.collision_penalty,
+        )
+        return Action(code)
 
-    def _moves(self, position: np.ndarray, headings: np.ndarray, distance: float) -> tuple[np.ndarray, np.ndarray]:
-        """Progress (m, geodesic) and collision of the forward move along each heading."""
-        motions = np.column_stack([np.cos(headings), np.sin(headings)]) * self.motion.forward_step
-        ends, collided = move_many(self.grid, position, motions, self.motion.slide)
-        progress = distance - field_value(self.grid, self.field, ends).astype(np.float64)
-        return progress, collided
 
-    def _path_turns(
-        self, position: np.ndarray, headings: np.ndarray, progress: np.ndarray, collided: np.ndarray
-    ) -> int | None:
-        """Turns to the heading that follows the reference path, or None where the agent is not on it."""
-        if self._path is None:
-            return None
-        offset, along = self._path.nearest(position)
-        if offset > self.config.on_path_m:
-            return None
-        target = self._path.point_at(along + self.config.lookahead_m)
-        if np.linalg.norm(target - position) < 1e-6 or not self.grid.segment_clear(position, target):
-            return None
-        gap = np.abs(wrap_angle(headings - heading_of(target - position)))
-        valid = (progress > 0) & ~collided
-        return self._fewest_turns(np.where(valid, -gap, -np.inf), self.config.heading_slack)
+_NO_PATH = np.zeros((1, 2))
+_NO_LENGTHS = np.ones(2)
+_NO_END = np.zeros(2)
 
-    def _field_turns(self, progress: np.ndarray, collided: np.ndarray) -> int | None:
-        """Turns to the heading that descends the geodesic field, or None where no move gets closer."""
-        score = progress - self.config.collision_penalty * collided
-        return self._fewest_turns(np.where(progress > 0, score, -np.inf), self.config.progress_slack)
 
-    def _fewest_turns(self, score: np.ndarray, slack: float) -> int | None:
-        """Among the headings scoring within ``slack`` of the best, the turn count of the nearest one (left on
-        a tie); None if every score is -inf."""
-        best = float(score.max())
-        if not math.isfinite(best):
-            return None
-        near = self._turns[score >= best - slack]
-        return int(near[np.lexsort((-near, np.abs(near)))[0]])
+@numba.njit(cache=True)
+def _field_at(field, ox, oy, res, x, y) -> float:
+    col = int(math.floor((x - ox) / res))
+    row = int(math.floor((y - oy) / res))
+    if row < 0 or col < 0 or row >= field.shape[0] or col >= field.shape[1]:
+        return np.inf
+    return field[row, col]
+
+
+@numba.njit(cache=True)
+def _fewest_turns(turns, score, slack) -> int:
+    """Among the headings scoring within ``slack`` of the best, the turn count of the nearest one (left on a
+    tie); -999 if every score is -inf."""
+    best = -np.inf
+    for k in range(score.shape[0]):
+        if score[k] > best:
+            best = score[k]
+    if not math.isfinite(best):
+        return -999
+    chosen = -999
+    for k in range(score.shape[0]):
+        if score[k] >= best - slack:
+            t = turns[k]
+            if chosen == -999 or abs(t) < abs(chosen) or (abs(t) == abs(chosen) and t > chosen):
+                chosen = t
+    return chosen
+
+
+@numba.njit(cache=True)
+def _decide(
+    navigable, clearance, field, ox, oy, res, px, py, heading, turns, turn_angle, step, slide, stop_distance,
+    has_path, starts, segments, lengths, arc, end, on_path_m, lookahead_m, heading_slack, progress_slack,
+    collision_penalty,
+) -> int:
+    """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT."""
+    distance = _field_at(field, ox, oy, res, px, py)
+    if distance <= stop_distance or not math.isfinite(distance):
+        return 0
+    n = turns.shape[0]
+    headings = np.empty(n)
+    motions = np.empty((n, 2))
+    for k in range(n):
+        headings[k] = heading + turns[k] * turn_angle
+        motions[k, 0] = math.cos(headings[k]) * step
+        motions[k, 1] = math.sin(headings[k]) * step
+    ends = np.empty((n, 2))
+    collided = np.empty(n, dtype=np.bool_)
+    move_kernel(navigable, clearance, ox, oy, res, px, py, motions, slide, ends, collided)
+    progress = np.empty(n)
+    for k in range(n):
+        progress[k] = distance - _field_at(field, ox, oy, res, ends[k, 0], ends[k, 1])
+    chosen = -999
+    if has_path:
+        # The nearest point of the reference path, and the look-ahead point beyond it.
+        best_gap = np.inf
+        along = 0.0
+        for i in range(starts.shape[0]):
+            sx = segments[i, 0]
+            sy = segments[i, 1]
+            t = ((px - starts[i, 0]) * sx + (py - starts[i, 1]) * sy) / (lengths[i] * lengths[i])
+            t = min(1.0, max(0.0, t))
+            gx = starts[i, 0] + t * sx - px
+            gy = starts[i, 1] + t * sy - py
+            gap = math.sqrt(gx * gx + gy * gy)
+            if gap < best_gap:
+                best_gap = gap
+                along = arc[i] + t * lengths[i]
+        if best_gap <= on_path_m:
+            target = along + lookahead_m
+            if target >= arc[arc.shape[0] - 1]:
+                tx = end[0]
+                ty = end[1]
+            else:
+                i = np.searchsorted(arc, target, side="right") - 1
+                i = min(max(i, 0), lengths.shape[0] - 1)
+                f = max(0.0, target - arc[i]) / lengths[i]
+                tx = starts[i, 0] + f * segments[i, 0]
+                ty = starts[i, 1] + f * segments[i, 1]
+            dx = tx - px
+            dy = ty - py
+            if math.hypot(dx, dy) >= 1e-6 and free_part(navigable, ox, oy, res, px, py, dx, dy) >= 1.0:
+                direction = math.atan2(dy, dx)
+                score = np.empty(n)
+                for k in range(n):
+                    if progress[k] > 0 and not collided[k]:
+                        g = (headings[k] - direction + math.pi) % (2.0 * math.pi) - math.pi
+                        score[k] = -abs(g)
+                    else:
+                        score[k] = -np.inf
+                chosen = _fewest_turns(turns, score, heading_slack)
+    if chosen == -999:
+        score = np.empty(n)
+        for k in range(n):
+            score[k] = progress[k] - collision_penalty * collided[k] if progress[k] > 0 else -np.inf
+        chosen = _fewest_turns(turns, score, progress_slack)
+    if chosen == -999:  # no move gets closer: this is as near as the agent can come
+        return 0
+    if chosen == 0:
+        return 1
+    return 2 if chosen > 0 else 3
 
 
 class GoalFieldCache:
@@ -232,21 +304,6 @@ class _Polyline:
         self.starts, self.segments, self.lengths = points[:-1][keep], seg[keep], length[keep]
         self.arc = np.concatenate([[0.0], np.cumsum(self.lengths)])  # arc length at each segment's start
         self.end = points[-1]
-
-    def nearest(self, xy: np.ndarray) -> tuple[float, float]:
-        """Distance (m) from ``xy`` to the polyline and the arc length (m) of the nearest point."""
-        t = np.clip(((xy - self.starts) * self.segments).sum(axis=1) / self.lengths**2, 0.0, 1.0)
-        gaps = np.linalg.norm(self.starts + t[:, None] * self.segments - xy, axis=1)
-        i = int(np.argmin(gaps))
-        return float(gaps[i]), float(self.arc[i] + t[i] * self.lengths[i])
-
-    def point_at(self, along: float) -> np.ndarray:
-        """The point at arc length ``along`` (clamped to the polyline's ends)."""
-        if along >= self.arc[-1]:
-            return self.end.copy()
-        i = int(np.clip(np.searchsorted(self.arc, along, side="right") - 1, 0, len(self.lengths) - 1))
-        t = max(0.0, along - self.arc[i]) / self.lengths[i]
-        return self.starts[i] + t * self.segments[i]
 
 
 def _turn_counts(turn_angle: float) -> np.ndarray:

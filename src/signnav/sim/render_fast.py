@@ -25,7 +25,15 @@ from signnav.scenes.mesh import SIGN_ATLAS_PX_PER_M, MeshPart, scene_parts
 from signnav.scenes.semantics import Scene
 from signnav.scenes.textures import material_tile_m
 from signnav.sim.camera import CameraConfig
-from signnav.sim.shading import SIGN_MIN_BRIGHTNESS, TextureBank, footprint_texels, shade_pixel
+from signnav.sim.shading import (
+    SIGN_MIN_BRIGHTNESS,
+    TextureBank,
+    brightness,
+    footprint_texels,
+    incidence,
+    mip_level,
+    write_texel,
+)
 
 CELL_SIZE_M = 1.0
 MAX_HITS = 48
@@ -66,6 +74,7 @@ class FastRenderer:
         self.segments, self.segment_ints = _segment_table(parts, self.bank, self.wall_height, plan.style)
         self.flats = _flat_table(parts, tex_of, self.bank, plan.style)
         self.grid = _SegmentGrid(self.segments, CELL_SIZE_M)
+        self._default_slopes: tuple[np.ndarray, np.ndarray, float] | None = None
 
     @property
     def segment_count(self) -> int:
@@ -100,7 +109,9 @@ class FastRenderer:
     def _slopes(self, window, size) -> tuple[np.ndarray, np.ndarray, float]:
         cam = self.camera
         if window is None:
-            return cam.column_slopes(), cam.row_slopes(), cam.focal_px
+            if self._default_slopes is None:
+                self._default_slopes = (cam.column_slopes(), cam.row_slopes(), cam.focal_px)
+            return self._default_slopes
         x0, y0, x1, y1 = (float(v) for v in window)
         if not (x1 > x0 and y1 > y0):
             raise ValueError(f"render window must have x1 > x0 and y1 > y0, got {window}")
@@ -310,40 +321,69 @@ def _trace_column(
 
 
 @numba.njit(cache=True)
+def _flat_rows(rows, flats, min_brightness, cam_h, ceiling_h):
+    """Per image row: which flat surface it sees past every quad (0 floor, 1 ceiling, -1 none), at what
+    depth, and in what light; the same for every column."""
+    n = rows.shape[0]
+    which = np.full(n, -1, dtype=np.int64)
+    depth = np.zeros(n)
+    light = np.zeros(n)
+    for r in range(n):
+        yr = rows[r]
+        if yr < 0 and flats[0, 0] >= 0:
+            which[r] = 0
+            depth[r] = cam_h / (-yr)
+            light[r] = brightness(min_brightness, int(flats[0, 0]), 0.0, 0.0, 1.0, depth[r])
+        elif yr > 0 and flats[1, 0] >= 0:
+            which[r] = 1
+            depth[r] = (ceiling_h - cam_h) / yr
+            light[r] = brightness(min_brightness, int(flats[1, 0]), 0.0, 0.0, -1.0, depth[r])
+    return which, depth, light
+
+
+@numba.njit(cache=True)
 def _render_column(
     seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
     texels, offset, level_width, level_height, levels, min_brightness,
-    cam_h, ceiling_h, max_depth,
+    cam_h, max_depth, flat_which, flat_depth, flat_light,
     px, py, heading, xc, rows, focal, rgb, depth, col, hit_t, hit_s, hit_id, filled,
 ) -> None:
-    fxw = math.cos(heading)
-    fyw = math.sin(heading)
-    rxw = math.sin(heading)
-    ryw = -math.cos(heading)
-    dx = fxw + xc * rxw
-    dy = fyw + xc * ryw
+    dx = math.cos(heading) + xc * math.sin(heading)
+    dy = math.sin(heading) - xc * math.cos(heading)
     n = _trace_column(seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, px, py, dx, dy, hit_t, hit_s, hit_id)
     nrows = rows.shape[0]
+    row_step = (rows[nrows - 1] - rows[0]) / (nrows - 1) if nrows > 1 else -1.0
     for r in range(nrows):
         filled[r] = False
-    hxy = dx * dx + dy * dy
     for k in range(n):
         i = hit_id[k]
         t = hit_t[k]
-        s = hit_s[k]
         zlo = seg[i, _ZLO]
         zhi = seg[i, _ZHI]
         nx = seg[i, _NX]
         ny = seg[i, _NY]
-        facing = dx * nx + dy * ny  # < 0: the ray meets the front
+        front = dx * nx + dy * ny < 0
+        if not front:
+            nx, ny = -nx, -ny
         cap_tex = segi[i, _CAPTEX]
-        cap_z = seg[i, _CAPZ]
         tex = segi[i, _TEX]
-        u = seg[i, _U0] + s * (seg[i, _U1] - seg[i, _U0])
+        u = seg[i, _U0] + hit_s[k] * (seg[i, _U1] - seg[i, _U0])
         dv = (seg[i, _V1] - seg[i, _V0]) / (zhi - zlo)
-        sx = nx if facing < 0 else -nx
-        sy = ny if facing < 0 else -ny
-        for r in range(nrows):
+        # One mip level and one light for the whole quad in this column.
+        level = mip_level(levels, tex, footprint_texels(t, focal, seg[i, _TPM], incidence(nx, ny, 0.0, dx, dy, 0.0)))
+        light = brightness(min_brightness, tex, nx, ny, 0.0, t)
+        clipped = t if t < max_depth else max_depth
+        # The rows whose ray is within [zlo, zhi] at depth t: slopes fall evenly from the top row down, so
+        # they are a run of rows, found in closed form (one row of slack each side, checked below).
+        if nrows > 1:
+            r0 = int(math.floor(((zhi - cam_h) / t - rows[0]) / row_step)) - 1
+            r1 = int(math.ceil(((zlo - cam_h) / t - rows[0]) / row_step)) + 1
+            r0 = 0 if r0 < 0 else r0
+            r1 = nrows - 1 if r1 > nrows - 1 else r1
+        else:
+            r0 = 0
+            r1 = 0
+        for r in range(r0, r1 + 1):
             if filled[r]:
                 continue
             yr = rows[r]
@@ -351,49 +391,35 @@ def _render_column(
             if z < zlo or z > zhi:
                 continue
             filled[r] = True
-            if facing > 0 and cap_tex >= 0 and yr < 0:
+            if not front and cap_tex >= 0 and yr < 0:
                 # Came down on the cap of the obstacle whose far side this is.
+                cap_z = seg[i, _CAPZ]
                 tc = (cam_h - cap_z) / (-yr)
-                wx = px + tc * dx
-                wy = py + tc * dy
-                cu = wx * flats[2, 1]
-                cv = wy * flats[2, 2]
-                cosi = -yr / math.sqrt(hxy + yr * yr)
-                fp = footprint_texels(tc, focal, flats[2, 3], cosi)
-                shade_pixel(texels, offset, level_width, level_height, levels, min_brightness,
-                            cap_tex, cu, cv, fp, 0.0, 0.0, 1.0, tc, rgb, r, col)
+                cl = mip_level(levels, cap_tex, footprint_texels(tc, focal, flats[2, 3], incidence(0.0, 0.0, 1.0, dx, dy, yr)))
+                clight = brightness(min_brightness, cap_tex, 0.0, 0.0, 1.0, tc)
+                write_texel(texels, offset, level_width, level_height, cap_tex, cl,
+                            (px + tc * dx) * flats[2, 1], (py + tc * dy) * flats[2, 2], clight, rgb, r, col)
                 depth[r, col] = tc if tc < max_depth else max_depth
                 continue
-            v = seg[i, _V0] + (z - zlo) * dv
-            cosi = facing / math.sqrt(hxy + yr * yr)
-            fp = footprint_texels(t, focal, seg[i, _TPM], cosi)
-            shade_pixel(texels, offset, level_width, level_height, levels, min_brightness,
-                        tex, u, v, fp, sx, sy, 0.0, t, rgb, r, col)
-            depth[r, col] = t if t < max_depth else max_depth
+            write_texel(texels, offset, level_width, level_height, tex, level, u, seg[i, _V0] + (z - zlo) * dv,
+                        light, rgb, r, col)
+            depth[r, col] = clipped
     for r in range(nrows):
         if filled[r]:
             continue
-        yr = rows[r]
-        if yr < 0 and flats[0, 0] >= 0:
-            t = cam_h / (-yr)
-            row_flat = 0
-            nz = 1.0
-        elif yr > 0 and flats[1, 0] >= 0:
-            t = (ceiling_h - cam_h) / yr
-            row_flat = 1
-            nz = -1.0
-        else:
+        which = flat_which[r]
+        if which < 0:
             for c in range(3):
                 rgb[r, col, c] = 0
             depth[r, col] = max_depth
             continue
-        wx = px + t * dx
-        wy = py + t * dy
-        cosi = abs(yr) / math.sqrt(hxy + yr * yr)
-        fp = footprint_texels(t, focal, flats[row_flat, 3], cosi)
-        shade_pixel(texels, offset, level_width, level_height, levels, min_brightness,
-                    int(flats[row_flat, 0]), wx * flats[row_flat, 1], wy * flats[row_flat, 2], fp,
-                    0.0, 0.0, nz, t, rgb, r, col)
+        t = flat_depth[r]
+        yr = rows[r]
+        tex = int(flats[which, 0])
+        nz = 1.0 if which == 0 else -1.0
+        level = mip_level(levels, tex, footprint_texels(t, focal, flats[which, 3], incidence(0.0, 0.0, nz, dx, dy, yr)))
+        write_texel(texels, offset, level_width, level_height, tex, level,
+                    (px + t * dx) * flats[which, 1], (py + t * dy) * flats[which, 2], flat_light[r], rgb, r, col)
         depth[r, col] = t if t < max_depth else max_depth
 
 
@@ -407,10 +433,11 @@ def _render_one(
     hit_s = np.empty(MAX_HITS)
     hit_id = np.empty(MAX_HITS, dtype=np.int64)
     filled = np.empty(rows.shape[0], dtype=np.bool_)
+    which, flat_depth, flat_light = _flat_rows(rows, flats, min_brightness, cam_h, ceiling_h)
     for col in range(cols.shape[0]):
         _render_column(seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
                        texels, offset, level_width, level_height, levels, min_brightness,
-                       cam_h, ceiling_h, max_depth, px, py, heading, cols[col], rows, focal,
+                       cam_h, max_depth, which, flat_depth, flat_light, px, py, heading, cols[col], rows, focal,
                        rgb, depth, col, hit_t, hit_s, hit_id, filled)
 
 
@@ -424,6 +451,7 @@ def _render_batch(
     width = cols.shape[0]
     chunk = 16
     chunks_per_frame = (width + chunk - 1) // chunk
+    which, flat_depth, flat_light = _flat_rows(rows, flats, min_brightness, cam_h, ceiling_h)
     for job in numba.prange(count * chunks_per_frame):
         b = job // chunks_per_frame
         c0 = (job % chunks_per_frame) * chunk
@@ -435,5 +463,5 @@ def _render_batch(
         for col in range(c0, c1):
             _render_column(seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
                            texels, offset, level_width, level_height, levels, min_brightness,
-                           cam_h, ceiling_h, max_depth, poses[b, 0], poses[b, 1], poses[b, 2], cols[col], rows,
-                           focal, rgb[b], depth[b], col, hit_t, hit_s, hit_id, filled)
+                           cam_h, max_depth, which, flat_depth, flat_light, poses[b, 0], poses[b, 1], poses[b, 2],
+                           cols[col], rows, focal, rgb[b], depth[b], col, hit_t, hit_s, hit_id, filled)

@@ -22,7 +22,15 @@ from signnav.scenes.mesh import MeshPart, scene_parts
 from signnav.scenes.semantics import Scene
 from signnav.sim.camera import CameraConfig, camera_basis
 from signnav.sim.render_fast import RENDER_SIGN_PX_PER_M
-from signnav.sim.shading import SIGN_MIN_BRIGHTNESS, TextureBank, footprint_texels, shade_pixel
+from signnav.sim.shading import (
+    SIGN_MIN_BRIGHTNESS,
+    TextureBank,
+    brightness,
+    footprint_texels,
+    incidence,
+    mip_level,
+    write_texel,
+)
 
 GREY_RGB = (160, 160, 160)
 # glTF is y up; signnav's world is z up (x east, y north).
@@ -229,11 +237,10 @@ def _shade_hits(
         nx = normals[f, 0]
         ny = normals[f, 1]
         nz = normals[f, 2]
-        dot = dx * nx + dy * ny + dz * nz
-        if dot > 0:
-            nx, ny, nz, dot = -nx, -ny, -nz, -dot
-        cosi = dot / np.sqrt(dx * dx + dy * dy + dz * dz)
-        fp = footprint_texels(t, focal, texels_per_m[f], cosi)
-        shade_pixel(texels, offset, level_width, level_height, levels, min_brightness,
-                    face_texture[f], u, v, fp, nx, ny, nz, t, rgb, r, c)
+        if dx * nx + dy * ny + dz * nz > 0:
+            nx, ny, nz = -nx, -ny, -nz
+        tex = face_texture[f]
+        level = mip_level(levels, tex, footprint_texels(t, focal, texels_per_m[f], incidence(nx, ny, nz, dx, dy, dz)))
+        light = brightness(min_brightness, tex, nx, ny, nz, t)
+        write_texel(texels, offset, level_width, level_height, tex, level, u, v, light, rgb, r, c)
         depth[r, c] = t if t < max_depth else max_depth

@@ -85,57 +85,62 @@ def mip_chain(image: np.ndarray) -> list[np.ndarray]:
 
 
 @numba.njit(cache=True, inline="always")
-def shade_pixel(
-    texels: np.ndarray,
-    offset: np.ndarray,
-    level_width: np.ndarray,
-    level_height: np.ndarray,
-    levels: np.ndarray,
-    min_brightness: np.ndarray,
-    tex: int,
-    u: float,
-    v: float,
-    footprint: float,
-    nx: float,
-    ny: float,
-    nz: float,
-    depth: float,
-    out: np.ndarray,
-    row: int,
-    col: int,
-) -> None:
-    """Write the lit colour of texture ``tex`` at (u, v) (v up, wrapping) into ``out[row, col]``.
-
-    ``footprint`` is the pixel's size in level-0 texels; (nx, ny, nz) the unit normal facing the viewer.
-    """
+def mip_level(levels: np.ndarray, tex: int, footprint: float) -> int:
+    """The mip level of texture ``tex`` whose texels match a pixel ``footprint`` level-0 texels wide."""
     level = 0
     f = footprint
     last = levels[tex] - 1
     while f >= 2.0 and level < last:
         f *= 0.5
         level += 1
+    return level
+
+
+@numba.njit(cache=True, inline="always")
+def brightness(min_brightness: np.ndarray, tex: int, nx: float, ny: float, nz: float, depth: float) -> float:
+    """The light on a surface of texture ``tex`` with unit normal (nx, ny, nz) facing the viewer, at ``depth``."""
+    value = (AMBIENT + DIFFUSE * (nx * _LX + ny * _LY + nz * _LZ)) / (1.0 + DISTANCE_FALLOFF * depth)
+    floor = min_brightness[tex]
+    return floor if value < floor else value
+
+
+@numba.njit(cache=True, inline="always")
+def write_texel(
+    texels: np.ndarray,
+    offset: np.ndarray,
+    level_width: np.ndarray,
+    level_height: np.ndarray,
+    tex: int,
+    level: int,
+    u: float,
+    v: float,
+    light: float,
+    out: np.ndarray,
+    row: int,
+    col: int,
+) -> None:
+    """Write texture ``tex``'s texel at (u, v) (v up, wrapping) on ``level``, times ``light``, into out[row, col]."""
     w = level_width[tex, level]
     h = level_height[tex, level]
-    fu = u - math.floor(u)
-    fv = v - math.floor(v)
-    ix = int(fu * w)
-    iy = int((1.0 - fv) * h)
+    ix = int((u - math.floor(u)) * w)
+    iy = int((1.0 - (v - math.floor(v))) * h)
     if ix >= w:
         ix = w - 1
     if iy >= h:
         iy = h - 1
-    if ix < 0:
-        ix = 0
-    if iy < 0:
-        iy = 0
     k = offset[tex, level] + iy * w + ix
-    brightness = (AMBIENT + DIFFUSE * (nx * _LX + ny * _LY + nz * _LZ)) / (1.0 + DISTANCE_FALLOFF * depth)
-    floor = min_brightness[tex]
-    if brightness < floor:
-        brightness = floor
     for c in range(3):
-        value = texels[k, c] * brightness
+        value = texels[k, c] * light
         out[row, col, c] = 255 if value >= 255.0 else np.uint8(value + 0.5)
+
+
+@numba.njit(cache=True, inline="always")
+def incidence(nx: float, ny: float, nz: float, dx: float, dy: float, dz: float) -> float:
+    """|cos| of the angle between a ray (dx, dy, dz) and a surface normal, as both renderers measure it: in
+    the floor plane for a vertical surface (so that it is one value down a whole column), in 3-D otherwise."""
+    if abs(nz) < 0.5:
+        return abs(nx * dx + ny * dy) / math.sqrt(dx * dx + dy * dy)
+    return abs(nx * dx + ny * dy + nz * dz) / math.sqrt(dx * dx + dy * dy + dz * dz)
 
 
 @numba.njit(cache=True, inline="always")

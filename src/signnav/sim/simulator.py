@@ -178,15 +178,25 @@ class Simulator:
     def frame(self) -> tuple[np.ndarray, np.ndarray, Hint]:
         """(rgb (H, W, 3) uint8, depth (H, W) float32, hint) at the current pose, rendered once per pose."""
         if self._frame is None:
-            assert self.assets is not None and self.episode is not None
-            pose = np.array([self.pose.x, self.pose.y, self.pose.heading])
-            rgb, depth = self.assets.renderer.render(pose)
-            hint = self.assets.hints.find(pose, self.episode.goal.place, depth, self.assets.renderer, self._rng)
-            if self.config.depth_noise:
-                noise = self._rng.normal(1.0, self.config.depth_noise, depth.shape).astype(np.float32)
-                depth = np.clip(depth * noise, 0.0, self.config.camera.max_depth)
-            self._frame = (rgb, depth, hint)
+            assert self.assets is not None
+            rgb, depth = self.assets.renderer.render(self.pose_array())
+            self.set_frame(rgb, depth)
+        assert self._frame is not None
         return self._frame
+
+    def set_frame(self, rgb: np.ndarray, depth: np.ndarray) -> None:
+        """Take ``rgb`` and ``depth`` rendered elsewhere (a batch) at the current pose; find the hint, add noise."""
+        assert self.assets is not None and self.episode is not None
+        pose = self.pose_array()
+        hint = self.assets.hints.find(pose, self.episode.goal.place, depth, self.assets.renderer, self._rng)
+        if self.config.depth_noise:
+            noise = self._rng.normal(1.0, self.config.depth_noise, depth.shape).astype(np.float32)
+            depth = np.clip(depth * noise, 0.0, self.config.camera.max_depth)
+        self._frame = (rgb, depth, hint)
+
+    def pose_array(self) -> np.ndarray:
+        """The agent's pose as (x, y, heading)."""
+        return np.array([self.pose.x, self.pose.y, self.pose.heading])
 
     # -- what the simulator knows ----------------------------------------------------------------------------
 
