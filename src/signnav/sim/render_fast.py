@@ -233,9 +233,11 @@ class _SegmentGrid:
 
 @numba.njit(cache=True)
 def _trace_column(
-    seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, ox, oy, dx, dy, hit_t, hit_s, hit_id
+    seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, ox, oy, dx, dy, hit_t, hit_s, hit_id, cam_h, y_top, y_bottom
 ) -> int:
-    """Hits of the ray (ox, oy) + t (dx, dy) with segments, nearest first, up to the first full-height one.
+    """Hits of the ray (ox, oy) + t (dx, dy) with segments, nearest first, up to the first that hides all
+    that lies beyond it in this column: a full-height wall, or a quad that covers every row (slopes y_bottom
+    to y_top), as a sign does in a close-up.
 
     Fills hit_t, hit_s (position along the segment, 0..1) and hit_id; returns how many.
     """
@@ -302,7 +304,9 @@ def _trace_column(
             hit_s[j] = s
             hit_id[j] = i
         for j in range(n):
-            if segi[hit_id[j], _FULL] == 1:
+            i = hit_id[j]
+            t = hit_t[j]
+            if segi[i, _FULL] == 1 or (seg[i, _ZLO] <= cam_h + t * y_bottom and cam_h + t * y_top <= seg[i, _ZHI]):
                 n = j + 1
                 done = True
                 break
@@ -350,8 +354,11 @@ def _render_column(
 ) -> None:
     dx = math.cos(heading) + xc * math.sin(heading)
     dy = math.sin(heading) - xc * math.cos(heading)
-    n = _trace_column(seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, px, py, dx, dy, hit_t, hit_s, hit_id)
     nrows = rows.shape[0]
+    n = _trace_column(
+        seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, px, py, dx, dy, hit_t, hit_s, hit_id,
+        cam_h, rows[0], rows[nrows - 1],
+    )
     row_step = (rows[nrows - 1] - rows[0]) / (nrows - 1) if nrows > 1 else -1.0
     for r in range(nrows):
         filled[r] = False
