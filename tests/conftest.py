@@ -8,11 +8,13 @@ Places sit on the middle line of a corridor, a metre from its end, or in the mid
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 import shapely
 from shapely.geometry import box
 
+from signnav.episodes.dataset import BuildOptions, build_dataset
 from signnav.scenes.floorplan import Door, FloorPlan, Obstacle, Place
 from signnav.signage.world import World, build_world
 
@@ -145,3 +147,11 @@ def small_building_world(small_building_plan: FloorPlan) -> World:
 @pytest.fixture(scope="session")
 def plus_world(plus_plan: FloorPlan) -> World:
     return build_world(plus_plan)
+
+
+@pytest.fixture(scope="session")
+def tiny_dataset(tmp_path_factory) -> Path:
+    """The tiny preset built with seed 3 (about 30 s), once per session; tests must not change it."""
+    out = tmp_path_factory.mktemp("data") / "tiny"
+    build_dataset(BuildOptions(preset="tiny", out=out, seed=3, progress=False))
+    return out

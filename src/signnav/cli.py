@@ -81,6 +81,30 @@ def _parser() -> argparse.ArgumentParser:
     show.add_argument("--paths", type=int, default=6, help="sample reference paths to draw")
     show.add_argument("--seed", type=int, default=0)
     show.set_defaults(run=_scenes_show)
+
+    render = commands.add_parser("render", help="videos of agents in the simulator").add_subparsers(
+        title="render commands"
+    )
+    video = render.add_parser("episode", help="an agent's run through one episode: RGB, depth, hint, map")
+    video.add_argument("--data", required=True, type=Path, help="a dataset folder")
+    video.add_argument("--split", default="val_unseen")
+    video.add_argument("--episode", required=True, type=int, help="episode id")
+    video.add_argument("--agent", default="oracle", help="agent name (oracle, random, rule, ...)")
+    video.add_argument("--out", required=True, type=Path, help="the video, .mp4 or .gif")
+    video.add_argument("--width", type=int, default=128, help="image size, pixels (square)")
+    video.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
+    video.add_argument("--max-steps", type=int, default=500)
+    video.add_argument("--fps", type=int, default=8)
+    video.set_defaults(run=_render_episode)
+
+    bench = commands.add_parser("bench", help="speed benchmarks").add_subparsers(title="bench commands")
+    sim = bench.add_parser("sim", help="frames per second of the renderers and steps per second of the env (JSON)")
+    sim.add_argument("--data", type=Path, default=None, help="a dataset (default: build the bench preset once)")
+    sim.add_argument("--cache", type=Path, default=Path("runs/bench"), help="where the bench preset is built")
+    sim.add_argument("--scene", default=None, help="scene id (default: the dataset's largest)")
+    sim.add_argument("--seconds", type=float, default=3.0, help="time per measurement")
+    sim.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    sim.set_defaults(run=_bench_sim)
     return parser
 
 
@@ -141,6 +165,32 @@ def _scenes_show(args: argparse.Namespace) -> int:
     from signnav.episodes.scenes import show_scene
 
     print(json.dumps(show_scene(args.scene, args.out, args.paths, args.seed)))
+    return 0
+
+
+def _render_episode(args: argparse.Namespace) -> int:
+    from signnav.errors import SignnavError
+    from signnav.viz.episode import render_episode_video
+
+    if not 8 <= args.width <= 2048 or args.fps < 1 or args.max_steps < 1:
+        raise SignnavError("--width must be in [8, 2048], --fps and --max-steps at least 1")
+    summary = render_episode_video(
+        args.data, args.split, args.episode, args.agent, args.out, args.width, args.renderer, args.max_steps, args.fps
+    )
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+def _bench_sim(args: argparse.Namespace) -> int:
+    from signnav.sim.bench import bench_sim
+
+    result = bench_sim(args.data, args.cache, args.scene, args.seconds)
+    text = json.dumps(result, indent=1)
+    if args.out is not None:
+        from signnav.episodes.format import atomic_write_bytes
+
+        atomic_write_bytes(args.out, (text + "\n").encode())
+    print(text)
     return 0
 
 

@@ -22,15 +22,8 @@ REQUIRED_KEYS = {
 }
 
 
-@pytest.fixture(scope="module")
-def tiny(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("data") / "tiny"
-    build_dataset(BuildOptions(preset="tiny", out=out, seed=3, progress=False))
-    return out
-
-
-def test_layout_and_manifest(tiny: Path) -> None:
-    manifest = read_manifest(tiny)
+def test_layout_and_manifest(tiny_dataset: Path) -> None:
+    manifest = read_manifest(tiny_dataset)
     preset = PRESETS["tiny"]
     assert manifest["preset"] == "tiny" and manifest["seed"] == 3
     assert manifest["episodes"] == preset.episodes
@@ -38,23 +31,23 @@ def test_layout_and_manifest(tiny: Path) -> None:
     for scene in manifest["scenes"]:
         for key in ("id", "kind", "split", "floor_area_m2", "decision_points", "sign_faces", "places"):
             assert key in scene
-        assert (tiny / "scenes" / f"{scene['id']}.glb").stat().st_size > 0
-        assert (tiny / "scenes" / f"{scene['id']}.json").exists()
-        assert (tiny / "pictures" / f"{scene['id']}.png").exists()
+        assert (tiny_dataset / "scenes" / f"{scene['id']}.glb").stat().st_size > 0
+        assert (tiny_dataset / "scenes" / f"{scene['id']}.json").exists()
+        assert (tiny_dataset / "pictures" / f"{scene['id']}.png").exists()
         assert scene["places"] >= 8 and scene["sign_faces"] > scene["places"]
     # Every kept episode is guided by the signs; what was drawn before that is reported beside it.
     assert manifest["signage_coverage"] == 1.0 and manifest["signage_choices"] > 0
     assert 0.0 < manifest["signage_coverage_drawn"] <= 1.0
     assert manifest["signage_choices_drawn"] >= manifest["signage_choices"]
     assert manifest["episodes_redrawn_for_signage"] >= 0
-    assert not (tiny / ".build").exists()
+    assert not (tiny_dataset / ".build").exists()
 
 
-def test_episode_files_are_vlnce_like(tiny: Path) -> None:
-    manifest = read_manifest(tiny)
+def test_episode_files_are_vlnce_like(tiny_dataset: Path) -> None:
+    manifest = read_manifest(tiny_dataset)
     unseen = {s["id"] for s in manifest["scenes"] if s["split"] == "val_unseen"}
     for split in SPLITS:
-        with gzip.open(episodes_path(tiny, split), "rt") as f:
+        with gzip.open(episodes_path(tiny_dataset, split), "rt") as f:
             raw = json.load(f)
         assert raw["episodes"], split
         for episode in raw["episodes"]:
@@ -67,24 +60,24 @@ def test_episode_files_are_vlnce_like(tiny: Path) -> None:
         assert len(set(ids)) == len(ids)
 
 
-def test_val_seen_differs_from_train(tiny: Path) -> None:
-    train = read_episodes(episodes_path(tiny, "train"))
-    val_seen = read_episodes(episodes_path(tiny, "val_seen"))
+def test_val_seen_differs_from_train(tiny_dataset: Path) -> None:
+    train = read_episodes(episodes_path(tiny_dataset, "train"))
+    val_seen = read_episodes(episodes_path(tiny_dataset, "val_seen"))
     assert {e.scene_id for e in val_seen} <= {e.scene_id for e in train}
     pairs = {(e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) for e in train}
     assert not any((e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) in pairs for e in val_seen)
 
 
-def test_check_passes_on_a_fresh_build(tiny: Path) -> None:
-    report = check_dataset(tiny)
+def test_check_passes_on_a_fresh_build(tiny_dataset: Path) -> None:
+    report = check_dataset(tiny_dataset)
     assert report.ok, report.problems
     assert report.episodes_checked == sum(PRESETS["tiny"].episodes.values())
     assert "status: OK" in report.summary()
 
 
-def test_check_finds_a_changed_file(tiny: Path, tmp_path: Path) -> None:
+def test_check_finds_a_changed_file(tiny_dataset: Path, tmp_path: Path) -> None:
     copy = tmp_path / "copy"
-    shutil.copytree(tiny, copy)
+    shutil.copytree(tiny_dataset, copy)
     scene = next((copy / "scenes").glob("*.json"))
     scene.write_bytes(scene.read_bytes().replace(b'"agent_radius"', b'"agent_radius" ', 1))
     report = check_dataset(copy)
@@ -92,16 +85,16 @@ def test_check_finds_a_changed_file(tiny: Path, tmp_path: Path) -> None:
     assert any(scene.name in p and "checksum" in p for p in report.problems)
 
 
-def test_same_seed_same_bytes_other_seed_other_buildings(tiny: Path, tmp_path: Path) -> None:
+def test_same_seed_same_bytes_other_seed_other_buildings(tiny_dataset: Path, tmp_path: Path) -> None:
     again = tmp_path / "again"
     build_dataset(BuildOptions(preset="tiny", out=again, seed=3, progress=False, workers=2))
-    assert sorted(_files(tiny)) == sorted(_files(again))
-    for name in _files(tiny):
-        assert (tiny / name).read_bytes() == (again / name).read_bytes(), name
+    assert sorted(_files(tiny_dataset)) == sorted(_files(again))
+    for name in _files(tiny_dataset):
+        assert (tiny_dataset / name).read_bytes() == (again / name).read_bytes(), name
     other = tmp_path / "other"
     build_dataset(BuildOptions(preset="tiny", out=other, seed=4, progress=False, pictures=False))
-    for scene in read_manifest(tiny)["scenes"]:
-        a = json.loads((tiny / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
+    for scene in read_manifest(tiny_dataset)["scenes"]:
+        a = json.loads((tiny_dataset / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
         b = json.loads((other / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
         assert a != b
 

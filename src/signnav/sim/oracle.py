@@ -260,7 +260,7 @@ class GoalFieldCache:
         max_fields: how many fields to keep.
     """
 
-    def __init__(self, max_fields: int = 16) -> None:
+    def __init__(self, max_fields: int = 64) -> None:
         if max_fields < 1:
             raise ValueError(f"GoalFieldCache.max_fields must be >= 1, got {max_fields}")
         self.max_fields = max_fields

@@ -118,7 +118,7 @@ class Simulator:
 
     def __init__(self, config: SimConfig | None = None, fields: GoalFieldCache | None = None) -> None:
         self.config = config or SimConfig()
-        self.fields = fields or GoalFieldCache()
+        self.fields = fields if fields is not None else GoalFieldCache()
         self.assets: SceneAssets | None = None
         self.episode: Episode | None = None
         self.pose = Pose2(0.0, 0.0, 0.0)
