@@ -97,6 +97,24 @@ def _parser() -> argparse.ArgumentParser:
     video.add_argument("--fps", type=int, default=8)
     video.set_defaults(run=_render_episode)
 
+    ev = commands.add_parser("eval", help="run an agent over a split and measure it (SR, NDTW, SDTW, SPL, ...)")
+    ev.add_argument("--agent", required=True, help="agent name: oracle, random, rule, ...")
+    ev.add_argument("--data", required=True, type=Path, help="a dataset folder")
+    ev.add_argument("--split", required=True)
+    ev.add_argument("--episodes", type=int, default=None, help="only the first N episodes of the split")
+    ev.add_argument("--checkpoint", type=Path, default=None, help="weights for a learned agent")
+    ev.add_argument("--out", required=True, type=Path, help="output folder (resumed if it holds this evaluation)")
+    ev.add_argument("--workers", type=int, default=1, help="local processes")
+    ev.add_argument("--ray", default=None, help="a Ray cluster's address, or 'local' to start one here")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--max-steps", type=int, default=500)
+    ev.add_argument("--width", type=int, default=128)
+    ev.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
+    ev.add_argument("--pictures", type=int, default=8, help="top-down pictures of this many episodes")
+    ev.add_argument("--overwrite", action="store_true", help="discard an earlier run in --out")
+    ev.add_argument("--quiet", action="store_true", help="no progress bar")
+    ev.set_defaults(run=_eval)
+
     bench = commands.add_parser("bench", help="speed benchmarks").add_subparsers(title="bench commands")
     sim = bench.add_parser("sim", help="frames per second of the renderers and steps per second of the env (JSON)")
     sim.add_argument("--data", type=Path, default=None, help="a dataset (default: build the bench preset once)")
@@ -178,6 +196,20 @@ def _render_episode(args: argparse.Namespace) -> int:
         args.data, args.split, args.episode, args.agent, args.out, args.width, args.renderer, args.max_steps, args.fps
     )
     print(json.dumps(summary, indent=1))
+    return 0
+
+
+def _eval(args: argparse.Namespace) -> int:
+    from signnav.evaluation.runner import EvalOptions, evaluate
+
+    options = EvalOptions(
+        agent=args.agent, data=str(args.data), split=args.split, out=str(args.out), episodes=args.episodes,
+        checkpoint=str(args.checkpoint) if args.checkpoint else None, workers=args.workers, ray=args.ray,
+        seed=args.seed, max_steps=args.max_steps, width=args.width, renderer=args.renderer,
+        pictures=args.pictures, progress=not args.quiet, overwrite=args.overwrite,
+    )
+    summary = evaluate(options)
+    print(json.dumps(summary, indent=1, sort_keys=True))
     return 0
 
 

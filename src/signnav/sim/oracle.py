@@ -57,10 +57,10 @@ class OracleConfig:
             that the expert keeps clear of walls where it can.
     """
 
-    stop_distance: float = 0.5
-    lookahead_m: float = 0.5
+    stop_distance: float = 0.25
+    lookahead_m: float = 0.25
     on_path_m: float = 0.5
-    heading_slack: float = math.radians(10.0)
+    heading_slack: float = 0.0
     progress_slack: float = 0.02
     collision_penalty: float = 0.1
 
@@ -199,34 +199,28 @@ def _decide(
         progress[k] = distance - _field_at(field, ox, oy, res, ends[k, 0], ends[k, 1])
     chosen = -999
     if has_path:
-        # The nearest point of the reference path, and the look-ahead point beyond it.
+        # The nearest vertex of the reference path, and the first vertex lookahead_m further along: stepping
+        # from vertex to vertex keeps the agent's positions in step with the path's (what NDTW compares).
         best_gap = np.inf
-        along = 0.0
-        for i in range(starts.shape[0]):
-            sx = segments[i, 0]
-            sy = segments[i, 1]
-            t = ((px - starts[i, 0]) * sx + (py - starts[i, 1]) * sy) / (lengths[i] * lengths[i])
-            t = min(1.0, max(0.0, t))
-            gx = starts[i, 0] + t * sx - px
-            gy = starts[i, 1] + t * sy - py
-            gap = math.sqrt(gx * gx + gy * gy)
+        nearest = 0
+        count = starts.shape[0] + 1
+        for i in range(count):
+            vx = starts[i, 0] if i < count - 1 else end[0]
+            vy = starts[i, 1] if i < count - 1 else end[1]
+            gap = math.hypot(vx - px, vy - py)
             if gap < best_gap:
                 best_gap = gap
-                along = arc[i] + t * lengths[i]
+                nearest = i
         if best_gap <= on_path_m:
-            target = along + lookahead_m
-            if target >= arc[arc.shape[0] - 1]:
-                tx = end[0]
-                ty = end[1]
-            else:
-                i = np.searchsorted(arc, target, side="right") - 1
-                i = min(max(i, 0), lengths.shape[0] - 1)
-                f = max(0.0, target - arc[i]) / lengths[i]
-                tx = starts[i, 0] + f * segments[i, 0]
-                ty = starts[i, 1] + f * segments[i, 1]
+            j = nearest + 1
+            while j < count - 1 and arc[j] - arc[nearest] < lookahead_m - 1e-6:
+                j += 1
+            j = min(j, count - 1)
+            tx = starts[j, 0] if j < count - 1 else end[0]
+            ty = starts[j, 1] if j < count - 1 else end[1]
             dx = tx - px
             dy = ty - py
-            if math.hypot(dx, dy) >= 1e-6 and free_part(navigable, ox, oy, res, px, py, dx, dy) >= 1.0:
+            if math.hypot(dx, dy) >= 1e-6 and (lookahead_m <= 0.5 or free_part(navigable, ox, oy, res, px, py, dx, dy) >= 1.0):
                 direction = math.atan2(dy, dx)
                 score = np.empty(n)
                 for k in range(n):
