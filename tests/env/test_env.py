@@ -62,7 +62,7 @@ def test_check_env_passes(tiny_dataset: Path) -> None:
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env)
-    assert not [str(w.message) for w in caught if "gymnasium" in w.filename]
+    assert not [str(w.message) for w in caught]
 
 
 def test_observation_and_info_at_reset_and_step(tiny_dataset: Path) -> None:
@@ -181,11 +181,9 @@ def test_width_224_gives_224_square_images(tiny_dataset: Path) -> None:
 
 def test_the_mesh_renderer_sees_what_the_fast_one_does(tiny_dataset: Path) -> None:
     fast, mesh = _make(tiny_dataset), _make(tiny_dataset, renderer="mesh")
-    for env in (fast, mesh):
-        env.reset(seed=0)
-    for action in (None, 1, 1, 2):
-        results = [env.reset(seed=0)[0] if action is None else env.step(action)[0] for env in (fast, mesh)]
-        obs_fast, obs_mesh = results
+    pairs = [(fast.reset(seed=0)[0], mesh.reset(seed=0)[0])]
+    pairs += [(fast.step(action)[0], mesh.step(action)[0]) for action in (1, 1, 2)]
+    for obs_fast, obs_mesh in pairs:
         _assert_observation(obs_mesh, mesh.observation_space)
         depth_fast, depth_mesh = obs_fast["depth"], obs_mesh["depth"]
         assert (np.abs(depth_fast - depth_mesh) <= 0.01 * depth_mesh).mean() >= 0.99
@@ -204,7 +202,7 @@ def test_async_vector_env_of_two(tiny_dataset: Path) -> None:
         obs, reward, terminated, truncated, info = envs.step(info["oracle_action"])
         assert obs["rgb"].shape == (2, 128, 128, 3) and reward.shape == (2,)
         assert not terminated.any() and not truncated.any()
-        assert INFO_KEYS <= set(info)
+        assert set(info) >= INFO_KEYS
     finally:
         envs.close()
 
@@ -220,7 +218,7 @@ def test_batched_env_sees_what_single_envs_see(tiny_dataset: Path) -> None:
     batched = BatchedSignNavEnv(tiny_dataset, SPLIT, num_envs=n)
     obs, info = batched.reset(seed=0)
     assert batched.observation_space.contains(obs)
-    assert INFO_KEYS <= set(info) and all(info[f"_{key}"].all() for key in INFO_KEYS)
+    assert set(info) >= INFO_KEYS and all(info[f"_{key}"].all() for key in INFO_KEYS)
     assert info["position"].shape == (n, 3) and info["oracle_action"].shape == (n,)
     singles = []
     for i in range(n):
@@ -228,6 +226,7 @@ def test_batched_env_sees_what_single_envs_see(tiny_dataset: Path) -> None:
         _assert_same({k: v[i] for k, v in obs.items()}, single_obs)
         assert info["episode_id"][i] == single_info["episode_id"] == env.episode_list[i].episode_id
         singles.append((env, single_info))
+    _assert_same(BatchedSignNavEnv(tiny_dataset, SPLIT, num_envs=n).reset(seed=0)[0], obs)  # same seed, same
     for _ in range(4):  # the same actions keep them together
         actions = np.array([single_info["oracle_action"] for _, single_info in singles])
         obs, rewards, terminated, truncated, info = batched.step(actions)

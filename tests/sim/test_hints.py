@@ -233,13 +233,6 @@ def test_the_crop_shows_the_arrow_of_its_row(front_readings) -> None:
     assert not misread
 
 
-@pytest.mark.xfail(
-    reason="sign placement puts an arrival mark on the same wall spot as a decision point's wall face "
-    "(signage/placement.py:_arrival_face, about line 224, checks no existing face); in the tiny dataset's "
-    "hospital-00 the Cafe arrival mark covers the lower rows of face 20, and the hint still reports them "
-    "visible, with a crop that shows the arrival mark",
-    strict=True,
-)
 def test_no_sign_covers_the_glyph_a_hint_reads(front_readings) -> None:
     covered = [r for r in front_readings if r[5]]
     misread = [r for r in front_readings if r[3] != r[4]]
@@ -265,10 +258,10 @@ def test_box_jitter_moves_the_box_inside_the_image(small_building_world, junctio
         truth = clean.find(pose, place)
         assert truth.visible
         size = truth.box[2] - truth.box[0]
-        for seed in range(10):
-            hint = noisy.find(pose, place, np.random.default_rng(seed))
-            if not hint.visible:  # a box jittered to nothing is dropped
-                continue
+        hints = [noisy.find(pose, place, np.random.default_rng(seed)) for seed in range(10)]
+        visible = [hint for hint in hints if hint.visible]  # a box jittered to nothing is dropped
+        assert len(visible) >= 5
+        for hint in visible:
             x0, y0, x1, y1 = hint.box
             assert 0 <= x0 < x1 <= CAMERA.width and 0 <= y0 < y1 <= CAMERA.height
             assert not np.allclose(hint.box, truth.box)

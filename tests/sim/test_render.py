@@ -223,20 +223,7 @@ def test_mesh_renderer_from_the_saved_glb_sees_the_scene(small_building_world, t
         assert np.abs(rgb_glb.astype(np.int16) - rgb_scene.astype(np.int16)).mean() < 3.0
 
 
-@pytest.mark.parametrize(
-    "kind",
-    [
-        pytest.param(
-            "fast",
-            marks=pytest.mark.xfail(
-                reason="FastRenderer misses an obstacle's cap where the pixel's floor point lies inside the "
-                "footprint (render_fast.py:398, the far side is only taken for rows with z in [zlo, zhi])",
-                strict=True,
-            ),
-        ),
-        "mesh",
-    ],
-)
+@pytest.mark.parametrize("kind", ["fast", "mesh"])
 def test_the_top_of_a_low_obstacle_is_seen_from_above(kind: str) -> None:
     bench_height = 0.45
     bench = Obstacle("bench", box(10.0, 0.8, 12.0, 1.6), bench_height)

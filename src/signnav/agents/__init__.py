@@ -9,6 +9,7 @@ also handed the simulator's ``info`` (as ``observation["info"]``), which holds t
 """
 
 from signnav.agents.base import AGENTS, Agent, make_agent, register_agent
+from signnav.agents.rule import RuleAgent
 from signnav.agents.simple import OracleAgent, RandomAgent
 
-__all__ = ["AGENTS", "Agent", "OracleAgent", "RandomAgent", "make_agent", "register_agent"]
+__all__ = ["AGENTS", "Agent", "OracleAgent", "RandomAgent", "RuleAgent", "make_agent", "register_agent"]

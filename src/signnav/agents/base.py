@@ -46,4 +46,5 @@ def make_agent(name: str, **kwargs: Any) -> Agent:
 
 
 def _load_builtin() -> None:
+    import signnav.agents.rule  # noqa: F401  (registers rule)
     import signnav.agents.simple  # noqa: F401  (registers oracle and random)

@@ -15,6 +15,9 @@ Observation (a ``Dict``): ``rgb`` (H, W, 3) uint8, ``depth`` (H, W, 1) float32 m
 (geodesic), ``oracle_action``, ``collided``, ``episode_id``, ``scene_id``, ``steps``, ``destination`` (the
 place's name, which an agent may use); and at the end ``success``.
 
+In a process that has not imported signnav (a spawned vector-env worker), name it ``"signnav:SignNav-v0"``:
+gymnasium imports signnav, which registers it.
+
 ``reset(seed=..., options={"episode_id": ID})`` runs episode ID; without it, episodes come in the split's order
 (``episode_order="sequential"``) or at random from the environment's seeded generator (``"random"``). A seed
 starts the sequence over, so the same seed gives the same episodes and the same observations.
@@ -68,11 +71,15 @@ def make_sim_config(
     labels: bool = False,
     **hints: Any,
 ) -> SimConfig:
-    """A SimConfig from the common knobs (``sim`` given whole wins)."""
+    """A SimConfig from the common knobs (``sim`` given whole wins, its ``labels`` set as the dataset's);
+    SignnavError naming a bad value."""
     if sim is not None:
-        return sim
-    camera = CameraConfig(width=width, height=height or width, hfov_deg=hfov_deg, max_depth=max_depth)
-    return SimConfig(camera=camera, hints=HintConfig(**hints), renderer=renderer, max_steps=max_steps, labels=labels)
+        return replace(sim, labels=labels)
+    try:
+        camera = CameraConfig(width=width, height=height or width, hfov_deg=hfov_deg, max_depth=max_depth)
+        return SimConfig(camera=camera, hints=HintConfig(**hints), renderer=renderer, max_steps=max_steps, labels=labels)
+    except (TypeError, ValueError) as error:
+        raise SignnavError(str(error)) from None
 
 
 class SignNavEnv(gym.Env):
@@ -118,8 +125,6 @@ class SignNavEnv(gym.Env):
         self.config = make_sim_config(
             width, height, hfov_deg, max_depth, renderer, max_steps, sim, labels=self.dataset.labels
         )
-        if sim is not None and sim.labels != self.dataset.labels:
-            self.config = replace(sim, labels=self.dataset.labels)
         self.episode_order = episode_order
         self.render_mode = render_mode
         self.observation_space = observation_space(self.config)
@@ -147,7 +152,7 @@ class SignNavEnv(gym.Env):
     def step(self, action):
         if self._done:
             raise SignnavError("step() after the episode ended; call reset()")
-        if not self.action_space.contains(action) and not _is_action(action):
+        if not _is_action(action):
             raise SignnavError(f"action must be one of 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT, got {action!r}")
         outcome = self.sim.step(int(action))
         distance = self.sim.distance_to_goal()
@@ -207,6 +212,8 @@ class SignNavEnv(gym.Env):
 
 
 def _is_action(action: Any) -> bool:
+    if isinstance(action, (bool, np.bool_)):
+        return False
     try:
         return int(action) in (0, 1, 2, 3) and float(action) == int(action)
     except (TypeError, ValueError):

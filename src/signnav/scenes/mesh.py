@@ -71,7 +71,8 @@ class MeshPart:
         quads: the part's vertical quads as (vertices, faces, uv) of whole quads (four corners each, left-bottom,
             right-bottom, right-top, left-top seen from the front), for renderers that use the 2.5-D structure;
             the part's other triangles (obstacle caps) are the rest of ``faces``.
-        caps: for "obstacles", (vertices, faces, uv) of the horizontal caps and each cap triangle's height.
+        caps: for "obstacles", (vertices, faces, uv) of the horizontal caps.
+        groups: for "obstacles", the obstacle (polygon) each quad of ``quads`` belongs to.
     """
 
     name: str
@@ -82,6 +83,7 @@ class MeshPart:
     image: np.ndarray
     quads: Part
     caps: Part | None = None
+    groups: np.ndarray | None = None
 
 
 def scene_parts(
@@ -99,7 +101,7 @@ def scene_parts(
     seed = zlib.crc32(plan.name.encode())
     walls, frames = _walls(plan)
     signs, atlas = _signs(scene.sign_faces, labels, sign_px_per_m)
-    sides, caps = _obstacles(plan)
+    sides, caps, groups = _obstacles(plan)
     empty = _merge([])
     built = {
         "walls": (walls, None, "wall"),
@@ -127,7 +129,8 @@ def scene_parts(
             image = material_texture(material, plan.style, seed=seed)
             material = f"floor_{plan.style.floor_pattern}" if material == "floor" else material
         caps_part = flat if name == "obstacles" else None
-        parts.append(MeshPart(name, material, vertices, faces, uv, image, quads, caps_part))
+        group = groups if name == "obstacles" else None
+        parts.append(MeshPart(name, material, vertices, faces, uv, image, quads, caps_part, group))
     return parts
 
 
@@ -285,11 +288,12 @@ def _flat(geometry: shapely.Geometry, z: float, up: bool, tile: tuple[float, flo
     return _merge(parts)
 
 
-def _obstacles(plan: FloorPlan) -> tuple[Part, Part]:
-    """(sides, caps) of the obstacles: footprints extruded to their heights, and a cap on each one lower than
-    the ceiling (a cap under the ceiling would never be seen)."""
+def _obstacles(plan: FloorPlan) -> tuple[Part, Part, np.ndarray]:
+    """(sides, caps, groups) of the obstacles: footprints extruded to their heights, a cap on each one lower
+    than the ceiling (a cap under the ceiling would never be seen), and the polygon each side quad belongs to."""
     tile = material_tile_m("obstacle", plan.style)
-    sides, caps = [], []
+    sides, caps, groups = [], [], []
+    group = 0
     for obstacle in plan.obstacles:
         height = min(obstacle.height, plan.wall_height)
         if height <= 0:
@@ -300,9 +304,11 @@ def _obstacles(plan: FloorPlan) -> tuple[Part, Part]:
                 segments = np.column_stack([xy[:-1], xy[1:]])
                 segments = segments[np.hypot(*(segments[:, 2:] - segments[:, :2]).T) > 1e-9]
                 sides.append(_extrude(segments, _along_ring(segments), 0.0, height, tile))
+                groups.append(np.full(len(segments), group))
             if height < plan.wall_height - 1e-6:
                 caps.append(_flat(polygon, height, True, tile))
-    return _merge(sides), _merge(caps)
+            group += 1
+    return _merge(sides), _merge(caps), np.concatenate(groups) if groups else np.zeros(0, dtype=np.int64)
 
 
 def _vertical_quad(

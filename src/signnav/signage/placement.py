@@ -85,7 +85,7 @@ def place_signs(
             if rows:
                 faces.append(_mount_face(plan, grid, point, branch, heading, rows, len(faces), config))
     for place in plan.places:
-        faces.append(_arrival_face(plan, grid, planner, decision_points, place, len(faces), config))
+        faces.append(_arrival_face(plan, grid, planner, decision_points, place, len(faces), config, faces))
     return tuple(faces)
 
 
@@ -217,13 +217,27 @@ def _hanging_position(grid: NavGrid, point: DecisionPoint, heading: float, confi
     return best if best is not None else approach_start(grid, point, heading, 0.5 * point.radius)
 
 
-def _arrival_face(plan, grid, planner, decision_points, place, index, config) -> SignFace:
+ARRIVAL_LOWEST_CENTRE_M = 0.9
+
+
+def _arrival_face(plan, grid, planner, decision_points, place, index, config, faces=()) -> SignFace:
     goal = np.asarray(place.position)
     heading = _arrival_heading(grid, planner, decision_points, goal)
     width, height = sign_face_size(1, config.labels)
     wall = _ray_to_wall(plan, goal, heading, 4.0)
+    z = 1.6
     if wall is not None:
-        xy, z, mount = wall - 0.03 * heading_vector(heading), 1.6, "wall"
+        xy = wall - 0.03 * heading_vector(heading)
+        # Below any face already on that bit of wall (a direction sign at a corner), or hanging if none fits.
+        for other in faces:
+            if other.mount == "wall" and math.cos(other.normal_heading - (heading + math.pi)) > 0.9:
+                lateral = float(np.linalg.norm(np.asarray(other.center[:2]) - xy))
+                if lateral < (other.width + width) / 2.0 + 0.05:
+                    z = min(z, other.center[2] - other.height / 2.0 - height / 2.0 - 0.05)
+        if z < ARRIVAL_LOWEST_CENTRE_M:
+            wall = None
+    if wall is not None:
+        mount = "wall"
     else:
         xy, mount = goal + 1.5 * heading_vector(heading), "hanging"
         z, width, height = _hanging_height(plan, config, width, height)

@@ -41,8 +41,8 @@ RENDER_SIGN_PX_PER_M = 2 * SIGN_ATLAS_PX_PER_M
 
 # Columns of the segment table (float64).
 _X0, _Y0, _X1, _Y1, _ZLO, _ZHI, _U0, _U1, _V0, _V1, _NX, _NY, _TPM, _CAPZ = range(14)
-# Columns of the integer table: texture, full-height flag, cap texture (-1: no cap).
-_TEX, _FULL, _CAPTEX = range(3)
+# Columns of the integer table: texture, full-height flag, cap texture (-1: no cap), obstacle (-1: none).
+_TEX, _FULL, _CAPTEX, _GROUP = range(4)
 
 
 class FastRenderer:
@@ -156,6 +156,7 @@ def _segment_table(
         length = np.hypot(*(p1 - p0).T)
         keep = (length > 1e-9) & (zhi > zlo + 1e-9)
         p0, p1, zlo, zhi, length, quv = p0[keep], p1[keep], zlo[keep], zhi[keep], length[keep], quv[keep]
+        group = part.groups[keep] if part.groups is not None else np.full(len(p0), -1)
         direction = (p1 - p0) / length[:, None]
         normal = np.column_stack([direction[:, 1], -direction[:, 0]])  # the right of p0 -> p1: the front
         u0, u1 = quv[:, 0, 0], quv[:, 1, 0]
@@ -166,9 +167,9 @@ def _segment_table(
         has_cap = (part.name == "obstacles") & ~full & (zlo <= 1e-6)
         cap_z = np.where(has_cap, zhi, -1.0)
         floats.append(np.column_stack([p0, p1, zlo, zhi, u0, u1, v0, v1, normal, tpm, cap_z]))
-        ints.append(np.column_stack([np.full(len(p0), tex), full, np.where(has_cap, tex, -1)]))
+        ints.append(np.column_stack([np.full(len(p0), tex), full, np.where(has_cap, tex, -1), group]))
     if not floats:
-        return np.zeros((0, 14)), np.zeros((0, 3), dtype=np.int64)
+        return np.zeros((0, 14)), np.zeros((0, 4), dtype=np.int64)
     return np.ascontiguousarray(np.concatenate(floats)), np.ascontiguousarray(np.concatenate(ints).astype(np.int64))
 
 
@@ -380,6 +381,28 @@ def _render_column(
         level = mip_level(levels, tex, footprint_texels(t, focal, seg[i, _TPM], incidence(nx, ny, 0.0, dx, dy, 0.0)))
         light = brightness(min_brightness, tex, nx, ny, 0.0, t)
         clipped = t if t < max_depth else max_depth
+        capped = not front and cap_tex >= 0
+        if capped:
+            # The far side of a capped obstacle: a downward ray that was above the cap where it came in over
+            # the near side (the latest front hit of the same obstacle) and is below it here came down on it.
+            cap_z = seg[i, _CAPZ]
+            t_in = 0.0
+            for j in range(k - 1, -1, -1):
+                o = hit_id[j]
+                if segi[o, _GROUP] == segi[i, _GROUP] and dx * seg[o, _NX] + dy * seg[o, _NY] < 0:
+                    t_in = hit_t[j]
+                    break
+            for r in range(nrows):
+                yr = rows[r]
+                if filled[r] or yr >= 0 or cam_h + t * yr > cap_z or cam_h + t_in * yr <= cap_z:
+                    continue
+                filled[r] = True
+                tc = (cam_h - cap_z) / (-yr)
+                cl = mip_level(levels, cap_tex, footprint_texels(tc, focal, flats[2, 3], incidence(0.0, 0.0, 1.0, dx, dy, yr)))
+                clight = brightness(min_brightness, cap_tex, 0.0, 0.0, 1.0, tc)
+                write_texel(texels, offset, level_width, level_height, cap_tex, cl,
+                            (px + tc * dx) * flats[2, 1], (py + tc * dy) * flats[2, 2], clight, rgb, r, col)
+                depth[r, col] = tc if tc < max_depth else max_depth
         # The rows whose ray is within [zlo, zhi] at depth t: slopes fall evenly from the top row down, so
         # they are a run of rows, found in closed form (one row of slack each side, checked below).
         if nrows > 1:
@@ -398,16 +421,6 @@ def _render_column(
             if z < zlo or z > zhi:
                 continue
             filled[r] = True
-            if not front and cap_tex >= 0 and yr < 0:
-                # Came down on the cap of the obstacle whose far side this is.
-                cap_z = seg[i, _CAPZ]
-                tc = (cam_h - cap_z) / (-yr)
-                cl = mip_level(levels, cap_tex, footprint_texels(tc, focal, flats[2, 3], incidence(0.0, 0.0, 1.0, dx, dy, yr)))
-                clight = brightness(min_brightness, cap_tex, 0.0, 0.0, 1.0, tc)
-                write_texel(texels, offset, level_width, level_height, cap_tex, cl,
-                            (px + tc * dx) * flats[2, 1], (py + tc * dy) * flats[2, 2], clight, rgb, r, col)
-                depth[r, col] = tc if tc < max_depth else max_depth
-                continue
             write_texel(texels, offset, level_width, level_height, tex, level, u, seg[i, _V0] + (z - zlo) * dv,
                         light, rgb, r, col)
             depth[r, col] = clipped

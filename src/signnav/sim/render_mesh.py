@@ -77,9 +77,10 @@ class MeshRenderer:
             uv = np.zeros((len(vertices), 2))
         face_uv = np.asarray(uv, dtype=np.float64)[faces]  # (M, 3, 2)
         self.face_uv = np.ascontiguousarray(face_uv.reshape(-1, 6))
-        uv_area2 = np.abs(
-            np.cross(face_uv[:, 1] - face_uv[:, 0], face_uv[:, 2] - face_uv[:, 0])
-        ) * self.bank.widths[face_texture] * self.bank.heights[face_texture]
+        e1, e2 = face_uv[:, 1] - face_uv[:, 0], face_uv[:, 2] - face_uv[:, 0]
+        uv_area2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) * (
+            self.bank.widths[face_texture] * self.bank.heights[face_texture]
+        )
         self.texels_per_m = np.sqrt(uv_area2 / area2)
         self.face_texture = np.ascontiguousarray(face_texture)
         self.triangle_count = len(faces)
