@@ -40,7 +40,7 @@ def _parser() -> argparse.ArgumentParser:
 
     dataset = commands.add_parser("dataset", help="build and check datasets").add_subparsers(title="dataset commands")
     build = dataset.add_parser("build", help="build a dataset of buildings with signs and episodes")
-    build.add_argument("--preset", required=True, help="lsi (the paper's LSI-Dataset) or tiny (test size)")
+    build.add_argument("--preset", required=True, help="lsi (the paper's LSI-Dataset), long-horizon (Table II), tiny (test size), bench")
     build.add_argument("--out", required=True, type=Path, help="output folder")
     build.add_argument("--seed", type=int, default=0)
     build.add_argument("--workers", type=int, default=2, help="processes building scenes in parallel")

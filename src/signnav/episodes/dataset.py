@@ -133,7 +133,10 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
     preset_name, out_str, seed, spec, pictures, labels = job
     preset, out = get_preset(preset_name), Path(out_str)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1, spec.index]))
-    config = ProceduralConfig(kind=spec.kind, target_area_m2=spec.target_area_m2, name=spec.scene_id)
+    config = ProceduralConfig(
+        kind=spec.kind, target_area_m2=spec.target_area_m2, name=spec.scene_id,
+        area_per_place_m2=preset.area_per_place_m2, layout=preset.layout(spec.index),
+    )
     plan = generate_floor_plan(config, rng).as_saved()
     config = WorldConfig(signage=SignageConfig(labels=labels))
     world = build_world(plan, config, graph_seed=int(rng.integers(2**31)))
@@ -161,7 +164,15 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
         position = spec.index if split != "val_unseen" else spec.index - seen_scenes
         count = preset.episodes_per_scene(split, seen_scenes if split != "val_unseen" else preset.unseen_scenes)[position]
         split_rng = np.random.default_rng(np.random.SeedSequence([seed, 2, spec.index, SPLITS.index(split)]))
-        drawn = sampler.sample(count, preset.sampling, split_rng, used, accept=signed)
+        if not preset.distance_bins:
+            drawn = sampler.sample(count, preset.sampling, split_rng, used, accept=signed)
+        else:  # long horizons: the split's episodes spread over the distance bins, each tagged with its bin
+            drawn = []
+            bins = preset.distance_bins
+            for k, distance in enumerate(bins):
+                share = count // len(bins) + (1 if k < count % len(bins) else 0)
+                batch = sampler.sample(share, preset.sampling_for_bin(distance), split_rng, used, accept=signed)
+                drawn += [replace(e, info={**e.info, "distance_bin": distance}) for e in batch]
         episodes[split] = [e.to_dict() for e in drawn]
     files = {str(p.relative_to(out)): sha256_file(p) for p in (glb, semantics)}
     if pictures:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -32,6 +32,11 @@ class DatasetPreset:
         unseen_scenes: how many scenes are held out for val_unseen.
         episodes: episodes per split, spread evenly over that split's scenes.
         sampling: how start and goal are drawn.
+        area_per_place_m2: walkable area per named place (fewer places in big buildings keep builds quick).
+        distance_bins: if given, each scene's episodes are spread evenly over these reference lengths (m),
+            each drawn within ``bin_tolerance`` of its bin, and tagged ``info["distance_bin"]`` (long horizons).
+        bin_tolerance: relative half-width of a distance bin.
+        layouts: the procedural layout of each scene ("auto": drawn).
     """
 
     name: str
@@ -40,6 +45,21 @@ class DatasetPreset:
     unseen_scenes: int
     episodes: dict[str, int]
     sampling: EpisodeSamplingConfig = field(default_factory=EpisodeSamplingConfig)
+    area_per_place_m2: float = 62.0
+    distance_bins: tuple[float, ...] = ()
+    bin_tolerance: float = 0.1
+    layouts: tuple[str, ...] = ()
+
+    def layout(self, index: int) -> str:
+        return self.layouts[index] if index < len(self.layouts) else "auto"
+
+    def sampling_for_bin(self, distance: float) -> EpisodeSamplingConfig:
+        """How episodes of the ``distance`` bin are drawn."""
+        return replace(
+            self.sampling,
+            min_geodesic=distance * (1.0 - self.bin_tolerance),
+            max_geodesic=distance * (1.0 + self.bin_tolerance),
+        )
 
     def scenes(self, seed: int) -> list[SceneSpec]:
         """The buildings of this preset for ``seed``: the same seed gives the same list."""
@@ -92,6 +112,19 @@ PRESETS: dict[str, DatasetPreset] = {
         area_range_m2=(1300.0, 1500.0),
         unseen_scenes=1,
         episodes={"train": 20, "val_seen": 20, "val_unseen": 40},
+    ),
+    # The paper's long-horizon test (Table II): episodes of about 40, 80, 120, 160 and 200 m of reference path in
+    # two val-seen and two val-unseen buildings large enough for 200 m routes (hospitals of about 10,000 m2).
+    "long-horizon": DatasetPreset(
+        name="long-horizon",
+        kinds=(_H, _H, _H, _H),
+        area_range_m2=(9000.0, 10000.0),
+        unseen_scenes=2,
+        episodes={"train": 0, "val_seen": 50, "val_unseen": 50},
+        sampling=EpisodeSamplingConfig(max_detour=1.25),
+        area_per_place_m2=400.0,
+        distance_bins=(40.0, 80.0, 120.0, 160.0, 200.0),
+        layouts=("ladder", "ring", "ladder", "ring"),
     ),
 }
 

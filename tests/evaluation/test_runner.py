@@ -1,0 +1,120 @@
+"""``signnav eval`` end to end on the tiny dataset: the files it writes, resuming, workers, long-horizon bins."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from signnav.cli import main
+from signnav.episodes.format import Episode, episodes_path, read_episodes
+from signnav.errors import SignnavError
+from signnav.evaluation.runner import EvalOptions, evaluate, report_markdown, summarize
+
+
+def _options(data: Path, out: Path, **kw) -> EvalOptions:
+    base = dict(agent="oracle", data=str(data), split="val_seen", out=str(out), progress=False, pictures=2)
+    base.update(kw)
+    return EvalOptions(**base)
+
+
+def _lines(out: Path) -> list[dict]:
+    return [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+
+
+def test_oracle_run_writes_summary_episodes_report_and_pictures(tiny_dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "oracle"
+    summary = evaluate(_options(tiny_dataset, out))
+    episodes = read_episodes(episodes_path(tiny_dataset, "val_seen"))
+    for key in ("sr", "ndtw", "sdtw", "spl", "path_length_m", "nav_error_m", "oracle_sr", "episodes", "steps", "seconds"):
+        assert key in summary
+    assert summary["episodes"] == len(episodes)
+    assert summary["sr"] == 1.0 and summary["oracle_sr"] == 1.0
+    assert summary["ndtw"] > 0.9 and summary["sdtw"] == summary["ndtw"]
+    assert summary["nav_error_m"] < 0.5
+    assert json.loads((out / "summary.json").read_text())["sr"] == 1.0
+    lines = _lines(out)
+    assert [r["episode_id"] for r in lines] == [e.episode_id for e in episodes]
+    first = lines[0]
+    assert first["end"] == "stop" and first["success"] is True
+    path = np.asarray(first["path"])
+    start = np.asarray(episodes[0].start_position[:2])
+    assert path.shape[1] == 2 and np.allclose(path[0], start, atol=1e-3)
+    assert np.all(np.linalg.norm(np.diff(path, axis=0), axis=1) > 0)  # turns add no points
+    assert summary["steps"] == sum(r["steps"] for r in lines)
+    report = (out / "report.md").read_text()
+    assert "| SR |" in report and "1.000" in report
+    assert len(list((out / "pictures").glob("*.png"))) == 2
+
+
+def test_random_agent_does_worse_than_the_oracle(tiny_dataset: Path, tmp_path: Path) -> None:
+    summary = evaluate(_options(tiny_dataset, tmp_path / "random", agent="random", max_steps=60))
+    assert summary["sr"] < 0.5
+    assert summary["ended_by_max_steps"] + round(summary["episodes"] * (1 - summary["sr"])) >= 1
+
+
+def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(tiny_dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "resume"
+    evaluate(_options(tiny_dataset, out, episodes=3))
+    before = _lines(out)
+    assert len(before) == 3
+    with open(out / "episodes.jsonl", "a") as f:
+        f.write('{"episode_id": 7, "trunc')  # an interrupted write
+    summary = evaluate(_options(tiny_dataset, out, episodes=6))
+    after = _lines(out)
+    ids = [e.episode_id for e in read_episodes(episodes_path(tiny_dataset, "val_seen"))[:6]]
+    assert [r["episode_id"] for r in after] == ids
+    assert len(after) == 6 and after[:3] == before  # the finished ones are kept as they were
+    assert summary["episodes"] == 6
+
+
+def test_a_folder_of_another_evaluation_is_refused(tiny_dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "other"
+    evaluate(_options(tiny_dataset, out, episodes=2))
+    with pytest.raises(SignnavError, match="another evaluation"):
+        evaluate(_options(tiny_dataset, out, episodes=2, agent="random"))
+    evaluate(_options(tiny_dataset, out, episodes=2, agent="random", overwrite=True))
+
+
+def test_results_do_not_depend_on_the_worker_count(tiny_dataset: Path, tmp_path: Path) -> None:
+    one = evaluate(_options(tiny_dataset, tmp_path / "one", agent="random", episodes=6, max_steps=40, pictures=0))
+    two = evaluate(
+        _options(tiny_dataset, tmp_path / "two", agent="random", episodes=6, max_steps=40, pictures=0, workers=2)
+    )
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
+    assert strip(_lines(tmp_path / "one")) == strip(_lines(tmp_path / "two"))
+    for key in ("sr", "ndtw", "spl", "steps"):
+        assert one[key] == two[key]
+
+
+def test_distance_bins_give_the_table_ii_layout() -> None:
+    records = [
+        {"success": s, "ndtw": 0.5, "sdtw": 0.5 * s, "spl": 0.4 * s, "path_length_m": 40.0, "nav_error_m": 1.0,
+         "oracle_success": True, "trajectory_error_m": e, "reference_length_m": b, "steps": 10, "end": "stop",
+         "distance_bin": b}
+        for s, e, b in [(True, 0.2, 40.0), (False, 0.4, 40.0), (True, 0.3, 80.0)]
+    ]
+    summary = summarize(records)
+    assert summary["by_distance"]["40.0"]["sr"] == 0.5
+    assert summary["by_distance"]["40.0"]["trajectory_error_m"] == pytest.approx(0.3)
+    assert summary["by_distance"]["80.0"]["episodes"] == 1
+    summary.update(agent="x", split="val_seen", data="d", seconds=1.0, episodes_per_minute=1.0)
+    report = report_markdown(summary)
+    assert "| | 40.0 m | 80.0 m |" in report and "| SR | 0.500 | 1.000 |" in report
+
+
+def test_cli_eval_errors_are_one_line(tiny_dataset: Path, tmp_path: Path, capsys) -> None:
+    code = main(["eval", "--agent", "nobody", "--data", str(tiny_dataset), "--split", "val_seen", "--out", str(tmp_path / "x")])
+    assert code == 2
+    assert "unknown agent 'nobody'" in capsys.readouterr().err
+    code = main(["eval", "--agent", "oracle", "--data", str(tiny_dataset), "--split", "nope", "--out", str(tmp_path / "y")])
+    assert code == 2
+    assert "unknown split" in capsys.readouterr().err
+
+
+def test_episode_info_survives_the_file(tmp_path: Path, tiny_dataset: Path) -> None:
+    episode = read_episodes(episodes_path(tiny_dataset, "val_seen"))[0]
+    tagged = Episode.from_dict({**episode.to_dict(), "info": {"distance_bin": 40.0}})
+    assert tagged.info["distance_bin"] == 40.0
