@@ -118,3 +118,12 @@ def test_episode_info_survives_the_file(tmp_path: Path, tiny_dataset: Path) -> N
     episode = read_episodes(episodes_path(tiny_dataset, "val_seen"))[0]
     tagged = Episode.from_dict({**episode.to_dict(), "info": {"distance_bin": 40.0}})
     assert tagged.info["distance_bin"] == 40.0
+
+
+def test_a_local_ray_cluster_gives_the_same_results(tiny_dataset: Path, tmp_path: Path) -> None:
+    pytest.importorskip("ray", reason="Ray is optional: pip install 'signnav[ray]'")
+    local = evaluate(_options(tiny_dataset, tmp_path / "local", episodes=4, pictures=0))
+    ray_run = evaluate(_options(tiny_dataset, tmp_path / "ray", episodes=4, pictures=0, ray="local", workers=2))
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
+    assert strip(_lines(tmp_path / "local")) == strip(_lines(tmp_path / "ray"))
+    assert ray_run["workers"] == "ray:local" and ray_run["sr"] == local["sr"]
