@@ -11,9 +11,10 @@ from signnav.agents.base import register_agent
 from signnav.episodes.format import Episode
 from signnav.errors import SignnavError
 
-# How often VLN-CE's random baseline takes each action (STOP, FORWARD, LEFT, RIGHT): its actions are drawn
-# with the frequencies of the expert's actions on the training split, which we measured as about these.
-RANDOM_ACTION_PROBS = (0.02, 0.68, 0.15, 0.15)
+# VLN-CE's random baseline draws actions with the expert's action frequencies on the training split. These
+# are the signnav oracle's on lsi train (200 episodes, every 40th, seed 0: 1.5 % STOP, 60.7 % FORWARD,
+# 18.7 % LEFT, 19.1 % RIGHT), rounded.
+RANDOM_ACTION_PROBS = (0.015, 0.605, 0.19, 0.19)
 
 
 @register_agent("oracle")
@@ -34,8 +35,8 @@ class OracleAgent:
 
 @register_agent("random")
 class RandomAgent:
-    """Random actions, STOP rare and MOVE_FORWARD most common (``RANDOM_ACTION_PROBS``), as VLN-CE's random
-    baseline. Seeded per episode from ``seed`` and the episode's id, so results do not depend on the order in
+    """Random actions, drawn with the expert's action frequencies (``RANDOM_ACTION_PROBS``), as VLN-CE's
+    random baseline. Seeded per episode from ``seed`` and the episode's id, so results do not depend on the order in
     which episodes run."""
 
     privileged = False
