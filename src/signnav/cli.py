@@ -107,7 +107,7 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--workers", type=int, default=1, help="local processes")
     ev.add_argument("--ray", default=None, help="a Ray cluster's address, or 'local' to start one here")
     ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--max-steps", type=int, default=500)
+    ev.add_argument("--max-steps", type=int, default=None, help="default: 500, more for long reference paths")
     ev.add_argument("--width", type=int, default=128)
     ev.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
     ev.add_argument("--pictures", type=int, default=8, help="top-down pictures of this many episodes")

@@ -22,7 +22,7 @@ import math
 import multiprocessing
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,8 @@ CHUNK = 8
 
 @dataclass(frozen=True)
 class EvalOptions:
-    """What to run. ``checkpoint`` is handed to agents that take one (learned policies)."""
+    """What to run. ``checkpoint`` is handed to agents that take one (learned policies). ``max_steps`` None
+    allows 500 actions, or more on a split with long reference paths (:func:`default_max_steps`)."""
 
     agent: str
     data: str
@@ -51,7 +52,7 @@ class EvalOptions:
     workers: int = 1
     ray: str | None = None
     seed: int = 0
-    max_steps: int = 500
+    max_steps: int | None = None
     width: int = 128
     renderer: str = "fast"
     pictures: int = 8
@@ -78,6 +79,10 @@ def evaluate(options: EvalOptions) -> dict[str, Any]:
     episodes = dataset.episodes(options.split)
     if options.episodes is not None:
         episodes = episodes[: options.episodes]
+    if options.max_steps is None:
+        options = replace(options, max_steps=default_max_steps(episodes))
+    elif options.max_steps < 1:
+        raise SignnavError(f"--max-steps must be at least 1, got {options.max_steps}")
     out = Path(options.out)
     done = _prepare(out, options)
     todo = [e for e in episodes if e.episode_id not in done]
@@ -95,7 +100,7 @@ def evaluate(options: EvalOptions) -> dict[str, Any]:
     summary.update(
         agent=options.agent, split=options.split, data=str(options.data), checkpoint=options.checkpoint,
         seconds=round(seconds, 2), episodes_per_minute=round(60.0 * len(todo) / max(run_seconds, 1e-9), 2) if todo else None,
-        workers=options.workers if options.ray is None else f"ray:{options.ray}",
+        workers=options.workers if options.ray is None else f"ray:{options.ray}", max_steps=options.max_steps,
     )
     _save_json(out / "summary.json", summary)
     _save_run(out, options, seconds)
@@ -103,6 +108,12 @@ def evaluate(options: EvalOptions) -> dict[str, Any]:
     if options.pictures:
         _pictures(out, dataset, records, options.split, options.pictures)
     return summary
+
+
+def default_max_steps(episodes: list[Episode]) -> int:
+    """500 actions (VLN-CE's limit), or six actions per 0.25 m of the longest reference path if that is more."""
+    longest = max((e.reference_length_m for e in episodes), default=0.0)
+    return max(500, int(math.ceil(6.0 * longest / 0.25)))
 
 
 def _agent_kwargs(options: EvalOptions) -> dict[str, Any]:
