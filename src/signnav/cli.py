@@ -101,7 +101,7 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--agent", required=True, help="agent name: oracle, random, rule, ...")
     ev.add_argument("--data", required=True, type=Path, help="a dataset folder")
     ev.add_argument("--split", required=True)
-    ev.add_argument("--episodes", type=int, default=None, help="only the first N episodes of the split")
+    ev.add_argument("--episodes", type=int, default=None, help="N episodes spread evenly over the split (default: all)")
     ev.add_argument("--checkpoint", type=Path, default=None, help="weights for a learned agent")
     ev.add_argument("--out", required=True, type=Path, help="output folder (resumed if it holds this evaluation)")
     ev.add_argument("--workers", type=int, default=1, help="local processes")

@@ -64,9 +64,11 @@ def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(tiny_dataset
         f.write('{"episode_id": 7, "trunc')  # an interrupted write
     summary = evaluate(_options(tiny_dataset, out, episodes=6))
     after = _lines(out)
-    ids = [e.episode_id for e in read_episodes(episodes_path(tiny_dataset, "val_seen"))[:6]]
+    episodes = read_episodes(episodes_path(tiny_dataset, "val_seen"))
+    ids = [episodes[(i * len(episodes)) // 6].episode_id for i in range(6)]  # spread over the split
     assert [r["episode_id"] for r in after] == ids
-    assert len(after) == 6 and after[:3] == before  # the finished ones are kept as they were
+    by_id = {r["episode_id"]: r for r in after}
+    assert all(by_id[r["episode_id"]] == r for r in before)  # the finished ones are kept as they were
     assert summary["episodes"] == 6
 
 

@@ -77,8 +77,9 @@ def evaluate(options: EvalOptions) -> dict[str, Any]:
     make_agent(options.agent, **_agent_kwargs(options))  # a bad name or checkpoint fails here, before any work
     dataset = Dataset(options.data)
     episodes = dataset.episodes(options.split)
-    if options.episodes is not None:
-        episodes = episodes[: options.episodes]
+    if options.episodes is not None and options.episodes < len(episodes):
+        # Spread evenly over the split (its episodes are grouped by scene), so a subset samples every scene.
+        episodes = [episodes[(i * len(episodes)) // options.episodes] for i in range(options.episodes)]
     if options.max_steps is None:
         options = replace(options, max_steps=default_max_steps(episodes))
     elif options.max_steps < 1:
