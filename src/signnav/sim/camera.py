@@ -67,6 +67,21 @@ class CameraConfig:
         centres = y0 + (np.arange(count) + 0.5) * ((y1 - y0) / count)
         return (self.height / 2.0 - centres) / self.focal_px
 
+    def window_slopes(
+        self, window: tuple[float, float, float, float] | None = None, size: tuple[int, int] | None = None
+    ) -> tuple[np.ndarray, np.ndarray, float]:
+        """(column slopes, row slopes, focal length in pixels) of the whole image, or of ``window`` (x0, y0,
+        x1, y1 in the image's pixels) rendered at ``size`` (width, height): a crop as sharp as its own pixels,
+        its focal length the image's times the magnification."""
+        if window is None:
+            return self.column_slopes(), self.row_slopes(), self.focal_px
+        x0, y0, x1, y1 = (float(v) for v in window)
+        if not (x1 > x0 and y1 > y0):
+            raise ValueError(f"render window must have x1 > x0 and y1 > y0, got {window}")
+        width, height = size if size is not None else (self.width, self.height)
+        focal = self.focal_px * max(width / (x1 - x0), height / (y1 - y0))
+        return self.column_slopes(x0, x1, width), self.row_slopes(y0, y1, height), focal
+
     def project(self, pose: np.ndarray, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Image coordinates of world points (..., 3) seen from ``pose`` (x, y, heading).
 

@@ -107,18 +107,11 @@ class FastRenderer:
         return rgb, depth
 
     def _slopes(self, window, size) -> tuple[np.ndarray, np.ndarray, float]:
-        cam = self.camera
-        if window is None:
-            if self._default_slopes is None:
-                self._default_slopes = (cam.column_slopes(), cam.row_slopes(), cam.focal_px)
-            return self._default_slopes
-        x0, y0, x1, y1 = (float(v) for v in window)
-        if not (x1 > x0 and y1 > y0):
-            raise ValueError(f"render window must have x1 > x0 and y1 > y0, got {window}")
-        width, height = size if size is not None else (cam.width, cam.height)
-        # The crop is as sharp as its own pixels: its focal length is the image's times the magnification.
-        focal = cam.focal_px * max(width / (x1 - x0), height / (y1 - y0))
-        return cam.column_slopes(x0, x1, width), cam.row_slopes(y0, y1, height), focal
+        if window is not None:
+            return self.camera.window_slopes(window, size)
+        if self._default_slopes is None:
+            self._default_slopes = self.camera.window_slopes()
+        return self._default_slopes
 
     def _args(self) -> tuple:
         g = self.grid

@@ -163,15 +163,7 @@ class MeshRenderer:
     ) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and depth (H, W) float32 from ``pose`` (x, y, heading); see FastRenderer.render."""
         cam = self.camera
-        if window is None:
-            cols, rows, focal = cam.column_slopes(), cam.row_slopes(), cam.focal_px
-        else:
-            x0, y0, x1, y1 = (float(v) for v in window)
-            if not (x1 > x0 and y1 > y0):
-                raise ValueError(f"render window must have x1 > x0 and y1 > y0, got {window}")
-            width, height = size if size is not None else (cam.width, cam.height)
-            focal = cam.focal_px * max(width / (x1 - x0), height / (y1 - y0))
-            cols, rows = cam.column_slopes(x0, x1, width), cam.row_slopes(y0, y1, height)
+        cols, rows, focal = cam.window_slopes(window, size)
         pose = np.asarray(pose, dtype=np.float64)
         forward, right = camera_basis(float(pose[2]))
         directions = np.empty((len(rows), len(cols), 3), dtype=np.float32)
