@@ -10,6 +10,7 @@ import pytest
 from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.evaluation.metrics import clean_path, ndtw
 from signnav.geometry import Action, Pose2, wrap_angle
+from signnav.navigation.paths import geodesic_field
 from signnav.sim.agent import step
 from signnav.sim.oracle import GoalFieldCache, Oracle, OracleConfig
 
@@ -172,3 +173,15 @@ def test_bad_oracle_inputs_fail_with_a_value_error(plus_world) -> None:
         Oracle(grid, np.array([0.0, 9.0]), reference_path=np.zeros((1, 3)))
     with pytest.raises(ValueError, match="max_fields"):
         GoalFieldCache(max_fields=0)
+
+
+def test_field_cache_keeps_within_its_memory_bound(small_building_world) -> None:
+    grid = small_building_world.grid
+    places = [np.asarray(p.position) for p in small_building_world.scene.plan.places[:3]]
+    one = geodesic_field(grid, places[0]).nbytes
+    cache = GoalFieldCache(max_fields=10, max_bytes=2 * one)
+    for goal in places:
+        cache.field("s", grid, goal)
+    assert len(cache) == 2 and cache.nbytes <= 2 * one
+    again = cache.field("s", grid, places[2])  # the most recent is kept, and not computed again
+    assert again is cache.field("s", grid, places[2]) and not again.flags.writeable

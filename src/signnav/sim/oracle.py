@@ -248,16 +248,21 @@ class GoalFieldCache:
 
     A field is the grid's size in float32 and takes a while to compute (measured on one core: about 40 ms and
     1.5 MB for the 532 x 700 cells of the tests' 34 m x 25 m building; 140 to 160 ms and 3 to 6 MB for the
-    0.8 to 1.4 million cells of a procedural building of about 1,400 m2). Cached fields are read-only.
+    0.8 to 1.4 million cells of a procedural building of about 1,400 m2; about 1 s and 30 MB for a 10,000 m2
+    hospital of the long-horizon preset). Cached fields are read-only.
 
     Args:
         max_fields: how many fields to keep.
+        max_bytes: how much memory they may take together (the most recent one is always kept).
     """
 
-    def __init__(self, max_fields: int = 64) -> None:
+    def __init__(self, max_fields: int = 64, max_bytes: int = 512 * 2**20) -> None:
         if max_fields < 1:
             raise ValueError(f"GoalFieldCache.max_fields must be >= 1, got {max_fields}")
+        if max_bytes < 1:
+            raise ValueError(f"GoalFieldCache.max_bytes must be >= 1, got {max_bytes}")
         self.max_fields = max_fields
+        self.max_bytes = max_bytes
         self._fields: OrderedDict[tuple, np.ndarray] = OrderedDict()
 
     def field(self, scene_id: str, grid: NavGrid, goal: np.ndarray) -> np.ndarray:
@@ -271,9 +276,16 @@ class GoalFieldCache:
         field = geodesic_field(grid, goal)
         field.flags.writeable = False
         self._fields[key] = field
-        if len(self._fields) > self.max_fields:
+        while len(self._fields) > 1 and (
+            len(self._fields) > self.max_fields or sum(f.nbytes for f in self._fields.values()) > self.max_bytes
+        ):
             self._fields.popitem(last=False)
         return field
+
+    @property
+    def nbytes(self) -> int:
+        """Memory the cached fields take."""
+        return sum(f.nbytes for f in self._fields.values())
 
     def __len__(self) -> int:
         return len(self._fields)
