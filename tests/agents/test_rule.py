@@ -14,7 +14,10 @@ from shapely import affinity
 from shapely.geometry import box
 
 from signnav.agents import RuleAgent, make_agent
-from signnav.agents.rule import DepthGeometry, RuleAgentConfig, Sighting, arrival_goal, read_arrow
+from signnav.agents.rule import RuleAgentConfig
+from signnav.agents.rule.arrows import read_arrow
+from signnav.agents.rule.geometry import DepthGeometry, arrival_goal
+from signnav.agents.rule.memory import Sighting
 from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.geometry import heading_vector, wrap_angle
 from signnav.scenes.floorplan import FloorPlan, Place

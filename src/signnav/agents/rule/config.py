@@ -1,0 +1,52 @@
+"""The rule agent's configuration: what it assumes of its body and camera, and its thresholds."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RuleAgentConfig:
+    """The rule agent's knobs: what it assumes of its body and camera, and its thresholds.
+
+    Attributes:
+        hfov_deg: the camera's horizontal field of view, degrees.
+        camera_height_m: the camera's height above the floor.
+        max_depth: the depth image's clipping distance.
+        agent_radius: the agent's radius (m), which a forward step stops short by at a wall.
+        body_radius: half the width (m) the agent keeps free ahead of it (its radius and a margin).
+        crop_margin: the fraction of the glyph's size the hint crop shows beyond each side of it.
+        min_read_score: a template match below this is not trusted.
+        min_clipped_read_score: nor one below this of an arrival mark the image border cuts (no arrow is
+            read from a cut glyph).
+        hanging_goal_m: a hanging arrival mark hangs this far beyond its goal.
+        wall_goal_range_m: (least, most) distance of a goal from its wall-mounted arrival mark, as the agent
+            assumes it (the signage puts them 1.2 to 3.9 m apart; at most 3.3 m is within 1 m of nearly all).
+        wall_turn_m: a wall face's decision point is this far in front of it.
+        hanging_turn_m: a hanging face's decision point is this far beyond it.
+        stop_radius: STOP when the estimated goal is this near.
+        explore_rescan_m: without a sign, look around again after walking this far.
+    """
+
+    hfov_deg: float = 90.0
+    camera_height_m: float = 1.25
+    max_depth: float = 10.0
+    agent_radius: float = 0.2
+    body_radius: float = 0.25
+    crop_margin: float = 0.1
+    min_read_score: float = 0.5
+    min_clipped_read_score: float = 0.75
+    hanging_goal_m: float = 1.5
+    wall_goal_range_m: tuple[float, float] = (1.15, 3.3)
+    wall_turn_m: float = 1.4
+    hanging_turn_m: float = 1.1
+    stop_radius: float = 0.45
+    explore_rescan_m: float = 8.0
+
+    def __post_init__(self) -> None:
+        if not 10.0 <= self.hfov_deg <= 170.0:
+            raise ValueError(f"RuleAgentConfig.hfov_deg must be in [10, 170], got {self.hfov_deg}")
+        if self.body_radius <= 0 or self.stop_radius <= 0:
+            raise ValueError("RuleAgentConfig.body_radius and stop_radius must be positive")
+        if not 0 < self.wall_goal_range_m[0] <= self.wall_goal_range_m[1]:
+            raise ValueError(f"RuleAgentConfig.wall_goal_range_m must be (least, most) > 0, got {self.wall_goal_range_m}")
