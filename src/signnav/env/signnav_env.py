@@ -25,7 +25,6 @@ starts the sequence over, so the same seed gives the same episodes and the same 
 
 from __future__ import annotations
 
-import math
 import os
 from dataclasses import replace
 from typing import Any
@@ -42,8 +41,6 @@ from signnav.sim.hints import HintConfig
 from signnav.sim.simulator import SimConfig, Simulator
 
 EPISODE_ORDERS = ("sequential", "random")
-SLACK_REWARD = -0.01
-SUCCESS_REWARD = 2.5
 
 
 def observation_space(config: SimConfig) -> spaces.Dict:
@@ -131,7 +128,6 @@ class SignNavEnv(gym.Env):
         self.action_space = spaces.Discrete(4)
         self.sim = Simulator(self.config)
         self._next = 0
-        self._distance = 0.0
         self._done = True
 
     @property
@@ -145,9 +141,8 @@ class SignNavEnv(gym.Env):
         episode = self._choose(options or {})
         assets = self.dataset.assets(episode.scene_id, self.config)
         self.sim.reset(assets, episode, self.np_random)
-        self._distance = self.sim.distance_to_goal()
         self._done = False
-        return self._observation(), self._info()
+        return self._observation(), self.sim.info()
 
     def step(self, action):
         if self._done:
@@ -155,20 +150,8 @@ class SignNavEnv(gym.Env):
         if not _is_action(action):
             raise SignnavError(f"action must be one of 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT, got {action!r}")
         outcome = self.sim.step(int(action))
-        distance = self.sim.distance_to_goal()
-        reward = SLACK_REWARD
-        if math.isfinite(distance) and math.isfinite(self._distance):
-            reward += self._distance - distance
-        self._distance = distance
-        terminated = outcome.stopped
-        truncated = outcome.truncated
-        info = self._info()
-        if terminated or truncated:
-            self._done = True
-            info["success"] = self.sim.succeeded()
-            if info["success"]:
-                reward += SUCCESS_REWARD
-        return self._observation(), float(reward), terminated, truncated, info
+        self._done = outcome.stopped or outcome.truncated
+        return self._observation(), float(outcome.reward), outcome.stopped, outcome.truncated, self.sim.info()
 
     def render(self):
         if self.render_mode == "rgb_array" and self.sim.episode is not None:
@@ -204,11 +187,6 @@ class SignNavEnv(gym.Env):
             "hint_box": hint.feature,
             "hint_visible": int(hint.visible),
         }
-
-    def _info(self) -> dict[str, Any]:
-        info = self.sim.info()
-        info["destination"] = self.sim.episode.goal.place if self.sim.episode else ""
-        return info
 
 
 def _is_action(action: Any) -> bool:

@@ -21,8 +21,6 @@ from gymnasium.vector.utils import batch_space
 from signnav.env.data import Dataset
 from signnav.env.signnav_env import (
     EPISODE_ORDERS,
-    SLACK_REWARD,
-    SUCCESS_REWARD,
     make_sim_config,
     observation_space,
 )
@@ -79,7 +77,6 @@ class BatchedSignNavEnv(VectorEnv):
         fields = GoalFieldCache()
         self.sims = [Simulator(self.config, fields) for _ in range(num_envs)]
         self._cursor = list(range(num_envs))
-        self._distance = np.zeros(num_envs)
         self._needs_reset = np.zeros(num_envs, dtype=bool)
         self._rng = np.random.default_rng()
 
@@ -111,18 +108,9 @@ class BatchedSignNavEnv(VectorEnv):
                 infos.append(sim.info())
                 continue
             outcome = sim.step(int(actions[i]))
-            distance = sim.distance_to_goal()
-            reward = SLACK_REWARD
-            if np.isfinite(distance) and np.isfinite(self._distance[i]):
-                reward += self._distance[i] - distance
-            self._distance[i] = distance
-            info = sim.info()
-            if outcome.stopped or outcome.truncated:
-                info["success"] = sim.succeeded()
-                reward += SUCCESS_REWARD if info["success"] else 0.0
-                self._needs_reset[i] = True
-            terminated[i], truncated[i], rewards[i] = outcome.stopped, outcome.truncated, reward
-            infos.append(info)
+            self._needs_reset[i] = outcome.stopped or outcome.truncated
+            terminated[i], truncated[i], rewards[i] = outcome.stopped, outcome.truncated, outcome.reward
+            infos.append(sim.info())
         return self._observations(), rewards, terminated, truncated, self._infos(infos)
 
     def _start(self, i: int) -> None:
@@ -134,7 +122,6 @@ class BatchedSignNavEnv(VectorEnv):
         episode = self.episode_list[index]
         sim = self.sims[i]
         sim.reset(self.dataset.assets(episode.scene_id, self.config), episode, np.random.default_rng(self._rng.integers(2**63)))
-        self._distance[i] = sim.distance_to_goal()
 
     def _observations(self) -> dict[str, np.ndarray]:
         """Everyone's observation, the frames of agents in the same scene rendered in one batched call."""
@@ -169,13 +156,11 @@ class BatchedSignNavEnv(VectorEnv):
             values = [info.get(key) for info in infos]
             if key in ("position", "goal_position"):
                 out[key] = np.array([v if v is not None else np.zeros(3) for v in values], dtype=np.float64)
-            elif key == "scene_id":
+            elif isinstance(next(v for v in values if v is not None), str):
                 out[key] = np.array([v if v is not None else "" for v in values], dtype=object)
             elif key == "success":
                 out[key] = np.array([bool(v) for v in values])
             else:
                 out[key] = np.array([v if v is not None else 0 for v in values])
             out[f"_{key}"] = present
-        out["destination"] = np.array([s.episode.goal.place if s.episode else "" for s in self.sims], dtype=object)
-        out["_destination"] = np.ones(self.num_envs, dtype=bool)
         return out

@@ -31,6 +31,8 @@ from signnav.sim.render_fast import FastRenderer
 from signnav.sim.render_mesh import MeshRenderer
 
 RENDERERS: tuple[str, ...] = ("fast", "mesh")
+SLACK_REWARD = -0.01
+SUCCESS_REWARD = 2.5
 
 
 @dataclass(frozen=True)
@@ -101,11 +103,13 @@ class SceneAssets:
 
 @dataclass
 class StepOutcome:
-    """What one action did."""
+    """What one action did. ``reward`` is the geodesic progress towards the goal (m), minus ``SLACK_REWARD``
+    a step, plus ``SUCCESS_REWARD`` for a STOP within the goal radius (as VLN-CE's RL baselines)."""
 
     collided: bool
     stopped: bool
     truncated: bool
+    reward: float = 0.0
 
 
 class Simulator:
@@ -129,6 +133,7 @@ class Simulator:
         self._oracle: Oracle | None = None
         self._rng = np.random.default_rng(0)
         self._frame: tuple[np.ndarray, np.ndarray, Hint] | None = None
+        self._distance = math.inf
 
     # -- episode ---------------------------------------------------------------------------------------------
 
@@ -151,6 +156,7 @@ class Simulator:
             assets.grid, goal, episode.reference_path, self.config.oracle, self.config.motion, field=goal_field
         )
         self._frame = None
+        self._distance = self._oracle.distance_to_goal(self.pose.position)
 
     def step(self, action: int) -> StepOutcome:
         """Apply one action (0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT)."""
@@ -171,7 +177,19 @@ class Simulator:
             if action == Action.MOVE_FORWARD and np.any(self.path[-1] != result.pose.position):
                 self.path.append(result.pose.position)
         self._frame = None
-        return StepOutcome(self.collided, self.stopped, self.steps >= self.config.max_steps and not self.stopped)
+        previous, self._distance = self._distance, self._oracle.distance_to_goal(self.pose.position)
+        reward = SLACK_REWARD
+        if math.isfinite(previous) and math.isfinite(self._distance):
+            reward += previous - self._distance
+        if self.succeeded():
+            reward += SUCCESS_REWARD
+        truncated = self.steps >= self.config.max_steps and not self.stopped
+        return StepOutcome(self.collided, self.stopped, truncated, reward)
+
+    @property
+    def ended(self) -> bool:
+        """STOP was called or the step limit reached."""
+        return self.stopped or self.steps >= self.config.max_steps
 
     # -- what the agent sees ---------------------------------------------------------------------------------
 
@@ -203,7 +221,7 @@ class Simulator:
     def distance_to_goal(self) -> float:
         """Geodesic distance (m) from the agent to the goal."""
         assert self._oracle is not None
-        return self._oracle.distance_to_goal(self.pose.position)
+        return self._distance
 
     def oracle_action(self) -> int:
         """The expert's action at the current pose."""
@@ -217,10 +235,11 @@ class Simulator:
         return self.stopped and float(np.linalg.norm(self.pose.position - goal)) <= self.episode.goal.radius
 
     def info(self) -> dict[str, Any]:
-        """Where the agent is and what the oracle would do: the environment's ``info``."""
+        """Where the agent is and what the oracle would do: the environment's ``info`` (with ``success`` once
+        the episode has ended)."""
         assert self.episode is not None
         distance = self.distance_to_goal()
-        return {
+        info = {
             "position": np.array([self.pose.x, self.pose.y, 0.0]),
             "heading": float(self.pose.heading),
             "goal_position": np.asarray(self.episode.goal.position, dtype=np.float64),
@@ -230,4 +249,8 @@ class Simulator:
             "episode_id": int(self.episode.episode_id),
             "scene_id": self.episode.scene_id,
             "steps": int(self.steps),
+            "destination": self.episode.goal.place,
         }
+        if self.ended:
+            info["success"] = self.succeeded()
+        return info
