@@ -71,7 +71,7 @@ class FastRenderer:
             [p.image for p in parts], [SIGN_MIN_BRIGHTNESS if p.name == "signs" else 0.0 for p in parts]
         )
         tex_of = {p.name: i for i, p in enumerate(parts)}
-        self.segments, self.segment_ints = _segment_table(parts, self.bank, self.wall_height, plan.style)
+        self.segments, self.segment_ints = _segment_table(parts, self.bank, self.wall_height)
         self.flats = _flat_table(parts, tex_of, self.bank, plan.style)
         self.grid = _SegmentGrid(self.segments, CELL_SIZE_M)
         self._default_slopes: tuple[np.ndarray, np.ndarray, float] | None = None
@@ -133,10 +133,8 @@ class FastRenderer:
         )
 
 
-def _segment_table(
-    parts: list[MeshPart], bank: TextureBank, wall_height: float, style
-) -> tuple[np.ndarray, np.ndarray]:
-    """The vertical quads of all parts as segments: (S, 14) float64 and (S, 3) int64 tables."""
+def _segment_table(parts: list[MeshPart], bank: TextureBank, wall_height: float) -> tuple[np.ndarray, np.ndarray]:
+    """The vertical quads of all parts as segments: (S, 14) float64 and (S, 4) int64 tables."""
     floats, ints = [], []
     for tex, part in enumerate(parts):
         vertices, _, uv = part.quads
@@ -259,8 +257,8 @@ def _trace_column(
         next_y = big
         delta_y = big
     t_enter = 0.0
-    done = False
-    while not done:
+    while True:
+        first = n
         t_exit = next_x if next_x < next_y else next_y
         c = cy * gnx + cx
         for k in range(gstart[c], gstart[c + 1]):
@@ -297,15 +295,12 @@ def _trace_column(
             hit_t[j] = t
             hit_s[j] = s
             hit_id[j] = i
-        for j in range(n):
+        # Only this cell's hits (and one before, for a tie at the cell edge) can block: an earlier one ended the walk.
+        for j in range(max(first - 1, 0), n):
             i = hit_id[j]
             t = hit_t[j]
             if segi[i, _FULL] == 1 or (seg[i, _ZLO] <= cam_h + t * y_bottom and cam_h + t * y_top <= seg[i, _ZHI]):
-                n = j + 1
-                done = True
-                break
-        if done:
-            break
+                return j + 1
         t_enter = t_exit
         if next_x < next_y:
             cx += step_x
