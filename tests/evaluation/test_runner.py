@@ -95,10 +95,11 @@ def test_distance_bins_give_the_table_ii_layout() -> None:
     records = [
         {"success": s, "ndtw": 0.5, "sdtw": 0.5 * s, "spl": 0.4 * s, "path_length_m": 40.0, "nav_error_m": 1.0,
          "oracle_success": True, "trajectory_error_m": e, "reference_length_m": b, "steps": 10, "end": "stop",
-         "distance_bin": b}
-        for s, e, b in [(True, 0.2, 40.0), (False, 0.4, 40.0), (True, 0.3, 80.0)]
+         "distance_bin": b, "scene_id": scene}
+        for s, e, b, scene in [(True, 0.2, 40.0, "a"), (False, 0.4, 40.0, "b"), (True, 0.3, 80.0, "b")]
     ]
     summary = summarize(records)
+    assert summary["by_scene"]["a"]["sr"] == 1.0 and summary["by_scene"]["b"]["sr"] == 0.5
     assert summary["by_distance"]["40.0"]["sr"] == 0.5
     assert summary["by_distance"]["40.0"]["trajectory_error_m"] == pytest.approx(0.3)
     assert summary["by_distance"]["80.0"]["episodes"] == 1

@@ -11,9 +11,9 @@ from signnav.agents.base import register_agent
 from signnav.episodes.format import Episode
 from signnav.errors import SignnavError
 
-# VLN-CE's random baseline draws actions with the expert's action frequencies on the training split. These
-# are the signnav oracle's on lsi train (200 episodes, every 40th, seed 0: 1.5 % STOP, 60.7 % FORWARD,
-# 18.7 % LEFT, 19.1 % RIGHT), rounded.
+# VLN-CE's random baseline draws actions with the expert's action frequencies on the training split. These are
+# the signnav oracle's on lsi train (benchmarks/oracle_action_frequencies.py, every 40th episode: 1.5 % STOP,
+# 60.7 % FORWARD, 18.7 % LEFT, 19.1 % RIGHT), rounded.
 RANDOM_ACTION_PROBS = (0.015, 0.605, 0.19, 0.19)
 
 

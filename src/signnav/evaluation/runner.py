@@ -5,8 +5,8 @@ Writes into ``OUT``:
 - ``episodes.jsonl``: one line per episode, its metrics, its path and why it ended; appended as episodes
   finish, so an interrupted run resumes without redoing or losing any (the same command again);
 - ``summary.json``: the means (``sr``, ``ndtw``, ``sdtw``, ``spl``, ``path_length_m``, ``nav_error_m``,
-  ``oracle_sr``, ``trajectory_error_m``), counts and time, and the same per reference-length bin when the
-  split has long-horizon episodes (``info["distance_bin"]``);
+  ``oracle_sr``, ``trajectory_error_m``), counts and time, the same per scene (``by_scene``), and per
+  reference-length bin when the split has long-horizon episodes (``info["distance_bin"]``);
 - ``report.md``: the tables a person reads;
 - ``pictures/``: top-down pictures of a sample of episodes, the agent's path over the reference path.
 
@@ -319,6 +319,8 @@ def episode_record(episode: Episode, rollout, seconds: float) -> dict[str, Any]:
 def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
     """The means of the metrics over ``records``, and per distance bin where there are bins."""
     summary = _means(records)
+    scenes = sorted({r["scene_id"] for r in records})
+    summary["by_scene"] = {s: _means([r for r in records if r["scene_id"] == s]) for s in scenes}
     bins = sorted({r["distance_bin"] for r in records if "distance_bin" in r})
     if bins:
         summary["by_distance"] = {str(b): _means([r for r in records if r.get("distance_bin") == b]) for b in bins}

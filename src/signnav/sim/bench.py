@@ -6,7 +6,8 @@ second of the fast and the mesh renderer at 128 x 128 and 224 x 224 over poses a
 paths, and the environment's steps per second with hints, following the oracle (its goal fields computed
 beforehand, as they are after the first episode to each goal). Then, on two cores, the batched renderer's
 frames per second and the batched environment's steps per second. It also reports how well the two
-renderers' depth images agree on the poses (the fraction of pixels within 1 % of the mesh's depth).
+renderers agree on the poses (the fraction of depth pixels within 1 % of the mesh's depth, and the mean RGB
+difference), and how long one goal's geodesic field takes.
 """
 
 from __future__ import annotations
@@ -72,7 +73,10 @@ def bench_sim(
         if size == 128:
             result["segments"] = fast.segment_count
             result["triangles"] = mesh.triangle_count
-            result["depth_agreement_1pct"] = round(_agreement(fast, mesh, poses[:50]), 5)
+            agree, rgb_diff = _agreement(fast, mesh, poses[:50])
+            result["depth_agreement_1pct"] = round(agree, 5)
+            result["rgb_mean_abs_diff"] = round(rgb_diff, 5)
+    result["goal_field_s"] = round(_field_seconds(dataset, scene_id, episodes), 3)
     result["env_steps_per_s_128"] = round(_env_steps(root, split, episodes, seconds), 1)
     result["env_to_fast_ratio_128"] = round(result["env_steps_per_s_128"] / result["fast_rgbd_fps_128"], 3)
     if len(cores) >= 2:
@@ -149,14 +153,28 @@ def _batch_fps(fast: FastRenderer, batch: np.ndarray, seconds: float) -> float:
     return count / (time.perf_counter() - start)
 
 
-def _agreement(fast: FastRenderer, mesh: MeshRenderer, poses: np.ndarray) -> float:
+def _agreement(fast: FastRenderer, mesh: MeshRenderer, poses: np.ndarray) -> tuple[float, float]:
+    """(fraction of depth pixels within 1 % of the mesh's, mean absolute RGB difference in levels)."""
     agree = total = 0
+    rgb_diff = 0.0
     for pose in poses:
-        _, a = fast.render(pose)
-        _, b = mesh.render(pose)
+        rgb_a, a = fast.render(pose)
+        rgb_b, b = mesh.render(pose)
         agree += int((np.abs(a - b) <= 0.01 * np.maximum(b, 1e-6)).sum())
         total += a.size
-    return agree / total
+        rgb_diff += float(np.abs(rgb_a.astype(np.int16) - rgb_b.astype(np.int16)).mean())
+    return agree / total, rgb_diff / len(poses)
+
+
+def _field_seconds(dataset: Dataset, scene_id: str, episodes) -> float:
+    """Seconds to compute one goal's geodesic field in the scene (the first episode's goal)."""
+    from signnav.navigation.paths import geodesic_field
+    from signnav.sim.simulator import SimConfig
+
+    grid = dataset.assets(scene_id, SimConfig()).grid
+    start = time.perf_counter()
+    geodesic_field(grid, np.asarray(episodes[0].goal.position)[:2])
+    return time.perf_counter() - start
 
 
 def _env_steps(root: Path, split: str, episodes, seconds: float) -> float:
