@@ -248,8 +248,9 @@ class GoalFieldCache:
 
     A field is the grid's size in float32 and takes a while to compute (measured on one core: about 40 ms and
     1.5 MB for the 532 x 700 cells of the tests' 34 m x 25 m building; 140 to 160 ms and 3 to 6 MB for the
-    0.8 to 1.4 million cells of a procedural building of about 1,400 m2; about 1 s and 30 MB for a 10,000 m2
-    hospital of the long-horizon preset). Cached fields are read-only.
+    0.8 to 1.4 million cells of a procedural building of about 1,400 m2; 1.4 s, ``goal_field_s`` of
+    ``signnav bench sim --data runs/long``, for the 10,125 m2 hospital of the long-horizon preset). Cached
+    fields are read-only.
 
     Args:
         max_fields: how many fields to keep.
