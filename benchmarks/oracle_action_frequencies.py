@@ -1,6 +1,6 @@
 """How often the oracle takes each action on a split: the frequencies the random agent draws from.
 
-    .venv/bin/python benchmarks/oracle_action_frequencies.py --data runs/lsi --split train --every 40
+.venv/bin/python benchmarks/oracle_action_frequencies.py --data runs/lsi --split train --every 40
 """
 
 from __future__ import annotations

@@ -39,7 +39,10 @@ def main() -> None:
     results: dict[str, list[tuple[bool, float]]] = {"stored": [], "exact_0.25": []}
     for episode in dataset.episodes(args.split)[:: args.every]:
         assets = dataset.assets(episode.scene_id, config)
-        for name, reference in (("stored", episode.reference_path), ("exact_0.25", exact_spacing(episode.reference_path))):
+        for name, reference in (
+            ("stored", episode.reference_path),
+            ("exact_0.25", exact_spacing(episode.reference_path)),
+        ):
             sim = Simulator(config)
             sim.reset(assets, replace(episode, reference_path=reference))
             while not sim.stopped and sim.steps < config.max_steps:
@@ -47,7 +50,9 @@ def main() -> None:
             path = metrics.clean_path(np.array(sim.path))
             results[name].append((sim.succeeded(), metrics.ndtw(path, reference[:, :2])))
     for name, rows in results.items():
-        print(f"{name}: {len(rows)} episodes, SR {np.mean([r[0] for r in rows]):.3f}, NDTW {np.mean([r[1] for r in rows]):.4f}")
+        print(
+            f"{name}: {len(rows)} episodes, SR {np.mean([r[0] for r in rows]):.3f}, NDTW {np.mean([r[1] for r in rows]):.4f}"
+        )
 
 
 if __name__ == "__main__":

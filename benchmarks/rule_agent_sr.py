@@ -48,17 +48,19 @@ def _run(job: tuple[str, str, list[int], int]) -> list[dict]:
         agent.seconds, agent.steps = 0.0, 0
         started = time.perf_counter()
         rollout = run_episode(env, agent, episode_id)
-        results.append({
-            "episode_id": rollout.episode_id,
-            "scene_id": rollout.scene_id,
-            "success": rollout.success,
-            "end": rollout.end,
-            "steps": len(rollout.actions),
-            "distance_to_goal": round(rollout.distance_to_goal, 3),
-            "min_distance_to_goal": round(rollout.min_distance_to_goal, 3),
-            "agent_seconds": agent.seconds,
-            "seconds": time.perf_counter() - started,
-        })
+        results.append(
+            {
+                "episode_id": rollout.episode_id,
+                "scene_id": rollout.scene_id,
+                "success": rollout.success,
+                "end": rollout.end,
+                "steps": len(rollout.actions),
+                "distance_to_goal": round(rollout.distance_to_goal, 3),
+                "min_distance_to_goal": round(rollout.min_distance_to_goal, 3),
+                "agent_seconds": agent.seconds,
+                "seconds": time.perf_counter() - started,
+            }
+        )
     return results
 
 
@@ -93,21 +95,26 @@ def main() -> None:
     failures = Counter(
         "stopped away" if r["end"] == "stop" else "out of steps" for r in results if not r["success"]
     )
-    print(json.dumps({
-        "data": args.data,
-        "split": args.split,
-        "episodes": len(results),
-        "sr": round(float(np.mean([r["success"] for r in results])), 4),
-        "sr_by_scene": {k: round(float(np.mean(v)), 3) for k, v in sorted(by_scene.items())},
-        "failures": dict(failures),
-        "mean_steps": round(steps / len(results), 1),
-        "agent_ms_per_step": round(1e3 * agent_seconds / steps, 3),
-        "agent_steps_per_s": round(steps / agent_seconds),
-        "env_and_agent_steps_per_s_per_process": round(steps / sum(r["seconds"] for r in results)),
-        "workers": args.workers,
-        "cpus": os.cpu_count(),
-        "wall_s": round(wall, 1),
-    }, indent=1))
+    print(
+        json.dumps(
+            {
+                "data": args.data,
+                "split": args.split,
+                "episodes": len(results),
+                "sr": round(float(np.mean([r["success"] for r in results])), 4),
+                "sr_by_scene": {k: round(float(np.mean(v)), 3) for k, v in sorted(by_scene.items())},
+                "failures": dict(failures),
+                "mean_steps": round(steps / len(results), 1),
+                "agent_ms_per_step": round(1e3 * agent_seconds / steps, 3),
+                "agent_steps_per_s": round(steps / agent_seconds),
+                "env_and_agent_steps_per_s_per_process": round(steps / sum(r["seconds"] for r in results)),
+                "workers": args.workers,
+                "cpus": os.cpu_count(),
+                "wall_s": round(wall, 1),
+            },
+            indent=1,
+        )
+    )
 
 
 if __name__ == "__main__":

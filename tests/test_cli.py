@@ -48,7 +48,9 @@ def write_map(folder: Path, *, resolution: float = 0.05, image: str = "map.pgm",
 
 def test_dataset_build_and_check(capsys, tmp_path: Path) -> None:
     out = tmp_path / "tiny"
-    code, stdout, _ = run(capsys, "dataset", "build", "--preset", "tiny", "--out", str(out), "--quiet", "--workers", "1")
+    code, stdout, _ = run(
+        capsys, "dataset", "build", "--preset", "tiny", "--out", str(out), "--quiet", "--workers", "1"
+    )
     assert code == 0
     summary = json.loads(stdout)
     assert summary["preset"] == "tiny" and summary["scenes"] == 3
@@ -71,8 +73,19 @@ def test_unknown_preset(capsys, tmp_path: Path) -> None:
 
 
 def test_scenes_generate_and_show(capsys, tmp_path: Path) -> None:
-    code, stdout, _ = run(capsys, "scenes", "generate", "--kind", "office", "--area", "350", "--seed", "1",
-                          "--out", str(tmp_path))
+    code, stdout, _ = run(
+        capsys,
+        "scenes",
+        "generate",
+        "--kind",
+        "office",
+        "--area",
+        "350",
+        "--seed",
+        "1",
+        "--out",
+        str(tmp_path),
+    )
     assert code == 0
     summary = json.loads(stdout)
     scene_json = Path(summary["files"][1])
@@ -84,7 +97,9 @@ def test_scenes_generate_and_show(capsys, tmp_path: Path) -> None:
 
 
 def test_scenes_generate_bad_area(capsys, tmp_path: Path) -> None:
-    code, _, err = run(capsys, "scenes", "generate", "--kind", "hospital", "--area", "50", "--out", str(tmp_path / "o"))
+    code, _, err = run(
+        capsys, "scenes", "generate", "--kind", "hospital", "--area", "50", "--out", str(tmp_path / "o")
+    )
     assert code == 2 and "target_area_m2" in one_line_error(err)
     assert not (tmp_path / "o").exists()
 
@@ -100,8 +115,12 @@ def test_import_map(capsys, tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("case", "expected"),
-    [("corrupt image", "image"), ("missing keys", "resolution"), ("zero resolution", "resolution"),
-     ("no free space", "free")],
+    [
+        ("corrupt image", "image"),
+        ("missing keys", "resolution"),
+        ("zero resolution", "resolution"),
+        ("no free space", "free"),
+    ],
 )
 def test_import_map_bad_input(capsys, tmp_path: Path, case: str, expected: str) -> None:
     folder = tmp_path / "map"
@@ -125,7 +144,9 @@ def test_import_map_bad_input(capsys, tmp_path: Path, case: str, expected: str) 
 def test_console_script_prints_no_traceback(tmp_path: Path) -> None:
     result = subprocess.run(
         [sys.executable, "-m", "signnav.cli", "dataset", "check", str(tmp_path / "missing")],
-        capture_output=True, text=True, timeout=120,
+        capture_output=True,
+        text=True,
+        timeout=120,
     )
     assert result.returncode == 2
     assert "Traceback" not in result.stderr and "no such dataset folder" in result.stderr
@@ -143,7 +164,9 @@ def test_import_map_threshold_override(capsys, tmp_path: Path) -> None:
     code, stdout, _ = run(capsys, "scenes", "import-map", str(yaml), "--out", str(tmp_path / "a"))
     assert code == 0
     plain = json.loads(stdout)["floor_area_m2"]
-    code, stdout, _ = run(capsys, "scenes", "import-map", str(yaml), "--free-thresh", "0.25", "--out", str(tmp_path / "b"))
+    code, stdout, _ = run(
+        capsys, "scenes", "import-map", str(yaml), "--free-thresh", "0.25", "--out", str(tmp_path / "b")
+    )
     assert code == 0
     # Read as free, the grey ring joins the building: more floor.
     assert json.loads(stdout)["floor_area_m2"] > plain + 20.0
@@ -151,8 +174,20 @@ def test_import_map_threshold_override(capsys, tmp_path: Path) -> None:
 
 def test_dataset_build_with_labels(capsys, tmp_path: Path) -> None:
     out = tmp_path / "labelled"
-    code, stdout, _ = run(capsys, "dataset", "build", "--preset", "tiny", "--out", str(out), "--quiet", "--workers", "1",
-                          "--labels", "--no-pictures")
+    code, stdout, _ = run(
+        capsys,
+        "dataset",
+        "build",
+        "--preset",
+        "tiny",
+        "--out",
+        str(out),
+        "--quiet",
+        "--workers",
+        "1",
+        "--labels",
+        "--no-pictures",
+    )
     assert code == 0 and json.loads(stdout)["labels"] is True
     scene = json.loads(next((out / "scenes").glob("*.json")).read_text())
     # Faces that carry names are sized for text, wider than arrow-only faces.

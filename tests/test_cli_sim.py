@@ -13,8 +13,22 @@ from signnav.cli import main
 
 def test_render_episode_writes_a_video_of_the_whole_run(tiny_dataset: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "run.gif"
-    code = main(["render", "episode", "--data", str(tiny_dataset), "--split", "val_seen", "--episode", "0",
-                 "--agent", "oracle", "--out", str(out)])
+    code = main(
+        [
+            "render",
+            "episode",
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "val_seen",
+            "--episode",
+            "0",
+            "--agent",
+            "oracle",
+            "--out",
+            str(out),
+        ]
+    )
     assert code == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["success"] is True and summary["frames"] == summary["steps"] + 1
@@ -42,8 +56,15 @@ def test_bench_sim_prints_the_figures(tiny_dataset: Path, tmp_path: Path, capsys
     assert code == 0
     printed = json.loads(capsys.readouterr().out)
     assert printed == json.loads(out.read_text())
-    for key in ("fast_rgbd_fps_128", "fast_rgbd_fps_224", "mesh_rgbd_fps_128", "mesh_rgbd_fps_224",
-                "env_steps_per_s_128", "batched_rgbd_fps_128_2cores", "floor_area_m2"):
+    for key in (
+        "fast_rgbd_fps_128",
+        "fast_rgbd_fps_224",
+        "mesh_rgbd_fps_128",
+        "mesh_rgbd_fps_224",
+        "env_steps_per_s_128",
+        "batched_rgbd_fps_128_2cores",
+        "floor_area_m2",
+    ):
         assert key in printed
     for key in ("fast_rgbd_fps_128", "mesh_rgbd_fps_128", "env_steps_per_s_128"):
         assert printed[key] > 0

@@ -14,7 +14,11 @@ def _register() -> None:
         return
     if "SignNav-v0" not in gymnasium.registry:
         gymnasium.register(id="SignNav-v0", entry_point="signnav.env.signnav_env:SignNavEnv")
-        gymnasium.register(id="SignNavVector-v0", entry_point="signnav.env.signnav_env:SignNavEnv", vector_entry_point="signnav.env.vector:BatchedSignNavEnv")
+        gymnasium.register(
+            id="SignNavVector-v0",
+            entry_point="signnav.env.signnav_env:SignNavEnv",
+            vector_entry_point="signnav.env.vector:BatchedSignNavEnv",
+        )
 
 
 _register()

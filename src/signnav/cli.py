@@ -34,13 +34,21 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="signnav", description="Signage-driven robot navigation in large buildings.")
+    parser = argparse.ArgumentParser(
+        prog="signnav", description="Signage-driven robot navigation in large buildings."
+    )
     parser.add_argument("--version", action="version", version=_version())
     commands = parser.add_subparsers(title="commands")
 
-    dataset = commands.add_parser("dataset", help="build and check datasets").add_subparsers(title="dataset commands")
+    dataset = commands.add_parser("dataset", help="build and check datasets").add_subparsers(
+        title="dataset commands"
+    )
     build = dataset.add_parser("build", help="build a dataset of buildings with signs and episodes")
-    build.add_argument("--preset", required=True, help="lsi (the paper's LSI-Dataset), long-horizon (Table II), tiny (test size), bench")
+    build.add_argument(
+        "--preset",
+        required=True,
+        help="lsi (the paper's LSI-Dataset), long-horizon (Table II), tiny (test size), bench",
+    )
     build.add_argument("--out", required=True, type=Path, help="output folder")
     build.add_argument("--seed", type=int, default=0)
     build.add_argument("--workers", type=int, default=2, help="processes building scenes in parallel")
@@ -51,7 +59,9 @@ def _parser() -> argparse.ArgumentParser:
     build.set_defaults(run=_dataset_build)
     check = dataset.add_parser("check", help="verify a dataset's files and episodes")
     check.add_argument("data", type=Path)
-    check.add_argument("--episodes", type=int, default=None, help="check only the first N episodes of each split")
+    check.add_argument(
+        "--episodes", type=int, default=None, help="check only the first N episodes of each split"
+    )
     check.set_defaults(run=_dataset_check)
 
     scenes = commands.add_parser("scenes", help="make, import and look at buildings").add_subparsers(
@@ -65,7 +75,9 @@ def _parser() -> argparse.ArgumentParser:
     gen.add_argument("--labels", action="store_true", help="draw place names beside the arrows")
     gen.add_argument("--out", required=True, type=Path, help="output folder")
     gen.set_defaults(run=_scenes_generate)
-    imp = scenes.add_parser("import-map", help="import a ROS map_server map (.yaml with .pgm/.png) as a building")
+    imp = scenes.add_parser(
+        "import-map", help="import a ROS map_server map (.yaml with .pgm/.png) as a building"
+    )
     imp.add_argument("map", type=Path, help="the map's .yaml file")
     imp.add_argument("--places", type=Path, default=None, help="YAML/JSON file of named points")
     imp.add_argument("--agent-radius", type=float, default=0.2)
@@ -97,13 +109,19 @@ def _parser() -> argparse.ArgumentParser:
     video.add_argument("--fps", type=int, default=8)
     video.set_defaults(run=_render_episode)
 
-    ev = commands.add_parser("eval", help="run an agent over a split and measure it (SR, NDTW, SDTW, SPL, ...)")
+    ev = commands.add_parser(
+        "eval", help="run an agent over a split and measure it (SR, NDTW, SDTW, SPL, ...)"
+    )
     ev.add_argument("--agent", required=True, help="agent name: oracle, random, rule, ...")
     ev.add_argument("--data", required=True, type=Path, help="a dataset folder")
     ev.add_argument("--split", required=True)
-    ev.add_argument("--episodes", type=int, default=None, help="N episodes spread evenly over the split (default: all)")
+    ev.add_argument(
+        "--episodes", type=int, default=None, help="N episodes spread evenly over the split (default: all)"
+    )
     ev.add_argument("--checkpoint", type=Path, default=None, help="weights for a learned agent")
-    ev.add_argument("--out", required=True, type=Path, help="output folder (resumed if it holds this evaluation)")
+    ev.add_argument(
+        "--out", required=True, type=Path, help="output folder (resumed if it holds this evaluation)"
+    )
     ev.add_argument("--workers", type=int, default=1, help="local processes")
     ev.add_argument("--ray", default=None, help="a Ray cluster's address, or 'local' to start one here")
     ev.add_argument("--seed", type=int, default=0)
@@ -116,8 +134,12 @@ def _parser() -> argparse.ArgumentParser:
     ev.set_defaults(run=_eval)
 
     bench = commands.add_parser("bench", help="speed benchmarks").add_subparsers(title="bench commands")
-    sim = bench.add_parser("sim", help="frames per second of the renderers and steps per second of the env (JSON)")
-    sim.add_argument("--data", type=Path, default=None, help="a dataset (default: build the bench preset once)")
+    sim = bench.add_parser(
+        "sim", help="frames per second of the renderers and steps per second of the env (JSON)"
+    )
+    sim.add_argument(
+        "--data", type=Path, default=None, help="a dataset (default: build the bench preset once)"
+    )
     sim.add_argument("--cache", type=Path, default=Path("runs/bench"), help="where the bench preset is built")
     sim.add_argument("--scene", default=None, help="scene id (default: the dataset's largest)")
     sim.add_argument("--seconds", type=float, default=3.0, help="time per measurement")
@@ -143,8 +165,14 @@ def _dataset_build(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise SignnavError(f"--workers must be at least 1, got {args.workers}")
     options = BuildOptions(
-        preset=args.preset, out=args.out, seed=args.seed, overwrite=args.overwrite, workers=args.workers,
-        pictures=not args.no_pictures, progress=not args.quiet, labels=args.labels,
+        preset=args.preset,
+        out=args.out,
+        seed=args.seed,
+        overwrite=args.overwrite,
+        workers=args.workers,
+        pictures=not args.no_pictures,
+        progress=not args.quiet,
+        labels=args.labels,
     )
     manifest = build_dataset(options)
     summary = {k: v for k, v in manifest.items() if k not in ("files", "scenes", "coverage_failures")}
@@ -164,7 +192,11 @@ def _dataset_check(args: argparse.Namespace) -> int:
 def _scenes_generate(args: argparse.Namespace) -> int:
     from signnav.episodes.scenes import generate_scene
 
-    print(json.dumps(generate_scene(args.kind, args.area, args.seed, args.out, args.name, args.labels), indent=1))
+    print(
+        json.dumps(
+            generate_scene(args.kind, args.area, args.seed, args.out, args.name, args.labels), indent=1
+        )
+    )
     return 0
 
 
@@ -172,7 +204,13 @@ def _scenes_import(args: argparse.Namespace) -> int:
     from signnav.episodes.scenes import import_map_scene
 
     summary = import_map_scene(
-        args.map, args.out, args.places, args.agent_radius, args.name, args.seed, args.free_thresh,
+        args.map,
+        args.out,
+        args.places,
+        args.agent_radius,
+        args.name,
+        args.seed,
+        args.free_thresh,
         args.occupied_thresh,
     )
     print(json.dumps(summary, indent=1))
@@ -193,7 +231,15 @@ def _render_episode(args: argparse.Namespace) -> int:
     if not 8 <= args.width <= 2048 or args.fps < 1 or args.max_steps < 1:
         raise SignnavError("--width must be in [8, 2048], --fps and --max-steps at least 1")
     summary = render_episode_video(
-        args.data, args.split, args.episode, args.agent, args.out, args.width, args.renderer, args.max_steps, args.fps
+        args.data,
+        args.split,
+        args.episode,
+        args.agent,
+        args.out,
+        args.width,
+        args.renderer,
+        args.max_steps,
+        args.fps,
     )
     print(json.dumps(summary, indent=1))
     return 0
@@ -203,10 +249,21 @@ def _eval(args: argparse.Namespace) -> int:
     from signnav.evaluation.runner import EvalOptions, evaluate
 
     options = EvalOptions(
-        agent=args.agent, data=str(args.data), split=args.split, out=str(args.out), episodes=args.episodes,
-        checkpoint=str(args.checkpoint) if args.checkpoint else None, workers=args.workers, ray=args.ray,
-        seed=args.seed, max_steps=args.max_steps, width=args.width, renderer=args.renderer,
-        pictures=args.pictures, progress=not args.quiet, overwrite=args.overwrite,
+        agent=args.agent,
+        data=str(args.data),
+        split=args.split,
+        out=str(args.out),
+        episodes=args.episodes,
+        checkpoint=str(args.checkpoint) if args.checkpoint else None,
+        workers=args.workers,
+        ray=args.ray,
+        seed=args.seed,
+        max_steps=args.max_steps,
+        width=args.width,
+        renderer=args.renderer,
+        pictures=args.pictures,
+        progress=not args.quiet,
+        overwrite=args.overwrite,
     )
     summary = evaluate(options)
     print(json.dumps(summary, indent=1, sort_keys=True))

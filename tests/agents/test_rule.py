@@ -150,15 +150,21 @@ def test_places_sign_faces_from_the_depth_inside_the_hint_box(small_building_wor
 def _outline(x0: float, y0: float, x1: float, y1: float, step: float = 0.1) -> np.ndarray:
     """Points every ``step`` along the walls of the box [x0, x1] x [y0, y1], as a scan sees them."""
     xs, ys = np.arange(x0, x1 + 1e-9, step), np.arange(y0, y1 + 1e-9, step)
-    return np.concatenate([
-        np.stack([xs, np.full_like(xs, y0)], 1), np.stack([xs, np.full_like(xs, y1)], 1),
-        np.stack([np.full_like(ys, x0), ys], 1), np.stack([np.full_like(ys, x1), ys], 1),
-    ])
+    return np.concatenate(
+        [
+            np.stack([xs, np.full_like(xs, y0)], 1),
+            np.stack([xs, np.full_like(xs, y1)], 1),
+            np.stack([np.full_like(ys, x0), ys], 1),
+            np.stack([np.full_like(ys, x1), ys], 1),
+        ]
+    )
 
 
 def test_a_wall_arrival_marks_the_middle_of_its_room_or_the_start_of_a_dead_end() -> None:
     config = RuleAgentConfig()
-    mark = Sighting(np.array([2.0, 0.0]), math.pi / 2, "wall", "arrival", 0)  # on the south wall, facing north
+    mark = Sighting(
+        np.array([2.0, 0.0]), math.pi / 2, "wall", "arrival", 0
+    )  # on the south wall, facing north
     room = _outline(0.0, 0.0, 4.0, 5.6)  # 4 m wide, 5.6 m deep: the middle is 2.8 m in front of the mark
     assert np.allclose(arrival_goal(mark, room, None, config), [2.0, 2.8], atol=0.11)
     corridor = _outline(0.8, 0.0, 3.2, 30.0)
@@ -203,7 +209,9 @@ def building_sim(small_building_world) -> tuple[Simulator, list]:
     sim.assets = SceneAssets(small_building_world.scene, SimConfig())
     world = small_building_world
     sampler = EpisodeSampler(world.scene.scene_id, world.scene.plan.places, world.grid, world.planner)
-    episodes = sampler.sample(8, EpisodeSamplingConfig(min_geodesic=5.0, max_geodesic=15.0), np.random.default_rng(7))
+    episodes = sampler.sample(
+        8, EpisodeSamplingConfig(min_geodesic=5.0, max_geodesic=15.0), np.random.default_rng(7)
+    )
     return sim, episodes
 
 

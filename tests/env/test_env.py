@@ -20,7 +20,14 @@ from signnav.geometry import Action
 
 SPLIT = "val_unseen"
 INFO_KEYS = {
-    "position", "heading", "goal_position", "distance_to_goal", "oracle_action", "collided", "episode_id", "scene_id",
+    "position",
+    "heading",
+    "goal_position",
+    "distance_to_goal",
+    "oracle_action",
+    "collided",
+    "episode_id",
+    "scene_id",
 }
 OBSERVATION = {
     "rgb": ((128, 128, 3), np.uint8),
@@ -86,7 +93,9 @@ def test_same_seed_same_observations(tiny_dataset: Path) -> None:
     again = [other.reset(seed=5)] + [other.step(a)[::4] for a in (1, 2, 1, 3)]
     for (obs_a, info_a), (obs_b, info_b) in zip(first, again, strict=True):
         _assert_same(obs_a, obs_b)
-        assert info_a["episode_id"] == info_b["episode_id"] and info_a["position"] == pytest.approx(info_b["position"])
+        assert info_a["episode_id"] == info_b["episode_id"] and info_a["position"] == pytest.approx(
+            info_b["position"]
+        )
     obs, _ = env.reset(seed=5)
     _assert_same(obs, first[0][0])
 

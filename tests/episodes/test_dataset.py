@@ -18,7 +18,13 @@ from signnav.episodes.presets import PRESETS
 from signnav.errors import SignnavError
 
 REQUIRED_KEYS = {
-    "episode_id", "scene_id", "start_position", "start_heading", "goal", "reference_path", "geodesic_distance",
+    "episode_id",
+    "scene_id",
+    "start_position",
+    "start_heading",
+    "goal",
+    "reference_path",
+    "geodesic_distance",
 }
 
 
@@ -65,7 +71,9 @@ def test_val_seen_differs_from_train(tiny_dataset: Path) -> None:
     val_seen = read_episodes(episodes_path(tiny_dataset, "val_seen"))
     assert {e.scene_id for e in val_seen} <= {e.scene_id for e in train}
     pairs = {(e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) for e in train}
-    assert not any((e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) in pairs for e in val_seen)
+    assert not any(
+        (e.scene_id, tuple(np.round(e.start_position, 2)), e.goal.place) in pairs for e in val_seen
+    )
 
 
 def test_check_passes_on_a_fresh_build(tiny_dataset: Path) -> None:

@@ -23,7 +23,9 @@ def test_binned_preset_tags_and_bounds_every_episode(tmp_path: Path, monkeypatch
         bin_tolerance=0.2,
     )
     monkeypatch.setitem(presets.PRESETS, "tiny-bins", binned)
-    build_dataset(BuildOptions(preset="tiny-bins", out=tmp_path / "bins", seed=1, progress=False, pictures=False))
+    build_dataset(
+        BuildOptions(preset="tiny-bins", out=tmp_path / "bins", seed=1, progress=False, pictures=False)
+    )
     for split in ("val_seen", "val_unseen"):
         episodes = read_episodes(episodes_path(tmp_path / "bins", split))
         assert len(episodes) == 4

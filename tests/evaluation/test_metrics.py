@@ -101,7 +101,9 @@ def test_navigation_error_is_the_distance_function_at_the_final_position() -> No
 def test_spl_is_shortest_over_longest_when_successful() -> None:
     assert spl(True, 10.0, 12.5) == pytest.approx(0.8)
     assert spl(True, 10.0, 10.0) == pytest.approx(1.0)
-    assert spl(True, 10.0, 9.0) == pytest.approx(1.0)  # a path shorter than the geodesic (cut corner) caps at 1
+    assert spl(True, 10.0, 9.0) == pytest.approx(
+        1.0
+    )  # a path shorter than the geodesic (cut corner) caps at 1
     assert spl(False, 10.0, 10.0) == 0.0
 
 

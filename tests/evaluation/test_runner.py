@@ -28,7 +28,18 @@ def test_oracle_run_writes_summary_episodes_report_and_pictures(tiny_dataset: Pa
     out = tmp_path / "oracle"
     summary = evaluate(_options(tiny_dataset, out))
     episodes = read_episodes(episodes_path(tiny_dataset, "val_seen"))
-    for key in ("sr", "ndtw", "sdtw", "spl", "path_length_m", "nav_error_m", "oracle_sr", "episodes", "steps", "seconds"):
+    for key in (
+        "sr",
+        "ndtw",
+        "sdtw",
+        "spl",
+        "path_length_m",
+        "nav_error_m",
+        "oracle_sr",
+        "episodes",
+        "steps",
+        "seconds",
+    ):
         assert key in summary
     assert summary["episodes"] == len(episodes)
     assert summary["sr"] == 1.0 and summary["oracle_sr"] == 1.0
@@ -55,7 +66,9 @@ def test_random_agent_does_worse_than_the_oracle(tiny_dataset: Path, tmp_path: P
     assert summary["ended_by_max_steps"] + round(summary["episodes"] * (1 - summary["sr"])) >= 1
 
 
-def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(tiny_dataset: Path, tmp_path: Path) -> None:
+def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
     out = tmp_path / "resume"
     evaluate(_options(tiny_dataset, out, episodes=3))
     before = _lines(out)
@@ -81,9 +94,13 @@ def test_a_folder_of_another_evaluation_is_refused(tiny_dataset: Path, tmp_path:
 
 
 def test_results_do_not_depend_on_the_worker_count(tiny_dataset: Path, tmp_path: Path) -> None:
-    one = evaluate(_options(tiny_dataset, tmp_path / "one", agent="random", episodes=6, max_steps=40, pictures=0))
+    one = evaluate(
+        _options(tiny_dataset, tmp_path / "one", agent="random", episodes=6, max_steps=40, pictures=0)
+    )
     two = evaluate(
-        _options(tiny_dataset, tmp_path / "two", agent="random", episodes=6, max_steps=40, pictures=0, workers=2)
+        _options(
+            tiny_dataset, tmp_path / "two", agent="random", episodes=6, max_steps=40, pictures=0, workers=2
+        )
     )
     strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
     assert strip(_lines(tmp_path / "one")) == strip(_lines(tmp_path / "two"))
@@ -93,9 +110,21 @@ def test_results_do_not_depend_on_the_worker_count(tiny_dataset: Path, tmp_path:
 
 def test_distance_bins_give_the_table_ii_layout() -> None:
     records = [
-        {"success": s, "ndtw": 0.5, "sdtw": 0.5 * s, "spl": 0.4 * s, "path_length_m": 40.0, "nav_error_m": 1.0,
-         "oracle_success": True, "trajectory_error_m": e, "reference_length_m": b, "steps": 10, "end": "stop",
-         "distance_bin": b, "scene_id": scene}
+        {
+            "success": s,
+            "ndtw": 0.5,
+            "sdtw": 0.5 * s,
+            "spl": 0.4 * s,
+            "path_length_m": 40.0,
+            "nav_error_m": 1.0,
+            "oracle_success": True,
+            "trajectory_error_m": e,
+            "reference_length_m": b,
+            "steps": 10,
+            "end": "stop",
+            "distance_bin": b,
+            "scene_id": scene,
+        }
         for s, e, b, scene in [(True, 0.2, 40.0, "a"), (False, 0.4, 40.0, "b"), (True, 0.3, 80.0, "b")]
     ]
     summary = summarize(records)
@@ -109,10 +138,34 @@ def test_distance_bins_give_the_table_ii_layout() -> None:
 
 
 def test_cli_eval_errors_are_one_line(tiny_dataset: Path, tmp_path: Path, capsys) -> None:
-    code = main(["eval", "--agent", "nobody", "--data", str(tiny_dataset), "--split", "val_seen", "--out", str(tmp_path / "x")])
+    code = main(
+        [
+            "eval",
+            "--agent",
+            "nobody",
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "val_seen",
+            "--out",
+            str(tmp_path / "x"),
+        ]
+    )
     assert code == 2
     assert "unknown agent 'nobody'" in capsys.readouterr().err
-    code = main(["eval", "--agent", "oracle", "--data", str(tiny_dataset), "--split", "nope", "--out", str(tmp_path / "y")])
+    code = main(
+        [
+            "eval",
+            "--agent",
+            "oracle",
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "nope",
+            "--out",
+            str(tmp_path / "y"),
+        ]
+    )
     assert code == 2
     assert "unknown split" in capsys.readouterr().err
 
@@ -126,7 +179,9 @@ def test_episode_info_survives_the_file(tmp_path: Path, tiny_dataset: Path) -> N
 def test_a_local_ray_cluster_gives_the_same_results(tiny_dataset: Path, tmp_path: Path) -> None:
     pytest.importorskip("ray", reason="Ray is optional: pip install 'signnav[ray]'")
     local = evaluate(_options(tiny_dataset, tmp_path / "local", episodes=4, pictures=0))
-    ray_run = evaluate(_options(tiny_dataset, tmp_path / "ray", episodes=4, pictures=0, ray="local", workers=2))
+    ray_run = evaluate(
+        _options(tiny_dataset, tmp_path / "ray", episodes=4, pictures=0, ray="local", workers=2)
+    )
     strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
     assert strip(_lines(tmp_path / "local")) == strip(_lines(tmp_path / "ray"))
     assert ray_run["workers"] == "ray:local" and ray_run["sr"] == local["sr"]

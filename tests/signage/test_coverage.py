@@ -112,7 +112,9 @@ def test_a_face_turned_away_is_not_legible(small_building_world) -> None:
     path = _path_through(world, point, face.approach, place)
     turned = replace(face, normal_heading=face.normal_heading + math.pi)
     # The turned face is the decision point's only face, so that no other face of it can show the way instead.
-    faces = tuple(turned if f.index == face.index else f for f in scene.sign_faces if f.decision_point != point.index)
+    faces = tuple(
+        turned if f.index == face.index else f for f in scene.sign_faces if f.decision_point != point.index
+    )
     faces = (*faces, turned)
     report = path_coverage(replace(scene, sign_faces=faces), world.grid, path, place)
     problems = [f["problem"] for f in report.failures if f["decision_point"] == point.index]

@@ -23,7 +23,9 @@ def test_turns_change_heading_by_15_degrees_and_stop_changes_nothing(plus_world)
     grid, pose = plus_world.grid, Pose2(0.0, 0.0, 0.0)
     left = step(grid, pose, Action.TURN_LEFT).pose
     right = step(grid, pose, Action.TURN_RIGHT).pose
-    assert left.heading == pytest.approx(math.radians(15)) and right.heading == pytest.approx(math.radians(-15))
+    assert left.heading == pytest.approx(math.radians(15)) and right.heading == pytest.approx(
+        math.radians(-15)
+    )
     assert (left.x, left.y) == (0.0, 0.0)
     assert step(grid, pose, Action.STOP).pose == pose
 

@@ -87,7 +87,9 @@ def building(small_building_world) -> Setup:
 @pytest.fixture(scope="module")
 def junction_sign(building: Setup) -> SignFace:
     """The hanging sign at the stub's T junction (x = 6) that walkers coming from the west read."""
-    faces = [f for f in building.scene.sign_faces if f.mount == "hanging" and math.cos(f.normal_heading) < -0.9]
+    faces = [
+        f for f in building.scene.sign_faces if f.mount == "hanging" and math.cos(f.normal_heading) < -0.9
+    ]
     face = min(faces, key=lambda f: math.hypot(f.center[0] - 5.0, f.center[1] - 1.2))
     assert len(face.rows) >= 3
     return face
@@ -102,7 +104,9 @@ def _lone_sign_scene(obstacles: tuple[Obstacle, ...] = ()) -> Scene:
         obstacles=obstacles,
         places=(Place("Goal", "named", (11.0, 2.0)), Place("Elsewhere", "named", (1.0, 2.0))),
     )
-    face = SignFace(0, None, None, "hanging", (10.0, 2.0, 2.0), math.pi, 0.31, 0.31, (SignRow("left", ("Goal",)),))
+    face = SignFace(
+        0, None, None, "hanging", (10.0, 2.0, 2.0), math.pi, 0.31, 0.31, (SignRow("left", ("Goal",)),)
+    )
     return Scene(plan, sign_faces=(face,))
 
 
@@ -221,7 +225,9 @@ def front_readings(small_building_world, tiny_dataset: Path) -> list[tuple[str, 
                 if (hint.face, hint.row) != (face.index, row):  # a nearer sign, or a pillar, is in the way
                     continue
                 covered = _covered(face, world.scene.sign_faces)
-                readings.append((world.scene.scene_id, face.index, row, content.arrow, _reads_as(hint.crop), covered))
+                readings.append(
+                    (world.scene.scene_id, face.index, row, content.arrow, _reads_as(hint.crop), covered)
+                )
     return readings
 
 
@@ -275,14 +281,19 @@ def test_same_seed_same_hint(small_building_world, junction_sign: SignFace) -> N
     pose = setup.in_front(junction_sign, 0)
     place = junction_sign.rows[0].places[0]
     first = [setup.find(pose, place, np.random.default_rng(s)) for s in range(8)]
-    again = [Setup(small_building_world.scene, config).find(pose, place, np.random.default_rng(s)) for s in range(8)]
+    again = [
+        Setup(small_building_world.scene, config).find(pose, place, np.random.default_rng(s))
+        for s in range(8)
+    ]
     for a, b in zip(first, again, strict=True):
         assert (a.visible, a.face, a.row) == (b.visible, b.face, b.row)
         assert a.box.tobytes() == b.box.tobytes() and a.crop.tobytes() == b.crop.tobytes()
     assert len({h.box.tobytes() for h in first}) > 2  # and the seeds do differ
 
 
-def test_reading_the_wrong_row_gives_that_rows_box_and_crop(small_building_world, junction_sign: SignFace) -> None:
+def test_reading_the_wrong_row_gives_that_rows_box_and_crop(
+    small_building_world, junction_sign: SignFace
+) -> None:
     setup = Setup(small_building_world.scene, HintConfig(wrong_row_rate=1.0))
     pose = setup.in_front(junction_sign, 1)
     true_row = 1
@@ -294,7 +305,8 @@ def test_reading_the_wrong_row_gives_that_rows_box_and_crop(small_building_world
 
 
 @pytest.mark.parametrize(
-    "field,value", [("crop_size", 4), ("reading_distance", 0.0), ("miss_rate", 1.5), ("max_view_angle_deg", 120.0)]
+    "field,value",
+    [("crop_size", 4), ("reading_distance", 0.0), ("miss_rate", 1.5), ("max_view_angle_deg", 120.0)],
 )
 def test_a_bad_hint_config_names_its_field(field: str, value: float) -> None:
     with pytest.raises(ValueError, match=field):

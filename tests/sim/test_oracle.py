@@ -49,7 +49,9 @@ def fields() -> GoalFieldCache:
 
 def _oracle(world, episode, fields, with_path: bool = True) -> Oracle:
     field = fields.field(episode.scene_id, world.grid, episode.goal.position)
-    return Oracle(world.grid, episode.goal.position, episode.reference_path if with_path else None, field=field)
+    return Oracle(
+        world.grid, episode.goal.position, episode.reference_path if with_path else None, field=field
+    )
 
 
 def test_oracle_follows_the_reference_path_to_the_goal(small_building_world, episodes, fields) -> None:
@@ -63,7 +65,9 @@ def test_oracle_follows_the_reference_path_to_the_goal(small_building_world, epi
 
 
 @pytest.mark.parametrize("with_path", [True, False])
-def test_oracle_reaches_the_goal_from_poses_off_the_path(small_building_world, episodes, fields, with_path) -> None:
+def test_oracle_reaches_the_goal_from_poses_off_the_path(
+    small_building_world, episodes, fields, with_path
+) -> None:
     grid = small_building_world.grid
     rng = np.random.default_rng(11)
     cells = np.argwhere(grid.navigable)
@@ -135,7 +139,9 @@ def test_goal_field_cache_keeps_the_recent_fields(plus_world) -> None:
     cache = GoalFieldCache(max_fields=2)
     east, north, west = (np.asarray(p.position) for p in plus_world.scene.plan.places[:3])
     first = cache.field("plus", grid, east)
-    assert cache.field("plus", grid, np.array([*east, 0.0])) is first  # (x, y, z) goals share the (x, y) field
+    assert (
+        cache.field("plus", grid, np.array([*east, 0.0])) is first
+    )  # (x, y, z) goals share the (x, y) field
     assert not first.flags.writeable
     cache.field("plus", grid, north)
     cache.field("plus", grid, east)  # east is now the most recent

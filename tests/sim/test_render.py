@@ -124,7 +124,12 @@ def test_floor_ceiling_and_walls_get_their_colours(kind: str) -> None:
         "ceiling": np.array(STYLE.ceiling_color) / sum(STYLE.ceiling_color),
         "wall": np.array(STYLE.wall_color) / sum(STYLE.wall_color),
     }
-    for region, expected in ((floor, "floor"), (ceiling, "ceiling"), (left_wall, "wall"), (right_wall, "wall")):
+    for region, expected in (
+        (floor, "floor"),
+        (ceiling, "ceiling"),
+        (left_wall, "wall"),
+        (right_wall, "wall"),
+    ):
         chroma = _chroma(region)
         nearest = min(targets, key=lambda name: float(np.linalg.norm(chroma - targets[name])))
         assert nearest == expected, (expected, chroma)
@@ -138,7 +143,9 @@ def test_a_corner_shows_two_brightnesses(kind: str) -> None:
     # 1.2 m from the east end wall and from the north wall, looking north-east into the corner between them.
     rgb, depth = _make(kind, _corridor()).render((length - width / 2, width / 2, math.pi / 4))
     north_wall, east_wall = rgb[58:70, 4:28].mean(), rgb[58:70, 100:124].mean()
-    assert depth[64, 4:28].mean() == pytest.approx(depth[64, 100:124].mean(), rel=0.02)  # as far as each other
+    assert depth[64, 4:28].mean() == pytest.approx(
+        depth[64, 100:124].mean(), rel=0.02
+    )  # as far as each other
     assert abs(float(north_wall) - float(east_wall)) > 0.08 * max(north_wall, east_wall)
 
 
@@ -147,10 +154,14 @@ def test_depth_of_wall_floor_and_ceiling_by_hand(kind: str) -> None:
     camera = CameraConfig()
     length, width = CORRIDOR
     distance = 3.0
-    _, depth = _make(kind, _corridor(), camera).render((length - distance, width / 2, 0.0))  # facing the end wall
+    _, depth = _make(kind, _corridor(), camera).render(
+        (length - distance, width / 2, 0.0)
+    )  # facing the end wall
     centre = camera.height // 2, camera.width // 2
     assert depth[centre] == pytest.approx(distance, abs=1e-3)
-    assert depth[centre[0], 40:88] == pytest.approx(np.full(48, distance), abs=1e-3)  # a plane across the axis
+    assert depth[centre[0], 40:88] == pytest.approx(
+        np.full(48, distance), abs=1e-3
+    )  # a plane across the axis
     rows = camera.row_slopes()
     floor_depth = camera.height_m / -rows[-1]
     ceiling_depth = (3.0 - camera.height_m) / rows[0]
@@ -208,7 +219,9 @@ def test_mesh_renderer_on_a_box_room_made_with_trimesh() -> None:
     assert red > 3 * green and red > 3 * blue  # the mesh's own colour
     moved = trimesh.Scene()
     moved.add_geometry(room, transform=trimesh.transformations.translation_matrix((10.0, 5.0, 0.0)))
-    assert MeshRenderer.from_trimesh(moved, camera).render((10.0, 5.0, 0.0))[1][64, 64] == pytest.approx(3.0, abs=1e-3)
+    assert MeshRenderer.from_trimesh(moved, camera).render((10.0, 5.0, 0.0))[1][64, 64] == pytest.approx(
+        3.0, abs=1e-3
+    )
 
 
 def test_mesh_renderer_from_the_saved_glb_sees_the_scene(small_building_world, tmp_path: Path) -> None:

@@ -14,7 +14,9 @@ from signnav.sim.simulator import SceneAssets, SimConfig, Simulator
 def episode(small_building_world):
     world = small_building_world
     sampler = EpisodeSampler(world.scene.scene_id, world.scene.plan.places, world.grid, world.planner)
-    return sampler.sample(1, EpisodeSamplingConfig(min_geodesic=6.0, max_geodesic=10.0), np.random.default_rng(4))[0]
+    return sampler.sample(
+        1, EpisodeSamplingConfig(min_geodesic=6.0, max_geodesic=10.0), np.random.default_rng(4)
+    )[0]
 
 
 def test_a_wider_agent_has_less_room(small_building_world) -> None:

@@ -29,7 +29,9 @@ class OracleAgent:
     def act(self, observation: dict[str, Any]) -> int:
         info = observation.get("info")
         if info is None or "oracle_action" not in info:
-            raise SignnavError("the oracle agent needs the simulator's info (observation['info']['oracle_action'])")
+            raise SignnavError(
+                "the oracle agent needs the simulator's info (observation['info']['oracle_action'])"
+            )
         return int(info["oracle_action"])
 
 
@@ -44,7 +46,9 @@ class RandomAgent:
     def __init__(self, seed: int = 0, probs: tuple[float, ...] = RANDOM_ACTION_PROBS) -> None:
         probs = np.asarray(probs, dtype=np.float64)
         if probs.shape != (4,) or (probs < 0).any() or not np.isclose(probs.sum(), 1.0):
-            raise SignnavError(f"random agent: probs must be 4 non-negative numbers summing to 1, got {probs.tolist()}")
+            raise SignnavError(
+                f"random agent: probs must be 4 non-negative numbers summing to 1, got {probs.tolist()}"
+            )
         self.seed = int(seed)
         self.probs = probs
         self.rng = np.random.default_rng(self.seed)

@@ -74,7 +74,9 @@ def make_sim_config(
         return replace(sim, labels=labels)
     try:
         camera = CameraConfig(width=width, height=height or width, hfov_deg=hfov_deg, max_depth=max_depth)
-        return SimConfig(camera=camera, hints=HintConfig(**hints), renderer=renderer, max_steps=max_steps, labels=labels)
+        return SimConfig(
+            camera=camera, hints=HintConfig(**hints), renderer=renderer, max_steps=max_steps, labels=labels
+        )
     except (TypeError, ValueError) as error:
         raise SignnavError(str(error)) from None
 
@@ -148,7 +150,9 @@ class SignNavEnv(gym.Env):
         if self._done:
             raise SignnavError("step() after the episode ended; call reset()")
         if not _is_action(action):
-            raise SignnavError(f"action must be one of 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT, got {action!r}")
+            raise SignnavError(
+                f"action must be one of 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT, got {action!r}"
+            )
         outcome = self.sim.step(int(action))
         self._done = outcome.stopped or outcome.truncated
         return self._observation(), float(outcome.reward), outcome.stopped, outcome.truncated, self.sim.info()
@@ -161,7 +165,9 @@ class SignNavEnv(gym.Env):
     def _choose(self, options: dict[str, Any]) -> Episode:
         unknown = set(options) - {"episode_id", "episode_index"}
         if unknown:
-            raise SignnavError(f"unknown reset options {sorted(unknown)}; use 'episode_id' or 'episode_index'")
+            raise SignnavError(
+                f"unknown reset options {sorted(unknown)}; use 'episode_id' or 'episode_index'"
+            )
         if "episode_id" in options:
             episode_id = options["episode_id"]
             if not isinstance(episode_id, (int, np.integer)) or int(episode_id) not in self._index_of:

@@ -96,7 +96,9 @@ class BatchedSignNavEnv(VectorEnv):
         if actions.shape != (self.num_envs,):
             raise SignnavError(f"step() needs {self.num_envs} actions, got shape {np.shape(actions)}")
         if not np.all(np.isin(actions, (0, 1, 2, 3))):
-            raise SignnavError(f"actions must be 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT or 3 TURN_RIGHT, got {actions.tolist()}")
+            raise SignnavError(
+                f"actions must be 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT or 3 TURN_RIGHT, got {actions.tolist()}"
+            )
         rewards = np.zeros(self.num_envs)
         terminated = np.zeros(self.num_envs, dtype=bool)
         truncated = np.zeros(self.num_envs, dtype=bool)
@@ -121,7 +123,11 @@ class BatchedSignNavEnv(VectorEnv):
             self._cursor[i] += self.num_envs
         episode = self.episode_list[index]
         sim = self.sims[i]
-        sim.reset(self.dataset.assets(episode.scene_id, self.config), episode, np.random.default_rng(self._rng.integers(2**63)))
+        sim.reset(
+            self.dataset.assets(episode.scene_id, self.config),
+            episode,
+            np.random.default_rng(self._rng.integers(2**63)),
+        )
 
     def _observations(self) -> dict[str, np.ndarray]:
         """Everyone's observation, the frames of agents in the same scene rendered in one batched call."""
@@ -138,13 +144,21 @@ class BatchedSignNavEnv(VectorEnv):
         for members in groups.values():
             assets = self.sims[members[0]].assets
             if isinstance(assets.renderer, FastRenderer):
-                poses = np.array([[s.pose.x, s.pose.y, s.pose.heading] for s in (self.sims[i] for i in members)])
+                poses = np.array(
+                    [[s.pose.x, s.pose.y, s.pose.heading] for s in (self.sims[i] for i in members)]
+                )
                 frames, depths = assets.renderer.render_batch(poses)
                 for k, i in enumerate(members):
                     self.sims[i].set_frame(frames[k], depths[k])
             for i in members:
                 frame, d, h = self.sims[i].frame()
-                rgb[i], depth[i, ..., 0], hint[i], hint_box[i], visible[i] = frame, d, h.crop, h.feature, int(h.visible)
+                rgb[i], depth[i, ..., 0], hint[i], hint_box[i], visible[i] = (
+                    frame,
+                    d,
+                    h.crop,
+                    h.feature,
+                    int(h.visible),
+                )
         return {"rgb": rgb, "depth": depth, "hint": hint, "hint_box": hint_box, "hint_visible": visible}
 
     def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:

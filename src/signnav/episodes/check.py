@@ -32,7 +32,8 @@ class CheckReport:
             f"dataset: preset {m['preset']}, seed {m['seed']}, format version {m['version']}",
             f"scenes: {len(m['scenes'])} ({', '.join(sorted({s['kind'] for s in m['scenes']}))}), "
             f"mean floor area {m['mean_floor_area_m2']} m2, mean navigable area {m['mean_navigable_area_m2']} m2",
-            "episodes: " + ", ".join(f"{k} {v}" for k, v in m["episodes"].items())
+            "episodes: "
+            + ", ".join(f"{k} {v}" for k, v in m["episodes"].items())
             + f"; mean reference path {m['mean_reference_length_m']} m",
             f"signage coverage: {100 * m['signage_coverage']:.2f}% of {m['signage_choices']} choices "
             f"({100 * m.get('signage_coverage_drawn', m['signage_coverage']):.2f}% of all drawn; "
@@ -64,17 +65,23 @@ def check_dataset(root: str | Path, episodes_per_split: int | None = None) -> Ch
     for split in SPLITS:
         episodes = read_episodes(episodes_path(root, split))
         if len(episodes) != report.manifest["episodes"][split]:
-            report.problems.append(f"{split}: {len(episodes)} episodes, the manifest says {report.manifest['episodes'][split]}")
+            report.problems.append(
+                f"{split}: {len(episodes)} episodes, the manifest says {report.manifest['episodes'][split]}"
+            )
         for episode in episodes[:episodes_per_split]:
             if episode.scene_id not in worlds:
                 try:
-                    worlds[episode.scene_id] = load_world(load_scene(root / "scenes" / f"{episode.scene_id}.json"))
+                    worlds[episode.scene_id] = load_world(
+                        load_scene(root / "scenes" / f"{episode.scene_id}.json")
+                    )
                 except SignnavError as exc:
                     report.problems.append(str(exc))
                     worlds[episode.scene_id] = None
             world = worlds[episode.scene_id]
             if world is not None:
-                report.problems.extend(f"{split} episode {episode.episode_id}: {p}" for p in _episode_problems(world, episode))
+                report.problems.extend(
+                    f"{split} episode {episode.episode_id}: {p}" for p in _episode_problems(world, episode)
+                )
             report.episodes_checked += 1
     return report
 

@@ -108,7 +108,8 @@ def _run_scenes(preset: DatasetPreset, options: BuildOptions, todo: list[SceneSp
     from tqdm import tqdm
 
     jobs = [
-        (preset.name, str(options.out), int(options.seed), spec, options.pictures, options.labels) for spec in todo
+        (preset.name, str(options.out), int(options.seed), spec, options.pictures, options.labels)
+        for spec in todo
     ]
     bar = tqdm(total=len(jobs), desc="buildings", unit="scene", disable=not options.progress or not jobs)
     if options.workers <= 1 or len(jobs) <= 1:
@@ -134,8 +135,11 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
     preset, out = get_preset(preset_name), Path(out_str)
     rng = np.random.default_rng(np.random.SeedSequence([seed, 1, spec.index]))
     config = ProceduralConfig(
-        kind=spec.kind, target_area_m2=spec.target_area_m2, name=spec.scene_id,
-        area_per_place_m2=preset.area_per_place_m2, layout=preset.layout(spec.index),
+        kind=spec.kind,
+        target_area_m2=spec.target_area_m2,
+        name=spec.scene_id,
+        area_per_place_m2=preset.area_per_place_m2,
+        layout=preset.layout(spec.index),
     )
     plan = generate_floor_plan(config, rng).as_saved()
     config = WorldConfig(signage=SignageConfig(labels=labels))
@@ -162,7 +166,9 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
 
     for split in spec.splits:
         position = spec.index if split != "val_unseen" else spec.index - seen_scenes
-        count = preset.episodes_per_scene(split, seen_scenes if split != "val_unseen" else preset.unseen_scenes)[position]
+        count = preset.episodes_per_scene(
+            split, seen_scenes if split != "val_unseen" else preset.unseen_scenes
+        )[position]
         split_rng = np.random.default_rng(np.random.SeedSequence([seed, 2, spec.index, SPLITS.index(split)]))
         if not preset.distance_bins:
             drawn = sampler.sample(count, preset.sampling, split_rng, used, accept=signed)
@@ -171,7 +177,9 @@ def build_scene_job(job: tuple[str, str, int, SceneSpec, bool, bool]) -> str:
             bins = preset.distance_bins
             for k, distance in enumerate(bins):
                 share = count // len(bins) + (1 if k < count % len(bins) else 0)
-                batch = sampler.sample(share, preset.sampling_for_bin(distance), split_rng, used, accept=signed)
+                batch = sampler.sample(
+                    share, preset.sampling_for_bin(distance), split_rng, used, accept=signed
+                )
                 drawn += [replace(e, info={**e.info, "distance_bin": distance}) for e in batch]
         episodes[split] = [e.to_dict() for e in drawn]
     files = {str(p.relative_to(out)): sha256_file(p) for p in (glb, semantics)}
@@ -283,7 +291,9 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
     path = root / "manifest.json"
     if not path.exists():
         if (root / BUILD_DIR).exists():
-            raise SignnavError(f"{root}: an unfinished build (no manifest.json); run the build again to resume it")
+            raise SignnavError(
+                f"{root}: an unfinished build (no manifest.json); run the build again to resume it"
+            )
         raise SignnavError(f"{root}: not a signnav dataset (no manifest.json)")
     try:
         manifest = _read_json(path)
@@ -292,5 +302,7 @@ def read_manifest(root: str | Path) -> dict[str, Any]:
     if not isinstance(manifest, dict) or manifest.get("format") != DATASET_FORMAT:
         raise SignnavError(f"{path}: not a signnav dataset manifest")
     if int(manifest.get("version", 0)) > DATASET_VERSION:
-        raise SignnavError(f"{path}: dataset version {manifest['version']} is newer than this signnav; upgrade signnav")
+        raise SignnavError(
+            f"{path}: dataset version {manifest['version']} is newer than this signnav; upgrade signnav"
+        )
     return manifest

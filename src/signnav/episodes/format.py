@@ -73,7 +73,9 @@ class Episode:
         goal = data["goal"]
         path = np.asarray(data["reference_path"], dtype=np.float64)
         if path.ndim != 2 or path.shape[1] != 3 or len(path) < 2:
-            raise ValueError(f"reference_path must be a list of at least two [x, y, z] points, got shape {path.shape}")
+            raise ValueError(
+                f"reference_path must be a list of at least two [x, y, z] points, got shape {path.shape}"
+            )
         return cls(
             episode_id=int(data["episode_id"]),
             scene_id=str(data["scene_id"]),
@@ -122,7 +124,9 @@ def read_episodes(path: str | Path) -> list[Episode]:
     if not isinstance(version, int):
         raise SignnavError(f"{path}: episodes format version must be an integer, got {version!r}")
     if version > EPISODES_VERSION:
-        raise SignnavError(f"{path}: episodes format version {version} is newer than this signnav; upgrade signnav")
+        raise SignnavError(
+            f"{path}: episodes format version {version} is newer than this signnav; upgrade signnav"
+        )
     try:
         return [Episode.from_dict(e) for e in payload["episodes"]]
     except (KeyError, TypeError, ValueError) as exc:

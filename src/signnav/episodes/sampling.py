@@ -93,7 +93,9 @@ class EpisodeSampler:
         target = rng.uniform(config.min_geodesic, config.max_geodesic)
         distance = field[starts[:, 0], starts[:, 1]]
         near = np.flatnonzero(
-            (np.abs(distance - target) < 0.5) & (distance >= config.min_geodesic) & (distance <= config.max_geodesic)
+            (np.abs(distance - target) < 0.5)
+            & (distance >= config.min_geodesic)
+            & (distance <= config.max_geodesic)
         )
         if len(near) == 0:
             return None

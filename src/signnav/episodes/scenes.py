@@ -48,7 +48,9 @@ def import_map_scene(
         raise SignnavError(str(exc)) from None
     plan = import_map(yaml_path, config, places, free_thresh=free_thresh, occupied_thresh=occupied_thresh)
     if len(plan.places) < 2:
-        raise SignnavError(f"{yaml_path}: found {len(plan.places)} place(s); a scene needs at least 2 (give a places file)")
+        raise SignnavError(
+            f"{yaml_path}: found {len(plan.places)} place(s); a scene needs at least 2 (give a places file)"
+        )
     rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))
     return _sign_and_save(plan, out, rng, labels=False, agent_radius=agent_radius)
 
@@ -65,7 +67,9 @@ def show_scene(scene_path: Path, out: Path, paths: int = 6, seed: int = 0) -> di
     return {"picture": str(out), "scene": world.scene.scene_id}
 
 
-def _sign_and_save(plan: FloorPlan, out: Path, rng, labels: bool, agent_radius: float = 0.2) -> dict[str, Any]:
+def _sign_and_save(
+    plan: FloorPlan, out: Path, rng, labels: bool, agent_radius: float = 0.2
+) -> dict[str, Any]:
     from signnav.navigation.grid import NavGridConfig
     from signnav.scenes.io import save_scene
     from signnav.signage.coverage import CoverageReport, path_coverage
@@ -105,4 +109,6 @@ def _sample(world, count: int, rng: np.random.Generator):
     try:
         return sampler.sample(count, config, rng)
     except RuntimeError:
-        return sampler.sample(max(1, count // 10), EpisodeSamplingConfig(min_geodesic=1.0, max_geodesic=8.0), rng)
+        return sampler.sample(
+            max(1, count // 10), EpisodeSamplingConfig(min_geodesic=1.0, max_geodesic=8.0), rng
+        )

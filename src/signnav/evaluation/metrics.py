@@ -53,7 +53,9 @@ def path_length(path: np.ndarray) -> float:
     return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum())
 
 
-def success(stopped: bool, final_position: np.ndarray, goal_position: np.ndarray, radius: float = 1.0) -> bool:
+def success(
+    stopped: bool, final_position: np.ndarray, goal_position: np.ndarray, radius: float = 1.0
+) -> bool:
     """SR for one episode: the agent called STOP within ``radius`` metres (Euclidean) of the goal point."""
     final, goal = _point("final_position", final_position), _point("goal_position", goal_position)
     _same_dims(("final_position", final), ("goal_position", goal))
@@ -183,7 +185,9 @@ def _point(name: str, array: np.ndarray) -> np.ndarray:
 def _same_dims(*named: tuple[str, np.ndarray]) -> None:
     dims = {name: array.shape[-1] for name, array in named}
     if len(set(dims.values())) > 1:
-        raise ValueError(f"coordinates differ in number: {', '.join(f'{k} has {v}' for k, v in dims.items())}")
+        raise ValueError(
+            f"coordinates differ in number: {', '.join(f'{k} has {v}' for k, v in dims.items())}"
+        )
 
 
 def _positive(name: str, value: float) -> None:

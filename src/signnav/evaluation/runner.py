@@ -34,7 +34,16 @@ from signnav.evaluation import metrics
 
 RUN_FILE = "run.json"
 EPISODES_FILE = "episodes.jsonl"
-SUMMARY_KEYS = ("sr", "ndtw", "sdtw", "spl", "path_length_m", "nav_error_m", "oracle_sr", "trajectory_error_m")
+SUMMARY_KEYS = (
+    "sr",
+    "ndtw",
+    "sdtw",
+    "spl",
+    "path_length_m",
+    "nav_error_m",
+    "oracle_sr",
+    "trajectory_error_m",
+)
 CHUNK = 8
 
 
@@ -74,7 +83,9 @@ def evaluate(options: EvalOptions) -> dict[str, Any]:
         raise SignnavError(f"--workers must be at least 1, got {options.workers}")
     if options.episodes is not None and options.episodes < 1:
         raise SignnavError(f"--episodes must be at least 1, got {options.episodes}")
-    make_agent(options.agent, **_agent_kwargs(options))  # a bad name or checkpoint fails here, before any work
+    make_agent(
+        options.agent, **_agent_kwargs(options)
+    )  # a bad name or checkpoint fails here, before any work
     dataset = Dataset(options.data)
     episodes = dataset.episodes(options.split)
     if options.episodes is not None and options.episodes < len(episodes):
@@ -99,9 +110,14 @@ def evaluate(options: EvalOptions) -> dict[str, Any]:
     _write_sorted(out, records)
     summary = summarize(records)
     summary.update(
-        agent=options.agent, split=options.split, data=str(options.data), checkpoint=options.checkpoint,
-        seconds=round(seconds, 2), episodes_per_minute=round(60.0 * len(todo) / max(run_seconds, 1e-9), 2) if todo else None,
-        workers=options.workers if options.ray is None else f"ray:{options.ray}", max_steps=options.max_steps,
+        agent=options.agent,
+        split=options.split,
+        data=str(options.data),
+        checkpoint=options.checkpoint,
+        seconds=round(seconds, 2),
+        episodes_per_minute=round(60.0 * len(todo) / max(run_seconds, 1e-9), 2) if todo else None,
+        workers=options.workers if options.ray is None else f"ray:{options.ray}",
+        max_steps=options.max_steps,
     )
     _save_json(out / "summary.json", summary)
     _save_run(out, options, seconds)
@@ -172,7 +188,9 @@ def _read_run(out: Path) -> dict[str, Any]:
 
 
 def _save_run(out: Path, options: EvalOptions, seconds: float) -> None:
-    _save_json(out / RUN_FILE, {"key": options.run_key(), "options": asdict(options), "seconds": round(seconds, 3)})
+    _save_json(
+        out / RUN_FILE, {"key": options.run_key(), "options": asdict(options), "seconds": round(seconds, 3)}
+    )
 
 
 def _save_json(path: Path, data: Any) -> None:
@@ -184,7 +202,9 @@ def _write_sorted(out: Path, records: list[dict[str, Any]]) -> None:
     atomic_write_bytes(out / EPISODES_FILE, text.encode())
 
 
-def _progress(records: Iterator[dict[str, Any]], total: int, done: int, show: bool) -> Iterator[dict[str, Any]]:
+def _progress(
+    records: Iterator[dict[str, Any]], total: int, done: int, show: bool
+) -> Iterator[dict[str, Any]]:
     if not show:
         yield from records
         return
@@ -245,8 +265,14 @@ def run_chunk(job: tuple[EvalOptions, list[int]]) -> list[dict[str, Any]]:
 
     key = (options.data, options.split, options.max_steps, options.width, options.renderer)
     if _WORKER.get("key") != key:
-        _WORKER["env"] = SignNavEnv(options.data, split=options.split, max_steps=options.max_steps,
-                                    width=options.width, renderer=options.renderer, max_scenes=2)
+        _WORKER["env"] = SignNavEnv(
+            options.data,
+            split=options.split,
+            max_steps=options.max_steps,
+            width=options.width,
+            renderer=options.renderer,
+            max_scenes=2,
+        )
         _WORKER["key"] = key
     env = _WORKER["env"]
     agent = make_agent(options.agent, **_agent_kwargs(options))
@@ -303,7 +329,9 @@ def episode_record(episode: Episode, rollout, seconds: float) -> dict[str, Any]:
         "sdtw": round(metrics.sdtw(path, reference, succeeded), 5),
         "spl": round(metrics.spl(succeeded, float(episode.geodesic_distance), length), 5),
         "path_length_m": round(length, 3),
-        "nav_error_m": round(float(rollout.distance_to_goal), 3) if math.isfinite(rollout.distance_to_goal) else None,
+        "nav_error_m": round(float(rollout.distance_to_goal), 3)
+        if math.isfinite(rollout.distance_to_goal)
+        else None,
         "trajectory_error_m": round(metrics.trajectory_error(path, reference), 4),
         "steps": len(rollout.actions),
         "collisions": int(rollout.collisions),
@@ -323,7 +351,9 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
     summary["by_scene"] = {s: _means([r for r in records if r["scene_id"] == s]) for s in scenes}
     bins = sorted({r["distance_bin"] for r in records if "distance_bin" in r})
     if bins:
-        summary["by_distance"] = {str(b): _means([r for r in records if r.get("distance_bin") == b]) for b in bins}
+        summary["by_distance"] = {
+            str(b): _means([r for r in records if r.get("distance_bin") == b]) for b in bins
+        }
     return summary
 
 

@@ -77,7 +77,9 @@ class WaypointGraph:
         return int(csgraph.connected_components(self.matrix, directed=False)[0])
 
 
-def build_waypoint_graph(grid: NavGrid, config: GraphConfig | None, rng: np.random.Generator) -> WaypointGraph:
+def build_waypoint_graph(
+    grid: NavGrid, config: GraphConfig | None, rng: np.random.Generator
+) -> WaypointGraph:
     """Poisson-disk sample the navigable space, keeping the points of most clearance, and connect them."""
     config = config or GraphConfig()
     candidates, priority = _candidates(grid, config, rng)
@@ -86,7 +88,9 @@ def build_waypoint_graph(grid: NavGrid, config: GraphConfig | None, rng: np.rand
     return _keep_main_component(graph)
 
 
-def _candidates(grid: NavGrid, config: GraphConfig, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def _candidates(
+    grid: NavGrid, config: GraphConfig, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
     """Candidate points and their priority: medial-axis cells first (they run through doorways), then the rest."""
     stride = config.candidate_stride
     mask = np.zeros_like(grid.navigable)

@@ -163,7 +163,10 @@ def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavG
     res = config.resolution
     x0, y0, x1, y1 = plan.bounds
     origin = (x0 - config.padding, y0 - config.padding)
-    shape_rc = (int(np.ceil((y1 - y0 + 2 * config.padding) / res)), int(np.ceil((x1 - x0 + 2 * config.padding) / res)))
+    shape_rc = (
+        int(np.ceil((y1 - y0 + 2 * config.padding) / res)),
+        int(np.ceil((x1 - x0 + 2 * config.padding) / res)),
+    )
     floor = rasterize(plan.free_space, origin, shape_rc, res)
     free, sight = floor.copy(), floor.copy()
     for obstacle in plan.obstacles:

@@ -113,7 +113,10 @@ class PathPlanner:
         Where no shortcut keeps that much (a door, a narrow passage), a shortcut that keeps a tenth of a
         metre is taken instead, so that paths through doors do not detour to the corridor's middle line.
         """
-        margins = (self.grid.agent_radius + self.config.comfort, self.grid.agent_radius + min(0.1, self.config.comfort))
+        margins = (
+            self.grid.agent_radius + self.config.comfort,
+            self.grid.agent_radius + min(0.1, self.config.comfort),
+        )
         out, i = [path[0]], 0
         while i < len(path) - 1:
             ahead = path[i + 1 :]
@@ -161,8 +164,10 @@ class PathPlanner:
             matrix = sparse.coo_matrix(
                 (
                     np.concatenate([base.data, link, link]),
-                    (np.concatenate([base.row, np.full(len(near), n), near]),
-                     np.concatenate([base.col, near, np.full(len(near), n)])),
+                    (
+                        np.concatenate([base.row, np.full(len(near), n), near]),
+                        np.concatenate([base.col, near, np.full(len(near), n)]),
+                    ),
                 ),
                 shape=(n + 1, n + 1),
             )

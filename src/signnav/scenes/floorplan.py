@@ -22,7 +22,17 @@ BuildingKind = Literal["hospital", "airport", "office", "imported"]
 BUILDING_KINDS: tuple[str, ...] = ("hospital", "airport", "office", "imported")
 OBSTACLE_KINDS: tuple[str, ...] = ("pillar", "bench", "counter", "planter", "clutter")
 REGION_KINDS: tuple[str, ...] = (
-    "corridor", "hall", "room", "ward", "concourse", "pier", "gate", "core", "open_plan", "meeting", "lobby",
+    "corridor",
+    "hall",
+    "room",
+    "ward",
+    "concourse",
+    "pier",
+    "gate",
+    "core",
+    "open_plan",
+    "meeting",
+    "lobby",
     "other",
 )
 
@@ -184,7 +194,9 @@ class FloorPlan:
                 {"kind": o.kind, "height": round(o.height, 3), "polygon": _geom_to_json(o.polygon)}
                 for o in self.obstacles
             ],
-            "regions": [{"name": r.name, "kind": r.kind, "polygon": _geom_to_json(r.polygon)} for r in self.regions],
+            "regions": [
+                {"name": r.name, "kind": r.kind, "polygon": _geom_to_json(r.polygon)} for r in self.regions
+            ],
             "places": [
                 {"name": p.name, "category": p.category, "position": _round(p.position), "region": p.region}
                 for p in self.places
@@ -212,11 +224,13 @@ class FloorPlan:
             kind=data["kind"],
             free_space=shape(data["free_space"]),
             obstacles=tuple(
-                Obstacle(o["kind"], shape(o["polygon"]), float(o["height"])) for o in data.get("obstacles", [])
+                Obstacle(o["kind"], shape(o["polygon"]), float(o["height"]))
+                for o in data.get("obstacles", [])
             ),
             regions=tuple(Region(r["name"], r["kind"], shape(r["polygon"])) for r in data.get("regions", [])),
             places=tuple(
-                Place(p["name"], p["category"], tuple(p["position"]), p.get("region")) for p in data.get("places", [])
+                Place(p["name"], p["category"], tuple(p["position"]), p.get("region"))
+                for p in data.get("places", [])
             ),
             doors=tuple(_door_from_json(d) for d in data.get("doors", [])),
             closed_doors=tuple(_door_from_json(d) for d in data.get("closed_doors", [])),
@@ -310,4 +324,6 @@ def _door_to_json(door: Door) -> dict[str, Any]:
 
 
 def _door_from_json(data: dict[str, Any]) -> Door:
-    return Door(tuple(data["position"]), float(data["width"]), float(data["heading"]), float(data.get("depth", 0.2)))
+    return Door(
+        tuple(data["position"]), float(data["width"]), float(data["heading"]), float(data.get("depth", 0.2))
+    )

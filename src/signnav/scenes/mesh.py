@@ -379,7 +379,9 @@ def sign_face_corners(faces: tuple[SignFace, ...]) -> np.ndarray:
         if any(_back_to_back(face, other) for other in faces if other is not face):
             center = center + heading_vector(face.normal_heading) * (SIGN_BACK_OFFSET_M / 2.0)
         corners.append(
-            _vertical_quad(center, face.normal_heading, face.width, face.center[2] - half, face.center[2] + half)
+            _vertical_quad(
+                center, face.normal_heading, face.width, face.center[2] - half, face.center[2] + half
+            )
         )
     return np.asarray(corners, dtype=np.float64).reshape(-1, 4, 3)
 

@@ -12,7 +12,13 @@ from typing import Any
 from signnav.scenes.floorplan import FloorPlan
 
 ARROW_CLASSES: tuple[str, ...] = (
-    "straight", "left", "right", "straight_left", "straight_right", "back", "arrival",
+    "straight",
+    "left",
+    "right",
+    "straight_left",
+    "straight_right",
+    "back",
+    "arrival",
 )
 DECISION_KINDS: tuple[str, ...] = ("junction", "corner", "hall_entrance")
 MOUNTS: tuple[str, ...] = ("hanging", "wall")
@@ -149,7 +155,11 @@ class Scene:
             plan=FloorPlan.from_dict(data["plan"]),
             decision_points=tuple(
                 DecisionPoint(
-                    int(d["index"]), d["kind"], tuple(d["position"]), float(d["radius"]), tuple(d["approaches"])
+                    int(d["index"]),
+                    d["kind"],
+                    tuple(d["position"]),
+                    float(d["radius"]),
+                    tuple(d["approaches"]),
                 )
                 for d in data.get("decision_points", [])
             ),

@@ -69,8 +69,15 @@ def path_coverage(
             continue  # in and out by the same way: it brushes the area's rim, it does not pass the decision point
         report.choices += 1
         problem = _check_faces(
-            grid, path, entry, place, point, faces_by_point.get(point.index, []),
-            reading_distance, facing_deg, tolerance_deg,
+            grid,
+            path,
+            entry,
+            place,
+            point,
+            faces_by_point.get(point.index, []),
+            reading_distance,
+            facing_deg,
+            tolerance_deg,
         )
         if problem is None:
             report.covered += 1
@@ -80,8 +87,15 @@ def path_coverage(
 
 
 def _check_faces(
-    grid: NavGrid, path: np.ndarray, entry: int, place: str, point: DecisionPoint, faces: list[SignFace],
-    reading_distance: float, facing_deg: float, tolerance_deg: float,
+    grid: NavGrid,
+    path: np.ndarray,
+    entry: int,
+    place: str,
+    point: DecisionPoint,
+    faces: list[SignFace],
+    reading_distance: float,
+    facing_deg: float,
+    tolerance_deg: float,
 ) -> str | None:
     """None if a face legible from the path before the decision point shows the way, else why not."""
     problem = "no face legible from the path"
@@ -94,7 +108,9 @@ def _check_faces(
     for face in faces:
         if not _legible_from(grid, face, path[: nearest + 1], reading_distance, facing_deg):
             continue
-        turn = path_turn(path, centre, point.radius, face.normal_heading + math.pi, grid=grid, branches=point.approaches)
+        turn = path_turn(
+            path, centre, point.radius, face.normal_heading + math.pi, grid=grid, branches=point.approaches
+        )
         arrow = face.arrow_for(place)
         if arrow in _acceptable_arrows(turn, tolerance_deg):
             return None
@@ -102,7 +118,9 @@ def _check_faces(
     return problem
 
 
-def _legible_from(grid: NavGrid, face: SignFace, points: np.ndarray, reading_distance: float, facing_deg: float):
+def _legible_from(
+    grid: NavGrid, face: SignFace, points: np.ndarray, reading_distance: float, facing_deg: float
+):
     centre = np.asarray(face.center[:2])
     offset = points - centre
     distance = np.linalg.norm(offset, axis=1)
@@ -118,4 +136,8 @@ def _legible_from(grid: NavGrid, face: SignFace, points: np.ndarray, reading_dis
 
 def _acceptable_arrows(turn: float, tolerance_deg: float) -> set[str]:
     tol = math.radians(tolerance_deg)
-    return {arrow_class(turn), arrow_class(float(wrap_angle(turn + tol))), arrow_class(float(wrap_angle(turn - tol)))}
+    return {
+        arrow_class(turn),
+        arrow_class(float(wrap_angle(turn + tol))),
+        arrow_class(float(wrap_angle(turn - tol))),
+    }

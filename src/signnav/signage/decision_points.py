@@ -61,14 +61,22 @@ class DecisionPointConfig:
         if self.spur_factor < 0:
             raise ValueError(f"DecisionPointConfig.spur_factor must be >= 0, got {self.spur_factor}")
         if self.hall_clearance <= 0:
-            raise ValueError(f"DecisionPointConfig.hall_clearance must be positive, got {self.hall_clearance}")
+            raise ValueError(
+                f"DecisionPointConfig.hall_clearance must be positive, got {self.hall_clearance}"
+            )
         if not 0.0 < self.corner_turn_deg < 180.0:
-            raise ValueError(f"DecisionPointConfig.corner_turn_deg must be in (0, 180), got {self.corner_turn_deg}")
+            raise ValueError(
+                f"DecisionPointConfig.corner_turn_deg must be in (0, 180), got {self.corner_turn_deg}"
+            )
         if self.approach_distance <= 0:
-            raise ValueError(f"DecisionPointConfig.approach_distance must be positive, got {self.approach_distance}")
+            raise ValueError(
+                f"DecisionPointConfig.approach_distance must be positive, got {self.approach_distance}"
+            )
 
 
-def find_decision_points(grid: NavGrid, config: DecisionPointConfig | None = None) -> tuple[DecisionPoint, ...]:
+def find_decision_points(
+    grid: NavGrid, config: DecisionPointConfig | None = None
+) -> tuple[DecisionPoint, ...]:
     """Junctions, corners and halls of the floor in ``grid``, ordered by position (x, then y)."""
     config = config or DecisionPointConfig()
     skeleton, clearance, res, origin = _skeleton(grid, config.skeleton_resolution)
@@ -116,7 +124,9 @@ def _skeleton_graph(skeleton: np.ndarray, clearance: np.ndarray, res: float, ori
     graph = nx.MultiGraph()
     node_cells = ndimage.find_objects(node_labels)
     for label in range(1, node_count + 1):
-        cells = np.argwhere(node_labels[node_cells[label - 1]] == label) + [s.start for s in node_cells[label - 1]]
+        cells = np.argwhere(node_labels[node_cells[label - 1]] == label) + [
+            s.start for s in node_cells[label - 1]
+        ]
         centre = cells[np.argmax(clearance[cells[:, 0], cells[:, 1]])]
         graph.add_node(label, xy=to_world(centre[None])[0], clearance=float(clearance[tuple(centre)]))
     grown = ndimage.grey_dilation(node_labels, size=(3, 3))
@@ -141,7 +151,7 @@ def _prune_spurs(graph: nx.MultiGraph, spur_factor: float) -> None:
         for node in list(graph.nodes):
             if not graph.has_node(node) or graph.degree(node) != 1:
                 continue
-            (_, other, key), = graph.edges(node, keys=True)
+            ((_, other, key),) = graph.edges(node, keys=True)
             if graph.degree(other) < 3:
                 continue
             length = graph.edges[node, other, key]["length"]
@@ -156,7 +166,9 @@ def _merge_junctions(graph: nx.MultiGraph) -> list[list[int]]:
     """Clusters of nodes (degree >= 2): the node of most clearance takes the nodes within its inscribed circle
     (a wide crossing skeletonises into several junctions close together), then the next, and so on. A cluster
     never reaches beyond its centre's circle, so a long concourse gives a row of decision points, not one."""
-    nodes = sorted((n for n in graph.nodes if graph.degree(n) >= 2), key=lambda n: -graph.nodes[n]["clearance"])
+    nodes = sorted(
+        (n for n in graph.nodes if graph.degree(n) >= 2), key=lambda n: -graph.nodes[n]["clearance"]
+    )
     owner: dict[int, int] = {}
     clusters: list[list[int]] = []
     for centre in nodes:
@@ -245,7 +257,12 @@ def _decision_point(graph: nx.MultiGraph, members: list[int], config: DecisionPo
         kind = "corner"
     else:
         return None
-    return kind, (float(centre[0]), float(centre[1])), float(radius), tuple(round_heading(h) for h in headings)
+    return (
+        kind,
+        (float(centre[0]), float(centre[1])),
+        float(radius),
+        tuple(round_heading(h) for h in headings),
+    )
 
 
 def _refine_with_openings(grid: NavGrid, point: tuple) -> tuple:
@@ -331,7 +348,14 @@ def _branch_corners(graph: nx.MultiGraph, config: DecisionPointConfig) -> list:
                 _branch_headings(chain[: i + 1], centre, radius + config.approach_distance, False)[0],
                 _branch_headings(chain[i:], centre, radius + config.approach_distance, False)[0],
             ]
-            found.append(("corner", (float(centre[0]), float(centre[1])), radius, tuple(round_heading(h) for h in headings)))
+            found.append(
+                (
+                    "corner",
+                    (float(centre[0]), float(centre[1])),
+                    radius,
+                    tuple(round_heading(h) for h in headings),
+                )
+            )
             turn[np.abs(arc - arc[i]) < 2 * window] = 0.0
     return found
 

@@ -105,11 +105,16 @@ def face_headings(grid: NavGrid, point: DecisionPoint, config: SignageConfig) ->
         slot = gap / (extra + 1)
         for k in range(1, extra + 1):
             tries = [
-                h for h in (a + k * slot + t for t in np.linspace(-0.25 * slot, 0.25 * slot, 5))
+                h
+                for h in (a + k * slot + t for t in np.linspace(-0.25 * slot, 0.25 * slot, 5))
                 if min(abs(float(wrap_angle(h - x))) for x in point.approaches) >= math.radians(45.0)
             ]
             reach = [
-                float(np.linalg.norm(approach_start(grid, point, h, point.radius + config.approach_distance) - centre))
+                float(
+                    np.linalg.norm(
+                        approach_start(grid, point, h, point.radius + config.approach_distance) - centre
+                    )
+                )
                 for h in tries
             ]
             if reach and max(reach) >= point.radius + 0.3:  # open floor there: someone may come from it
@@ -145,7 +150,12 @@ def _rows_for_approach(plan, grid, planner, point, heading, config) -> tuple[Sig
             continue
         unreached = math.pi if point.kind == "corner" else None  # a corner has one way on; any other is back
         turn = path_turn(
-            path, np.asarray(point.position), point.radius, heading_in, grid=grid, unreached=unreached,
+            path,
+            np.asarray(point.position),
+            point.radius,
+            heading_in,
+            grid=grid,
+            unreached=unreached,
             branches=point.approaches,
         )
         arrow = arrow_class(turn)
@@ -191,15 +201,21 @@ def _hanging_height(plan: FloorPlan, config: SignageConfig, width: float, height
     return min(z, plan.wall_height - 0.1 - height / 2), width, height
 
 
-def _hanging_position(grid: NavGrid, point: DecisionPoint, heading: float, config: SignageConfig) -> np.ndarray:
+def _hanging_position(
+    grid: NavGrid, point: DecisionPoint, heading: float, config: SignageConfig
+) -> np.ndarray:
     """Where a hanging face turned to one approach goes: on the approach's side of the centre, as far out as
     ``hanging_inset`` of the decision radius, at the spot that the most of a fan of approach points (the
     approach line and 10 and 20 degrees either side of it) see past pillars and walls."""
     centre = np.asarray(point.position)
-    fan = np.array([
-        approach_start(grid, point, heading + math.radians(delta), point.radius + config.approach_distance)
-        for delta in (0.0, -10.0, 10.0, -20.0, 20.0)
-    ])
+    fan = np.array(
+        [
+            approach_start(
+                grid, point, heading + math.radians(delta), point.radius + config.approach_distance
+            )
+            for delta in (0.0, -10.0, 10.0, -20.0, 20.0)
+        ]
+    )
     best, best_seen = None, -1
     for d in np.arange(config.hanging_inset * point.radius, 0.2, -0.2):
         candidate = centre + d * heading_vector(heading)
@@ -259,7 +275,9 @@ def _arrival_heading(grid, planner, decision_points, goal) -> float:
     far = [p for p in decision_points if np.linalg.norm(np.asarray(p.position) - goal) > p.radius + 2.0]
     far.sort(key=lambda p: float(np.linalg.norm(np.asarray(p.position) - goal)))
     sources = [np.asarray(p.position) for p in far[:1]]
-    sources += [planner.graph.nodes[i] for i in np.argsort(-np.linalg.norm(planner.graph.nodes - goal, axis=1))[:1]]
+    sources += [
+        planner.graph.nodes[i] for i in np.argsort(-np.linalg.norm(planner.graph.nodes - goal, axis=1))[:1]
+    ]
     for source in sources:
         path = planner.reference_path(source, goal)
         if path is not None and len(path) >= 3:

@@ -82,9 +82,13 @@ def load_world(scene: Scene) -> World:
     return World(scene, grid, graph, planner)
 
 
-def _navigation(plan: FloorPlan, config: WorldConfig, graph_seed: int) -> tuple[NavGrid, WaypointGraph, PathPlanner]:
+def _navigation(
+    plan: FloorPlan, config: WorldConfig, graph_seed: int
+) -> tuple[NavGrid, WaypointGraph, PathPlanner]:
     grid = build_nav_grid(plan, config.nav)
     if not grid.navigable.any():
-        raise ValueError(f"{plan.name}: no space is wide enough for an agent of radius {config.nav.agent_radius} m")
+        raise ValueError(
+            f"{plan.name}: no space is wide enough for an agent of radius {config.nav.agent_radius} m"
+        )
     graph = build_waypoint_graph(grid, config.graph, np.random.default_rng(graph_seed))
     return grid, graph, PathPlanner(grid, graph, config.smoothing)

@@ -54,7 +54,11 @@ class StepResult:
 
 
 def step(
-    grid: NavGrid, pose: Pose2, action: int, config: MotionConfig | None = None, rng: np.random.Generator | None = None
+    grid: NavGrid,
+    pose: Pose2,
+    action: int,
+    config: MotionConfig | None = None,
+    rng: np.random.Generator | None = None,
 ) -> StepResult:
     """Apply one action. STOP leaves the pose as it is. ``rng`` draws the actuation noise, if any is set."""
     config = config or MotionConfig()
@@ -94,8 +98,17 @@ def move_many(
     collided = np.empty(len(motions), dtype=np.bool_)
     navigable, clearance = motion_arrays(grid)
     move_kernel(
-        navigable, clearance, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution),
-        float(start[0]), float(start[1]), motions, bool(slide), ends, collided,
+        navigable,
+        clearance,
+        float(grid.origin[0]),
+        float(grid.origin[1]),
+        float(grid.resolution),
+        float(start[0]),
+        float(start[1]),
+        motions,
+        bool(slide),
+        ends,
+        collided,
     )
     return ends, collided
 
@@ -103,17 +116,28 @@ def move_many(
 def segment_navigable(grid: NavGrid, a: np.ndarray, b: np.ndarray) -> bool:
     """True if every sample (half a cell apart) of segment a-b is navigable, as ``grid.segment_clear``."""
     navigable, _ = motion_arrays(grid)
-    return free_part(
-        navigable, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution),
-        float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1]),
-    ) >= 1.0
+    return (
+        free_part(
+            navigable,
+            float(grid.origin[0]),
+            float(grid.origin[1]),
+            float(grid.resolution),
+            float(a[0]),
+            float(a[1]),
+            float(b[0] - a[0]),
+            float(b[1] - a[1]),
+        )
+        >= 1.0
+    )
 
 
 def sample_layer(grid: NavGrid, layer: np.ndarray, xy: np.ndarray, outside: float) -> np.ndarray:
     """Nearest-cell values of a float (rows, cols) layer at points (N, 2), as ``grid.sample``, compiled."""
     xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
     out = np.empty(len(xy))
-    _sample_kernel(layer, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution), xy, float(outside), out)
+    _sample_kernel(
+        layer, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution), xy, float(outside), out
+    )
     return out
 
 
@@ -214,8 +238,12 @@ def move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends,
         for which in range(2):
             qx = px if which == 0 else bx
             qy = py if which == 0 else by
-            gx = _clearance_at(clearance, ox, oy, res, qx + res, qy) - _clearance_at(clearance, ox, oy, res, qx - res, qy)
-            gy = _clearance_at(clearance, ox, oy, res, qx, qy + res) - _clearance_at(clearance, ox, oy, res, qx, qy - res)
+            gx = _clearance_at(clearance, ox, oy, res, qx + res, qy) - _clearance_at(
+                clearance, ox, oy, res, qx - res, qy
+            )
+            gy = _clearance_at(clearance, ox, oy, res, qx, qy + res) - _clearance_at(
+                clearance, ox, oy, res, qx, qy - res
+            )
             norm = math.hypot(gx, gy)
             if norm > 1e-9:
                 nx = gx / norm

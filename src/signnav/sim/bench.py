@@ -98,7 +98,9 @@ def _bench_dataset(cache: Path) -> Path:
 
     if (cache / "manifest.json").exists():
         if read_manifest(cache).get("preset") != "bench":
-            raise SignnavError(f"{cache}: holds another dataset than the bench preset; pass --cache elsewhere")
+            raise SignnavError(
+                f"{cache}: holds another dataset than the bench preset; pass --cache elsewhere"
+            )
         return cache
     build_dataset(BuildOptions(preset="bench", out=cache, seed=0, workers=2, progress=False, pictures=False))
     return cache

@@ -40,7 +40,9 @@ class CameraConfig:
         for name in ("width", "height"):
             value = getattr(self, name)
             if not isinstance(value, (int, np.integer)) or not MIN_SIZE_PX <= value <= MAX_SIZE_PX:
-                raise ValueError(f"CameraConfig.{name} must be an integer in [{MIN_SIZE_PX}, {MAX_SIZE_PX}], got {value!r}")
+                raise ValueError(
+                    f"CameraConfig.{name} must be an integer in [{MIN_SIZE_PX}, {MAX_SIZE_PX}], got {value!r}"
+                )
         if not 10.0 <= self.hfov_deg <= 170.0:
             raise ValueError(f"CameraConfig.hfov_deg must be in [10, 170], got {self.hfov_deg}")
         if not 0.05 <= self.height_m <= 10.0:

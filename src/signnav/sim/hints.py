@@ -33,7 +33,10 @@ class Renderer(Protocol):
     camera: CameraConfig
 
     def render(
-        self, pose: np.ndarray, window: tuple[float, float, float, float] | None = None, size: tuple[int, int] | None = None
+        self,
+        pose: np.ndarray,
+        window: tuple[float, float, float, float] | None = None,
+        size: tuple[int, int] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]: ...
 
 
@@ -67,7 +70,9 @@ class HintConfig:
         if self.reading_distance <= 0:
             raise ValueError(f"HintConfig.reading_distance must be > 0, got {self.reading_distance}")
         if not 0.0 < self.max_view_angle_deg <= 90.0:
-            raise ValueError(f"HintConfig.max_view_angle_deg must be in (0, 90], got {self.max_view_angle_deg}")
+            raise ValueError(
+                f"HintConfig.max_view_angle_deg must be in (0, 90], got {self.max_view_angle_deg}"
+            )
         if self.min_pixels < 0 or self.crop_margin < 0 or self.box_jitter < 0:
             raise ValueError("HintConfig.min_pixels, crop_margin and box_jitter must be >= 0")
         for name in ("miss_rate", "wrong_row_rate"):
@@ -106,14 +111,18 @@ _SAMPLES = np.array([(0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75
 class HintFinder:
     """Finds the hint for a destination in a scene, from a pose and the depth image rendered there."""
 
-    def __init__(self, scene: Scene, camera: CameraConfig, config: HintConfig | None = None, labels: bool = False) -> None:
+    def __init__(
+        self, scene: Scene, camera: CameraConfig, config: HintConfig | None = None, labels: bool = False
+    ) -> None:
         self.scene = scene
         self.camera = camera
         self.config = config or HintConfig()
         self.labels = labels
         faces = scene.sign_faces
         self._corners = sign_face_corners(faces) if faces else np.zeros((0, 4, 3))
-        self._normals = np.array([[math.cos(f.normal_heading), math.sin(f.normal_heading)] for f in faces]).reshape(-1, 2)
+        self._normals = np.array(
+            [[math.cos(f.normal_heading), math.sin(f.normal_heading)] for f in faces]
+        ).reshape(-1, 2)
         self._glyphs: dict[tuple[int, int], np.ndarray] = {}
         self._rows_for: dict[str, list[tuple[int, int]]] = {}
         self._place_arrays: dict[str, tuple[np.ndarray, ...]] = {}
@@ -122,7 +131,10 @@ class HintFinder:
         """(face, row) of every row in the scene that serves ``place``."""
         if place not in self._rows_for:
             self._rows_for[place] = [
-                (f.index, r) for f in self.scene.sign_faces for r, row in enumerate(f.rows) if place in row.places
+                (f.index, r)
+                for f in self.scene.sign_faces
+                for r, row in enumerate(f.rows)
+                if place in row.places
             ]
         return self._rows_for[place]
 
@@ -147,12 +159,24 @@ class HintFinder:
         if place not in self._place_arrays:
             found = self.candidates(place)
             corners = np.array([self.glyph_corners(f, r) for f, r in found]).reshape(-1, 4, 3)
-            top_left, across, down = corners[:, 0], corners[:, 1] - corners[:, 0], corners[:, 3] - corners[:, 0]
+            top_left, across, down = (
+                corners[:, 0],
+                corners[:, 1] - corners[:, 0],
+                corners[:, 3] - corners[:, 0],
+            )
             samples = (
-                top_left[:, None] + _SAMPLES[None, :, :1] * across[:, None] + _SAMPLES[None, :, 1:] * down[:, None]
+                top_left[:, None]
+                + _SAMPLES[None, :, :1] * across[:, None]
+                + _SAMPLES[None, :, 1:] * down[:, None]
             )
             normals = self._normals[[f for f, _ in found]].reshape(-1, 2)
-            self._place_arrays[place] = (np.array(found, dtype=np.int64).reshape(-1, 2), corners, corners.mean(axis=1), normals, samples)
+            self._place_arrays[place] = (
+                np.array(found, dtype=np.int64).reshape(-1, 2),
+                corners,
+                corners.mean(axis=1),
+                normals,
+                samples,
+            )
         return self._place_arrays[place]
 
     def find(
@@ -181,14 +205,20 @@ class HintFinder:
             if config.box_jitter:
                 size = np.array([box[2] - box[0], box[3] - box[1]] * 2)
                 box = box + rng.normal(0.0, config.box_jitter, 4) * size
-                box = self._clip(np.array([min(box[0], box[2]), min(box[1], box[3]), max(box[0], box[2]), max(box[1], box[3])]))
+                box = self._clip(
+                    np.array(
+                        [min(box[0], box[2]), min(box[1], box[3]), max(box[0], box[2]), max(box[1], box[3])]
+                    )
+                )
                 if box is None:
                     return self.empty()
         return self._hint(pose, renderer, face, row, np.asarray(box, dtype=np.float64))
 
     def empty(self) -> Hint:
         size = self.config.crop_size
-        return Hint(False, np.zeros(4), np.zeros(5, dtype=np.float32), np.zeros((size, size, 3), dtype=np.uint8))
+        return Hint(
+            False, np.zeros(4), np.zeros(5, dtype=np.float32), np.zeros((size, size, 3), dtype=np.uint8)
+        )
 
     def _hint(self, pose: np.ndarray, renderer: Renderer, face: int, row: int, box: np.ndarray) -> Hint:
         cam = self.camera
@@ -198,7 +228,13 @@ class HintFinder:
         size = self.config.crop_size
         crop, _ = renderer.render(pose, window=window, size=(size, size))
         feature = np.array(
-            [box[0] / cam.width, box[1] / cam.height, box[2] / cam.width, box[3] / cam.height, w * h / (cam.width * cam.height)],
+            [
+                box[0] / cam.width,
+                box[1] / cam.height,
+                box[2] / cam.width,
+                box[3] / cam.height,
+                w * h / (cam.width * cam.height),
+            ],
             dtype=np.float32,
         )
         return Hint(True, box, feature, crop, face, row)
@@ -211,10 +247,23 @@ class HintFinder:
             return None
         box = np.zeros(4)
         best = _best_visible(
-            corners, centres, normals, samples, float(pose[0]), float(pose[1]), float(pose[2]),
-            cam.height_m, cam.width, cam.height, cam.focal_px, cam.max_depth,
-            config.reading_distance, math.cos(math.radians(config.max_view_angle_deg)), config.min_pixels,
-            np.ascontiguousarray(depth), box,
+            corners,
+            centres,
+            normals,
+            samples,
+            float(pose[0]),
+            float(pose[1]),
+            float(pose[2]),
+            cam.height_m,
+            cam.width,
+            cam.height,
+            cam.focal_px,
+            cam.max_depth,
+            config.reading_distance,
+            math.cos(math.radians(config.max_view_angle_deg)),
+            config.min_pixels,
+            np.ascontiguousarray(depth),
+            box,
         )
         if best < 0:
             return None
@@ -233,7 +282,12 @@ class HintFinder:
     def _clip(self, box: np.ndarray) -> np.ndarray | None:
         cam = self.camera
         clipped = np.array(
-            [max(box[0], 0.0), max(box[1], 0.0), min(box[2], float(cam.width)), min(box[3], float(cam.height))]
+            [
+                max(box[0], 0.0),
+                max(box[1], 0.0),
+                min(box[2], float(cam.width)),
+                min(box[3], float(cam.height)),
+            ]
         )
         if clipped[2] - clipped[0] < 0.5 or clipped[3] - clipped[1] < 0.5:
             return None
@@ -254,8 +308,23 @@ def _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, x, y, z):
 
 @numba.njit(cache=True)
 def _best_visible(
-    corners, centres, normals, samples, px, py, heading, cam_h, width, height, focal, max_depth,
-    reading_distance, cos_max_angle, min_pixels, depth, box,
+    corners,
+    centres,
+    normals,
+    samples,
+    px,
+    py,
+    heading,
+    cam_h,
+    width,
+    height,
+    focal,
+    max_depth,
+    reading_distance,
+    cos_max_angle,
+    min_pixels,
+    depth,
+    box,
 ) -> int:
     """Index of the visible glyph that looks tallest (its box into ``box``), or -1. See the module's rules."""
     fx = math.cos(heading)
@@ -273,7 +342,9 @@ def _best_visible(
             continue
         if ex * normals[k, 0] + ey * normals[k, 1] < cos_max_angle * flat:
             continue
-        cu, cv, cd = _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, centres[k, 0], centres[k, 1], centres[k, 2])
+        cu, cv, cd = _project(
+            px, py, fx, fy, rx, ry, cam_h, width, height, focal, centres[k, 0], centres[k, 1], centres[k, 2]
+        )
         if cd <= 0.05 or cu < 0 or cu >= width or cv < 0 or cv >= height:
             continue
         umin = 1e30
@@ -282,7 +353,21 @@ def _best_visible(
         vmax = -1e30
         behind = False
         for j in range(4):
-            u, v, d = _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, corners[k, j, 0], corners[k, j, 1], corners[k, j, 2])
+            u, v, d = _project(
+                px,
+                py,
+                fx,
+                fy,
+                rx,
+                ry,
+                cam_h,
+                width,
+                height,
+                focal,
+                corners[k, j, 0],
+                corners[k, j, 1],
+                corners[k, j, 2],
+            )
             if d <= 0.05:
                 behind = True
             umin = min(umin, u)
@@ -297,7 +382,21 @@ def _best_visible(
         seen = 0
         centre_seen = False
         for j in range(samples.shape[1]):
-            u, v, d = _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, samples[k, j, 0], samples[k, j, 1], samples[k, j, 2])
+            u, v, d = _project(
+                px,
+                py,
+                fx,
+                fy,
+                rx,
+                ry,
+                cam_h,
+                width,
+                height,
+                focal,
+                samples[k, j, 0],
+                samples[k, j, 1],
+                samples[k, j, 2],
+            )
             if d <= 0.05 or u < 0 or u >= width or v < 0 or v >= height:
                 continue
             inside += 1

@@ -70,9 +70,13 @@ class OracleConfig:
         if not 0.0 < self.lookahead_m <= 10.0:
             raise ValueError(f"OracleConfig.lookahead_m must be in (0, 10] m, got {self.lookahead_m}")
         if self.on_path_m < 0:
-            raise ValueError(f"OracleConfig.on_path_m must be >= 0 m (0: never follow the path), got {self.on_path_m}")
+            raise ValueError(
+                f"OracleConfig.on_path_m must be >= 0 m (0: never follow the path), got {self.on_path_m}"
+            )
         if not 0.0 <= self.heading_slack < math.pi:
-            raise ValueError(f"OracleConfig.heading_slack must be in [0, pi) radians, got {self.heading_slack}")
+            raise ValueError(
+                f"OracleConfig.heading_slack must be in [0, pi) radians, got {self.heading_slack}"
+            )
         if self.progress_slack < 0:
             raise ValueError(f"OracleConfig.progress_slack must be >= 0 m, got {self.progress_slack}")
         if self.collision_penalty < 0:
@@ -128,15 +132,31 @@ class Oracle:
         path = self._path
         has_path = path is not None
         code = _decide(
-            navigable, clearance, self.field, float(self.grid.origin[0]), float(self.grid.origin[1]),
-            float(self.grid.resolution), float(pose.x), float(pose.y), float(pose.heading), self._turns,
-            float(self.motion.turn_angle), float(self.motion.forward_step), bool(self.motion.slide),
-            self.config.stop_distance, has_path,
-            path.starts if has_path else _NO_PATH, path.segments if has_path else _NO_PATH,
-            path.lengths if has_path else _NO_LENGTHS, path.arc if has_path else _NO_LENGTHS,
+            navigable,
+            clearance,
+            self.field,
+            float(self.grid.origin[0]),
+            float(self.grid.origin[1]),
+            float(self.grid.resolution),
+            float(pose.x),
+            float(pose.y),
+            float(pose.heading),
+            self._turns,
+            float(self.motion.turn_angle),
+            float(self.motion.forward_step),
+            bool(self.motion.slide),
+            self.config.stop_distance,
+            has_path,
+            path.starts if has_path else _NO_PATH,
+            path.segments if has_path else _NO_PATH,
+            path.lengths if has_path else _NO_LENGTHS,
+            path.arc if has_path else _NO_LENGTHS,
             path.end if has_path else _NO_END,
-            self.config.on_path_m, self.config.lookahead_m, self.config.heading_slack,
-            self.config.progress_slack, self.config.collision_penalty,
+            self.config.on_path_m,
+            self.config.lookahead_m,
+            self.config.heading_slack,
+            self.config.progress_slack,
+            self.config.collision_penalty,
         )
         return Action(code)
 
@@ -176,8 +196,30 @@ def _fewest_turns(turns, score, slack) -> int:
 
 @numba.njit(cache=True)
 def _decide(
-    navigable, clearance, field, ox, oy, res, px, py, heading, turns, turn_angle, step, slide, stop_distance,
-    has_path, starts, segments, lengths, arc, end, on_path_m, lookahead_m, heading_slack, progress_slack,
+    navigable,
+    clearance,
+    field,
+    ox,
+    oy,
+    res,
+    px,
+    py,
+    heading,
+    turns,
+    turn_angle,
+    step,
+    slide,
+    stop_distance,
+    has_path,
+    starts,
+    segments,
+    lengths,
+    arc,
+    end,
+    on_path_m,
+    lookahead_m,
+    heading_slack,
+    progress_slack,
     collision_penalty,
 ) -> int:
     """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT."""
@@ -220,7 +262,9 @@ def _decide(
             ty = starts[j, 1] if j < count - 1 else end[1]
             dx = tx - px
             dy = ty - py
-            if math.hypot(dx, dy) >= 1e-6 and (lookahead_m <= 0.5 or free_part(navigable, ox, oy, res, px, py, dx, dy) >= 1.0):
+            if math.hypot(dx, dy) >= 1e-6 and (
+                lookahead_m <= 0.5 or free_part(navigable, ox, oy, res, px, py, dx, dy) >= 1.0
+            ):
                 direction = math.atan2(dy, dx)
                 score = np.empty(n)
                 for k in range(n):
@@ -278,7 +322,8 @@ class GoalFieldCache:
         field.flags.writeable = False
         self._fields[key] = field
         while len(self._fields) > 1 and (
-            len(self._fields) > self.max_fields or sum(f.nbytes for f in self._fields.values()) > self.max_bytes
+            len(self._fields) > self.max_fields
+            or sum(f.nbytes for f in self._fields.values()) > self.max_bytes
         ):
             self._fields.popitem(last=False)
         return field
@@ -301,7 +346,9 @@ class _Polyline:
     def __init__(self, points: np.ndarray) -> None:
         points = np.asarray(points, dtype=np.float64)
         if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) < 2:
-            raise ValueError(f"reference_path must have shape (N, 2) or (N, 3) with N >= 2, got {points.shape}")
+            raise ValueError(
+                f"reference_path must have shape (N, 2) or (N, 3) with N >= 2, got {points.shape}"
+            )
         points = points[:, :2]
         seg = np.diff(points, axis=0)
         length = np.linalg.norm(seg, axis=1)

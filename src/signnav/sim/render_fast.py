@@ -81,7 +81,10 @@ class FastRenderer:
         return len(self.segments)
 
     def render(
-        self, pose: np.ndarray, window: tuple[float, float, float, float] | None = None, size: tuple[int, int] | None = None
+        self,
+        pose: np.ndarray,
+        window: tuple[float, float, float, float] | None = None,
+        size: tuple[int, int] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and depth (H, W) float32 (metres along the optical axis, clipped) from ``pose``.
 
@@ -133,7 +136,9 @@ class FastRenderer:
         )
 
 
-def _segment_table(parts: list[MeshPart], bank: TextureBank, wall_height: float) -> tuple[np.ndarray, np.ndarray]:
+def _segment_table(
+    parts: list[MeshPart], bank: TextureBank, wall_height: float
+) -> tuple[np.ndarray, np.ndarray]:
     """The vertical quads of all parts as segments: (S, 14) float64 and (S, 4) int64 tables."""
     floats, ints = [], []
     for tex, part in enumerate(parts):
@@ -153,7 +158,9 @@ def _segment_table(parts: list[MeshPart], bank: TextureBank, wall_height: float)
         u0, u1 = quv[:, 0, 0], quv[:, 1, 0]
         v0, v1 = quv[:, 0, 1], quv[:, 3, 1]
         # Texels per metre as the mesh renderer measures it: the square root of texel area over surface area.
-        tpm = np.sqrt(np.abs(u1 - u0) * bank.widths[tex] / length * np.abs(v1 - v0) * bank.heights[tex] / (zhi - zlo))
+        tpm = np.sqrt(
+            np.abs(u1 - u0) * bank.widths[tex] / length * np.abs(v1 - v0) * bank.heights[tex] / (zhi - zlo)
+        )
         full = (zlo <= 1e-6) & (zhi >= wall_height - 1e-6)
         has_cap = (part.name == "obstacles") & ~full & (zlo <= 1e-6)
         cap_z = np.where(has_cap, zhi, -1.0)
@@ -161,18 +168,27 @@ def _segment_table(parts: list[MeshPart], bank: TextureBank, wall_height: float)
         ints.append(np.column_stack([np.full(len(p0), tex), full, np.where(has_cap, tex, -1), group]))
     if not floats:
         return np.zeros((0, 14)), np.zeros((0, 4), dtype=np.int64)
-    return np.ascontiguousarray(np.concatenate(floats)), np.ascontiguousarray(np.concatenate(ints).astype(np.int64))
+    return np.ascontiguousarray(np.concatenate(floats)), np.ascontiguousarray(
+        np.concatenate(ints).astype(np.int64)
+    )
 
 
 def _flat_table(parts: list[MeshPart], tex_of: dict[str, int], bank: TextureBank, style) -> np.ndarray:
     """Rows (texture, 1 / tile width, 1 / tile height, texels per metre) for floor, ceiling, obstacle caps."""
     table = np.full((3, 4), -1.0)
-    for row, (part, material) in enumerate((("floor", "floor"), ("ceiling", "ceiling"), ("obstacles", "obstacle"))):
+    for row, (part, material) in enumerate(
+        (("floor", "floor"), ("ceiling", "ceiling"), ("obstacles", "obstacle"))
+    ):
         if part not in tex_of:
             continue
         tex = tex_of[part]
         tile_w, tile_h = material_tile_m(material, style)
-        table[row] = (tex, 1.0 / tile_w, 1.0 / tile_h, math.sqrt(bank.widths[tex] / tile_w * bank.heights[tex] / tile_h))
+        table[row] = (
+            tex,
+            1.0 / tile_w,
+            1.0 / tile_h,
+            math.sqrt(bank.widths[tex] / tile_w * bank.heights[tex] / tile_h),
+        )
     return table
 
 
@@ -208,8 +224,14 @@ class _SegmentGrid:
     def _cells_crossed(self, x0: float, y0: float, x1: float, y1: float) -> np.ndarray:
         """Every cell the segment touches (conservatively): cells of its bounding box not wholly on one side."""
         c = self.cell
-        i0, i1 = (int(math.floor((min(x0, x1) - self.origin_x) / c)), int(math.floor((max(x0, x1) - self.origin_x) / c)))
-        j0, j1 = (int(math.floor((min(y0, y1) - self.origin_y) / c)), int(math.floor((max(y0, y1) - self.origin_y) / c)))
+        i0, i1 = (
+            int(math.floor((min(x0, x1) - self.origin_x) / c)),
+            int(math.floor((max(x0, x1) - self.origin_x) / c)),
+        )
+        j0, j1 = (
+            int(math.floor((min(y0, y1) - self.origin_y) / c)),
+            int(math.floor((max(y0, y1) - self.origin_y) / c)),
+        )
         ii, jj = np.meshgrid(np.arange(i0, i1 + 1), np.arange(j0, j1 + 1), indexing="ij")
         ii, jj = ii.ravel(), jj.ravel()
         eps = 1e-9 * c
@@ -225,7 +247,25 @@ class _SegmentGrid:
 
 @numba.njit(cache=True)
 def _trace_column(
-    seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, ox, oy, dx, dy, hit_t, hit_s, hit_id, cam_h, y_top, y_bottom
+    seg,
+    segi,
+    gox,
+    goy,
+    cell,
+    gnx,
+    gny,
+    gstart,
+    gitems,
+    ox,
+    oy,
+    dx,
+    dy,
+    hit_t,
+    hit_s,
+    hit_id,
+    cam_h,
+    y_top,
+    y_bottom,
 ) -> int:
     """Hits of the ray (ox, oy) + t (dx, dy) with segments, nearest first, up to the first that hides all
     that lies beyond it in this column: a full-height wall, or a quad that covers every row (slopes y_bottom
@@ -299,7 +339,9 @@ def _trace_column(
         for j in range(max(first - 1, 0), n):
             i = hit_id[j]
             t = hit_t[j]
-            if segi[i, _FULL] == 1 or (seg[i, _ZLO] <= cam_h + t * y_bottom and cam_h + t * y_top <= seg[i, _ZHI]):
+            if segi[i, _FULL] == 1 or (
+                seg[i, _ZLO] <= cam_h + t * y_bottom and cam_h + t * y_top <= seg[i, _ZHI]
+            ):
                 return j + 1
         t_enter = t_exit
         if next_x < next_y:
@@ -336,17 +378,64 @@ def _flat_rows(rows, flats, min_brightness, cam_h, ceiling_h):
 
 @numba.njit(cache=True)
 def _render_column(
-    seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
-    texels, offset, level_width, level_height, levels, min_brightness,
-    cam_h, max_depth, flat_which, flat_depth, flat_light,
-    px, py, heading, xc, rows, focal, rgb, depth, col, hit_t, hit_s, hit_id, filled,
+    seg,
+    segi,
+    gox,
+    goy,
+    cell,
+    gnx,
+    gny,
+    gstart,
+    gitems,
+    flats,
+    texels,
+    offset,
+    level_width,
+    level_height,
+    levels,
+    min_brightness,
+    cam_h,
+    max_depth,
+    flat_which,
+    flat_depth,
+    flat_light,
+    px,
+    py,
+    heading,
+    xc,
+    rows,
+    focal,
+    rgb,
+    depth,
+    col,
+    hit_t,
+    hit_s,
+    hit_id,
+    filled,
 ) -> None:
     dx = math.cos(heading) + xc * math.sin(heading)
     dy = math.sin(heading) - xc * math.cos(heading)
     nrows = rows.shape[0]
     n = _trace_column(
-        seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, px, py, dx, dy, hit_t, hit_s, hit_id,
-        cam_h, rows[0], rows[nrows - 1],
+        seg,
+        segi,
+        gox,
+        goy,
+        cell,
+        gnx,
+        gny,
+        gstart,
+        gitems,
+        px,
+        py,
+        dx,
+        dy,
+        hit_t,
+        hit_s,
+        hit_id,
+        cam_h,
+        rows[0],
+        rows[nrows - 1],
     )
     row_step = (rows[nrows - 1] - rows[0]) / (nrows - 1) if nrows > 1 else -1.0
     for r in range(nrows):
@@ -366,7 +455,9 @@ def _render_column(
         u = seg[i, _U0] + hit_s[k] * (seg[i, _U1] - seg[i, _U0])
         dv = (seg[i, _V1] - seg[i, _V0]) / (zhi - zlo)
         # One mip level and one light for the whole quad in this column.
-        level = mip_level(levels, tex, footprint_texels(t, focal, seg[i, _TPM], incidence(nx, ny, 0.0, dx, dy, 0.0)))
+        level = mip_level(
+            levels, tex, footprint_texels(t, focal, seg[i, _TPM], incidence(nx, ny, 0.0, dx, dy, 0.0))
+        )
         light = brightness(min_brightness, tex, nx, ny, 0.0, t)
         clipped = t if t < max_depth else max_depth
         capped = not front and cap_tex >= 0
@@ -386,10 +477,26 @@ def _render_column(
                     continue
                 filled[r] = True
                 tc = (cam_h - cap_z) / (-yr)
-                cl = mip_level(levels, cap_tex, footprint_texels(tc, focal, flats[2, 3], incidence(0.0, 0.0, 1.0, dx, dy, yr)))
+                cl = mip_level(
+                    levels,
+                    cap_tex,
+                    footprint_texels(tc, focal, flats[2, 3], incidence(0.0, 0.0, 1.0, dx, dy, yr)),
+                )
                 clight = brightness(min_brightness, cap_tex, 0.0, 0.0, 1.0, tc)
-                write_texel(texels, offset, level_width, level_height, cap_tex, cl,
-                            (px + tc * dx) * flats[2, 1], (py + tc * dy) * flats[2, 2], clight, rgb, r, col)
+                write_texel(
+                    texels,
+                    offset,
+                    level_width,
+                    level_height,
+                    cap_tex,
+                    cl,
+                    (px + tc * dx) * flats[2, 1],
+                    (py + tc * dy) * flats[2, 2],
+                    clight,
+                    rgb,
+                    r,
+                    col,
+                )
                 depth[r, col] = tc if tc < max_depth else max_depth
         # The rows whose ray is within [zlo, zhi] at depth t: slopes fall evenly from the top row down, so
         # they are a run of rows, found in closed form (one row of slack each side, checked below).
@@ -409,8 +516,20 @@ def _render_column(
             if z < zlo or z > zhi:
                 continue
             filled[r] = True
-            write_texel(texels, offset, level_width, level_height, tex, level, u, seg[i, _V0] + (z - zlo) * dv,
-                        light, rgb, r, col)
+            write_texel(
+                texels,
+                offset,
+                level_width,
+                level_height,
+                tex,
+                level,
+                u,
+                seg[i, _V0] + (z - zlo) * dv,
+                light,
+                rgb,
+                r,
+                col,
+            )
             depth[r, col] = clipped
     for r in range(nrows):
         if filled[r]:
@@ -425,17 +544,55 @@ def _render_column(
         yr = rows[r]
         tex = int(flats[which, 0])
         nz = 1.0 if which == 0 else -1.0
-        level = mip_level(levels, tex, footprint_texels(t, focal, flats[which, 3], incidence(0.0, 0.0, nz, dx, dy, yr)))
-        write_texel(texels, offset, level_width, level_height, tex, level,
-                    (px + t * dx) * flats[which, 1], (py + t * dy) * flats[which, 2], flat_light[r], rgb, r, col)
+        level = mip_level(
+            levels, tex, footprint_texels(t, focal, flats[which, 3], incidence(0.0, 0.0, nz, dx, dy, yr))
+        )
+        write_texel(
+            texels,
+            offset,
+            level_width,
+            level_height,
+            tex,
+            level,
+            (px + t * dx) * flats[which, 1],
+            (py + t * dy) * flats[which, 2],
+            flat_light[r],
+            rgb,
+            r,
+            col,
+        )
         depth[r, col] = t if t < max_depth else max_depth
 
 
 @numba.njit(cache=True)
 def _render_one(
-    seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
-    texels, offset, level_width, level_height, levels, min_brightness,
-    cam_h, ceiling_h, max_depth, px, py, heading, cols, rows, focal, rgb, depth,
+    seg,
+    segi,
+    gox,
+    goy,
+    cell,
+    gnx,
+    gny,
+    gstart,
+    gitems,
+    flats,
+    texels,
+    offset,
+    level_width,
+    level_height,
+    levels,
+    min_brightness,
+    cam_h,
+    ceiling_h,
+    max_depth,
+    px,
+    py,
+    heading,
+    cols,
+    rows,
+    focal,
+    rgb,
+    depth,
 ) -> None:
     hit_t = np.empty(MAX_HITS)
     hit_s = np.empty(MAX_HITS)
@@ -443,17 +600,71 @@ def _render_one(
     filled = np.empty(rows.shape[0], dtype=np.bool_)
     which, flat_depth, flat_light = _flat_rows(rows, flats, min_brightness, cam_h, ceiling_h)
     for col in range(cols.shape[0]):
-        _render_column(seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
-                       texels, offset, level_width, level_height, levels, min_brightness,
-                       cam_h, max_depth, which, flat_depth, flat_light, px, py, heading, cols[col], rows, focal,
-                       rgb, depth, col, hit_t, hit_s, hit_id, filled)
+        _render_column(
+            seg,
+            segi,
+            gox,
+            goy,
+            cell,
+            gnx,
+            gny,
+            gstart,
+            gitems,
+            flats,
+            texels,
+            offset,
+            level_width,
+            level_height,
+            levels,
+            min_brightness,
+            cam_h,
+            max_depth,
+            which,
+            flat_depth,
+            flat_light,
+            px,
+            py,
+            heading,
+            cols[col],
+            rows,
+            focal,
+            rgb,
+            depth,
+            col,
+            hit_t,
+            hit_s,
+            hit_id,
+            filled,
+        )
 
 
 @numba.njit(cache=True, parallel=True)
 def _render_batch(
-    seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
-    texels, offset, level_width, level_height, levels, min_brightness,
-    cam_h, ceiling_h, max_depth, poses, cols, rows, focal, rgb, depth,
+    seg,
+    segi,
+    gox,
+    goy,
+    cell,
+    gnx,
+    gny,
+    gstart,
+    gitems,
+    flats,
+    texels,
+    offset,
+    level_width,
+    level_height,
+    levels,
+    min_brightness,
+    cam_h,
+    ceiling_h,
+    max_depth,
+    poses,
+    cols,
+    rows,
+    focal,
+    rgb,
+    depth,
 ) -> None:
     count = poses.shape[0]
     width = cols.shape[0]
@@ -469,7 +680,39 @@ def _render_batch(
         hit_id = np.empty(MAX_HITS, dtype=np.int64)
         filled = np.empty(rows.shape[0], dtype=np.bool_)
         for col in range(c0, c1):
-            _render_column(seg, segi, gox, goy, cell, gnx, gny, gstart, gitems, flats,
-                           texels, offset, level_width, level_height, levels, min_brightness,
-                           cam_h, max_depth, which, flat_depth, flat_light, poses[b, 0], poses[b, 1], poses[b, 2],
-                           cols[col], rows, focal, rgb[b], depth[b], col, hit_t, hit_s, hit_id, filled)
+            _render_column(
+                seg,
+                segi,
+                gox,
+                goy,
+                cell,
+                gnx,
+                gny,
+                gstart,
+                gitems,
+                flats,
+                texels,
+                offset,
+                level_width,
+                level_height,
+                levels,
+                min_brightness,
+                cam_h,
+                max_depth,
+                which,
+                flat_depth,
+                flat_light,
+                poses[b, 0],
+                poses[b, 1],
+                poses[b, 2],
+                cols[col],
+                rows,
+                focal,
+                rgb[b],
+                depth[b],
+                col,
+                hit_t,
+                hit_s,
+                hit_id,
+                filled,
+            )

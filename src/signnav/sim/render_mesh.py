@@ -118,7 +118,9 @@ class MeshRenderer:
         )
 
     @classmethod
-    def from_trimesh(cls, mesh: trimesh.Trimesh | trimesh.Scene, camera: CameraConfig | None = None) -> MeshRenderer:
+    def from_trimesh(
+        cls, mesh: trimesh.Trimesh | trimesh.Scene, camera: CameraConfig | None = None
+    ) -> MeshRenderer:
         """The renderer of any trimesh mesh or scene, already in signnav's world frame (z up)."""
         geometries = []
         if isinstance(mesh, trimesh.Scene):
@@ -140,7 +142,14 @@ class MeshRenderer:
             offset += len(geometry.vertices)
         if not faces:
             raise SignnavError("the mesh holds no triangles")
-        return cls(np.concatenate(vertices), np.concatenate(faces), np.concatenate(uv), np.concatenate(textures), images, camera)
+        return cls(
+            np.concatenate(vertices),
+            np.concatenate(faces),
+            np.concatenate(uv),
+            np.concatenate(textures),
+            images,
+            camera,
+        )
 
     @classmethod
     def from_glb(
@@ -159,7 +168,10 @@ class MeshRenderer:
         return cls.from_trimesh(loaded, camera)
 
     def render(
-        self, pose: np.ndarray, window: tuple[float, float, float, float] | None = None, size: tuple[int, int] | None = None
+        self,
+        pose: np.ndarray,
+        window: tuple[float, float, float, float] | None = None,
+        size: tuple[int, int] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """RGB (H, W, 3) uint8 and depth (H, W) float32 from ``pose`` (x, y, heading); see FastRenderer.render."""
         cam = self.camera
@@ -177,9 +189,20 @@ class MeshRenderer:
         rgb = np.empty((len(rows), len(cols), 3), dtype=np.uint8)
         depth = np.empty((len(rows), len(cols)), dtype=np.float32)
         _shade_hits(
-            hits["primID"], hits["u"], hits["v"], hits["tfar"], directions,
-            self.normals, self.face_uv, self.face_texture, self.texels_per_m,
-            *self.bank.arrays(), focal, cam.max_depth, rgb, depth,
+            hits["primID"],
+            hits["u"],
+            hits["v"],
+            hits["tfar"],
+            directions,
+            self.normals,
+            self.face_uv,
+            self.face_texture,
+            self.texels_per_m,
+            *self.bank.arrays(),
+            focal,
+            cam.max_depth,
+            rgb,
+            depth,
         )
         return rgb, depth
 
@@ -204,8 +227,25 @@ def _texture_of(geometry: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray | Non
 
 @numba.njit(cache=True)
 def _shade_hits(
-    prim, bu, bv, tfar, directions, normals, face_uv, face_texture, texels_per_m,
-    texels, offset, level_width, level_height, levels, min_brightness, focal, max_depth, rgb, depth,
+    prim,
+    bu,
+    bv,
+    tfar,
+    directions,
+    normals,
+    face_uv,
+    face_texture,
+    texels_per_m,
+    texels,
+    offset,
+    level_width,
+    level_height,
+    levels,
+    min_brightness,
+    focal,
+    max_depth,
+    rgb,
+    depth,
 ) -> None:
     height = rgb.shape[0]
     width = rgb.shape[1]
@@ -233,7 +273,9 @@ def _shade_hits(
         if dx * nx + dy * ny + dz * nz > 0:
             nx, ny, nz = -nx, -ny, -nz
         tex = face_texture[f]
-        level = mip_level(levels, tex, footprint_texels(t, focal, texels_per_m[f], incidence(nx, ny, nz, dx, dy, dz)))
+        level = mip_level(
+            levels, tex, footprint_texels(t, focal, texels_per_m[f], incidence(nx, ny, nz, dx, dy, dz))
+        )
         light = brightness(min_brightness, tex, nx, ny, nz, t)
         write_texel(texels, offset, level_width, level_height, tex, level, u, v, light, rgb, r, c)
         depth[r, c] = t if t < max_depth else max_depth

@@ -59,7 +59,9 @@ class TextureBank:
                 total += mip.shape[0] * mip.shape[1]
                 self.levels[t] = level + 1
         self.texels = np.ascontiguousarray(np.concatenate(chunks), dtype=np.uint8)
-        self.min_brightness = np.asarray(min_brightness if min_brightness is not None else [0.0] * count, dtype=np.float64)
+        self.min_brightness = np.asarray(
+            min_brightness if min_brightness is not None else [0.0] * count, dtype=np.float64
+        )
         if len(self.min_brightness) != count:
             raise ValueError("TextureBank: one min_brightness per image")
         self.widths = self.level_width[:, 0].astype(np.float64)
@@ -67,7 +69,14 @@ class TextureBank:
 
     def arrays(self) -> tuple[np.ndarray, ...]:
         """The arrays the compiled samplers take, in their order."""
-        return (self.texels, self.offset, self.level_width, self.level_height, self.levels, self.min_brightness)
+        return (
+            self.texels,
+            self.offset,
+            self.level_width,
+            self.level_height,
+            self.levels,
+            self.min_brightness,
+        )
 
 
 def mip_chain(image: np.ndarray) -> list[np.ndarray]:

@@ -94,7 +94,9 @@ class SceneAssets:
         try:
             return cls(scene, config)
         except (KeyError, TypeError, ValueError) as error:
-            raise SignnavError(f"{path}: the scene cannot be simulated ({type(error).__name__}: {error})") from error
+            raise SignnavError(
+                f"{path}: the scene cannot be simulated ({type(error).__name__}: {error})"
+            ) from error
 
     @property
     def scene_id(self) -> str:
@@ -140,7 +142,9 @@ class Simulator:
     def reset(self, assets: SceneAssets, episode: Episode, rng: np.random.Generator | None = None) -> None:
         """Put the agent at ``episode``'s start in ``assets``' scene; ``rng`` draws all noise of the episode."""
         if assets.scene_id != episode.scene_id:
-            raise ValueError(f"episode {episode.episode_id} is in scene {episode.scene_id}, not {assets.scene_id}")
+            raise ValueError(
+                f"episode {episode.episode_id} is in scene {episode.scene_id}, not {assets.scene_id}"
+            )
         self.assets = assets
         self.episode = episode
         self._rng = rng if rng is not None else np.random.default_rng(0)
@@ -153,7 +157,12 @@ class Simulator:
         goal = np.asarray(episode.goal.position, dtype=np.float64)[:2]
         goal_field = self.fields.field(assets.scene_id, assets.grid, goal)
         self._oracle = Oracle(
-            assets.grid, goal, episode.reference_path, self.config.oracle, self.config.motion, field=goal_field
+            assets.grid,
+            goal,
+            episode.reference_path,
+            self.config.oracle,
+            self.config.motion,
+            field=goal_field,
         )
         self._frame = None
         self._distance = self._oracle.distance_to_goal(self.pose.position)
@@ -166,7 +175,9 @@ class Simulator:
             raise RuntimeError("the episode has ended (STOP was called); reset first")
         action = int(action)
         if action not in (0, 1, 2, 3):
-            raise ValueError(f"action must be 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT or 3 TURN_RIGHT, got {action}")
+            raise ValueError(
+                f"action must be 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT or 3 TURN_RIGHT, got {action}"
+            )
         self.steps += 1
         if action == Action.STOP:
             self.stopped = True

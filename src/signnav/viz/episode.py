@@ -53,9 +53,17 @@ def render_episode_video(
         )
         frames.append(
             compose_frame(
-                rgb, depth, env.config.camera.max_depth, hint.box if hint.visible else None,
-                hint.crop if hint.visible else None, state["top"], sim.episode.reference_path,
-                np.array(state["path"]), sim.pose_array(), np.asarray(sim.episode.goal.position), caption,
+                rgb,
+                depth,
+                env.config.camera.max_depth,
+                hint.box if hint.visible else None,
+                hint.crop if hint.visible else None,
+                state["top"],
+                sim.episode.reference_path,
+                np.array(state["path"]),
+                sim.pose_array(),
+                np.asarray(sim.episode.goal.position),
+                caption,
             )
         )
 

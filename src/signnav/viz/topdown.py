@@ -25,7 +25,14 @@ if TYPE_CHECKING:
     from signnav.episodes.format import Episode
     from signnav.signage.world import World
 
-_ARROW_TURN = {"straight": 0.0, "straight_left": 45.0, "left": 90.0, "straight_right": -45.0, "right": -90.0, "back": 180.0}
+_ARROW_TURN = {
+    "straight": 0.0,
+    "straight_left": 45.0,
+    "left": 90.0,
+    "straight_right": -45.0,
+    "right": -90.0,
+    "back": 180.0,
+}
 _DP_COLOURS = {"junction": "#d62728", "corner": "#ff7f0e", "hall_entrance": "#9467bd"}
 
 
@@ -52,8 +59,12 @@ def draw_topdown(world: World, episodes: Sequence[Episode] = (), graph: bool = T
     scale = 12.0 / max(x1 - x0, y1 - y0)
     fig, ax = plt.subplots(figsize=(max(4.0, (x1 - x0) * scale + 1.0), max(4.0, (y1 - y0) * scale + 1.0)))
     ax.set_facecolor("#3a3a3a")
-    extent = (grid.origin[0], grid.origin[0] + grid.shape[1] * grid.resolution,
-              grid.origin[1], grid.origin[1] + grid.shape[0] * grid.resolution)
+    extent = (
+        grid.origin[0],
+        grid.origin[0] + grid.shape[1] * grid.resolution,
+        grid.origin[1],
+        grid.origin[1] + grid.shape[0] * grid.resolution,
+    )
     layer = np.zeros((*grid.shape, 4))
     layer[grid.floor] = (0.93, 0.93, 0.9, 1.0)
     layer[grid.navigable] = (0.78, 0.88, 0.78, 1.0)
@@ -64,7 +75,9 @@ def draw_topdown(world: World, episodes: Sequence[Episode] = (), graph: bool = T
             xy = np.asarray(ring.coords)
             ax.plot(xy[:, 0], xy[:, 1], color="black", lw=0.8)
     for obstacle in plan.obstacles:
-        ax.add_patch(PolygonPatch(np.asarray(obstacle.polygon.exterior.coords), closed=True, fc="#6b5a48", ec="none"))
+        ax.add_patch(
+            PolygonPatch(np.asarray(obstacle.polygon.exterior.coords), closed=True, fc="#6b5a48", ec="none")
+        )
     for door in plan.closed_doors:
         d = heading_vector(door.heading + math.pi / 2) * 0.45
         p = np.asarray(door.position)
@@ -127,4 +140,6 @@ def _draw_signs(ax, scene) -> None:
 def _draw_places(ax, plan) -> None:
     for place in plan.places:
         ax.plot(*place.position, "*", color="#e377c2", ms=6, mec="black", mew=0.3)
-        ax.annotate(place.name, place.position, xytext=(3, 3), textcoords="offset points", fontsize=5.5, color="#222")
+        ax.annotate(
+            place.name, place.position, xytext=(3, 3), textcoords="offset points", fontsize=5.5, color="#222"
+        )

@@ -112,7 +112,9 @@ def compose_frame(
     return np.ascontiguousarray(out[: out.shape[0] // 2 * 2, : out.shape[1] // 2 * 2])
 
 
-def _map_panel(top: TopDown, reference: np.ndarray, path: np.ndarray, pose: np.ndarray, goal: np.ndarray, height: int) -> Image.Image:
+def _map_panel(
+    top: TopDown, reference: np.ndarray, path: np.ndarray, pose: np.ndarray, goal: np.ndarray, height: int
+) -> Image.Image:
     """The map cropped around the episode (reference path, goal, path so far), scaled to ``height``."""
     picture = Image.fromarray(top.image)
     draw = ImageDraw.Draw(picture)
@@ -131,7 +133,12 @@ def _map_panel(top: TopDown, reference: np.ndarray, path: np.ndarray, pose: np.n
     hi = points.max(axis=0) + 30
     side = max(hi - lo)
     centre = (lo + hi) / 2
-    box = (int(centre[0] - side / 2), int(centre[1] - side / 2), int(centre[0] + side / 2), int(centre[1] + side / 2))
+    box = (
+        int(centre[0] - side / 2),
+        int(centre[1] - side / 2),
+        int(centre[0] + side / 2),
+        int(centre[1] + side / 2),
+    )
     return picture.crop(box).resize((height, height), Image.BILINEAR)
 
 
@@ -152,7 +159,9 @@ def write_video(frames: list[np.ndarray], path: str | os.PathLike[str], fps: int
     try:
         if suffix == ".gif":
             images = [Image.fromarray(f) for f in frames]
-            images[0].save(tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0, optimize=False)
+            images[0].save(
+                tmp, save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0, optimize=False
+            )
         else:
             _ffmpeg(frames, tmp, fps)
         os.replace(tmp, path)
@@ -165,6 +174,8 @@ def write_video(frames: list[np.ndarray], path: str | os.PathLike[str], fps: int
 def _ffmpeg(frames: list[np.ndarray], path: str, fps: int) -> None:
     import imageio.v2 as imageio
 
-    with imageio.get_writer(path, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=8, macro_block_size=2) as writer:
+    with imageio.get_writer(
+        path, format="FFMPEG", mode="I", fps=fps, codec="libx264", quality=8, macro_block_size=2
+    ) as writer:
         for frame in frames:
             writer.append_data(frame)

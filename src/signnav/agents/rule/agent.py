@@ -55,7 +55,9 @@ class RuleAgent:
         stuck = memory.last_depth is not None and bool(np.abs(coarse - memory.last_depth).max() < 1e-4)
         self._integrate(stuck)
         walls = self._geometry.scan(depth, low=1.0, every=max(1, depth.shape[1] // WALL_POINTS))[:WALL_POINTS]
-        memory.walls[memory.step % WALL_SCANS, : len(walls)] = memory.pose[:2] + walls @ rotation_matrix(memory.pose[2]).T
+        memory.walls[memory.step % WALL_SCANS, : len(walls)] = (
+            memory.pose[:2] + walls @ rotation_matrix(memory.pose[2]).T
+        )
         # How far a forward step can go before the body meets what the depth shows: a step is counted that long.
         ahead = float(free_distances(scan, np.zeros(1), self.config.agent_radius, self.config.max_depth)[0])
         self._measure_free(scan)
@@ -83,7 +85,9 @@ class RuleAgent:
         elif memory.last_action == Action.TURN_RIGHT:
             heading = wrap_heading(heading - TURN_ANGLE)
         elif memory.last_action == Action.MOVE_FORWARD:
-            moved = min(FORWARD_STEP_M, memory.last_ahead if memory.last_ahead is not None else FORWARD_STEP_M)
+            moved = min(
+                FORWARD_STEP_M, memory.last_ahead if memory.last_ahead is not None else FORWARD_STEP_M
+            )
             if stuck:
                 moved = 0.0
                 memory.blocked[self._bin(heading)] = np.array([x, y])
@@ -131,12 +135,21 @@ class RuleAgent:
         if face is None:
             return
         centre, facing, mount = face
-        clipped = box[0] <= 0.5 or box[1] <= 0.5 or box[2] >= geometry.width - 0.5 or box[3] >= geometry.height - 0.5
+        clipped = (
+            box[0] <= 0.5
+            or box[1] <= 0.5
+            or box[2] >= geometry.width - 0.5
+            or box[3] >= geometry.height - 0.5
+        )
         arrow, score = read_arrow(observation["hint"], config.crop_margin)
         # A glyph the border cuts is stretched over the whole crop: only the ring of an arrival mark survives that.
-        if score < config.min_read_score or (clipped and (arrow != "arrival" or score < config.min_clipped_read_score)):
+        if score < config.min_read_score or (
+            clipped and (arrow != "arrival" or score < config.min_clipped_read_score)
+        ):
             arrow = None
-        sighting = Sighting(self._to_world(centre), wrap_heading(facing + memory.pose[2]), mount, arrow, memory.step)
+        sighting = Sighting(
+            self._to_world(centre), wrap_heading(facing + memory.pose[2]), mount, arrow, memory.step
+        )
         if arrow is None:
             memory.unread = sighting
         elif arrow == "arrival":
@@ -157,9 +170,13 @@ class RuleAgent:
             point = sign.position + config.wall_turn_m * facing
         else:
             point = sign.position - config.hanging_turn_m * facing
-        new = Directive(sign, point, wrap_heading(heading_in + math.radians(ARROW_TURN_DEG[sign.arrow or "straight"])))
+        new = Directive(
+            sign, point, wrap_heading(heading_in + math.radians(ARROW_TURN_DEG[sign.arrow or "straight"]))
+        )
         seen_from = here - sign.position
-        if sign.arrow == "back" and seen_from @ facing > math.cos(math.radians(35)) * np.linalg.norm(seen_from):
+        if sign.arrow == "back" and seen_from @ facing > math.cos(math.radians(35)) * np.linalg.norm(
+            seen_from
+        ):
             new.turn_point = here.copy()  # on the face's own approach: turn round here, not at the junction
         for old in memory.passed:
             if np.linalg.norm(old.sign.position - sign.position) < 2.0:
@@ -227,7 +244,9 @@ class RuleAgent:
         if mark.mount == "wall" and not looked and distance < 1.0:
             memory.room_turns = BINS
             return self._arrive(mark)
-        if distance < config.stop_radius or (distance < 2 * config.stop_radius and abs(bearing) > math.radians(45)):
+        if distance < config.stop_radius or (
+            distance < 2 * config.stop_radius and abs(bearing) > math.radians(45)
+        ):
             return Action.STOP
         return self._steer(heading + bearing, need=min(1.0, distance))
 
@@ -277,7 +296,9 @@ class RuleAgent:
         across = -points[None, :, 0] * s + points[None, :, 1] * c
         radius = config.body_radius
         hit = (np.abs(across) < radius) & (along > 0)
-        free = np.where(hit, along - np.sqrt(np.maximum(radius**2 - across**2, 0.0)), config.max_depth).min(axis=1)
+        free = np.where(hit, along - np.sqrt(np.maximum(radius**2 - across**2, 0.0)), config.max_depth).min(
+            axis=1
+        )
         window = np.stack([np.roll(free, k) for k in range(-10, 11)])
         peaks = np.flatnonzero((free >= window.max(axis=0) - 1e-6) & (free >= 1.5))
         if len(peaks) == 0:
@@ -285,7 +306,11 @@ class RuleAgent:
         reach = np.minimum(free[peaks] - 0.3, 5.0)
         targets = here + reach[:, None] * np.stack([np.cos(bearings[peaks]), np.sin(bearings[peaks])], axis=1)
         visited = np.array(memory.visited).reshape(-1, 2)
-        novelty = np.sqrt(((targets[:, None] - visited[None]) ** 2).sum(axis=2)).min(axis=1) if len(visited) else 3.0
+        novelty = (
+            np.sqrt(((targets[:, None] - visited[None]) ** 2).sum(axis=2)).min(axis=1)
+            if len(visited)
+            else 3.0
+        )
         score = np.minimum(free[peaks], 6.0) + 2.0 * np.minimum(novelty, 3.0)
         best = int(np.argmax(score))
         memory.explore_heading = float(bearings[peaks[best]])
@@ -317,7 +342,11 @@ class RuleAgent:
             k = int(np.argmin(np.where(np.arange(BINS) == k0, np.inf, cost)))
         turn = Action.TURN_LEFT if 0 < (k - k0) % BINS <= BINS // 2 else Action.TURN_RIGHT
         undo = {Action.TURN_LEFT: Action.TURN_RIGHT, Action.TURN_RIGHT: Action.TURN_LEFT}
-        if memory.last_action == undo[turn] and (unknown[k0] or known[k0] >= 0.5) and abs(gap[k0]) < math.pi / 3:
+        if (
+            memory.last_action == undo[turn]
+            and (unknown[k0] or known[k0] >= 0.5)
+            and abs(gap[k0]) < math.pi / 3
+        ):
             return Action.MOVE_FORWARD  # the target wavers between two bins: a step settles it
         return turn
 

@@ -12,8 +12,14 @@ from signnav.scenes.semantics import ARROW_CLASSES
 from signnav.scenes.textures import arrow_glyph
 
 # The turn (degrees, counter-clockwise) that each arrow class stands for, relative to the approach heading.
-ARROW_TURN_DEG = {"straight": 0.0, "straight_left": 45.0, "left": 90.0, "straight_right": -45.0, "right": -90.0,
-                  "back": 180.0}
+ARROW_TURN_DEG = {
+    "straight": 0.0,
+    "straight_left": 45.0,
+    "left": 90.0,
+    "straight_right": -45.0,
+    "right": -90.0,
+    "back": 180.0,
+}
 TEMPLATE_CELLS = 16  # crops and templates are compared at 16 x 16 cells
 TEMPLATE_SHIFTS = (-2, -1, 0, 1, 2)  # cells a template may be shifted by in x and y
 TEMPLATE_SCALES = (0.9, 1.0, 1.1)
@@ -55,7 +61,9 @@ def _templates(crop_margin: float) -> tuple[np.ndarray, np.ndarray]:
     labels, rows = [], []
     for arrow in ARROW_CLASSES:
         glyph = arrow_glyph(arrow, hi)[..., 0] > 127
-        for scale, shear, dy, dx in itertools.product(TEMPLATE_SCALES, TEMPLATE_SHEARS, TEMPLATE_SHIFTS, TEMPLATE_SHIFTS):
+        for scale, shear, dy, dx in itertools.product(
+            TEMPLATE_SCALES, TEMPLATE_SHEARS, TEMPLATE_SHIFTS, TEMPLATE_SHIFTS
+        ):
             centres = (np.arange(n) + 0.5) / n - 0.5  # crop coordinates, from the crop's centre
             cx, cy = np.meshgrid(centres - dx / TEMPLATE_CELLS, centres - dy / TEMPLATE_CELLS)
             cy = cy - shear * cx  # a face seen obliquely: its vertical edges shortened towards the far side

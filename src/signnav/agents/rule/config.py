@@ -49,4 +49,6 @@ class RuleAgentConfig:
         if self.body_radius <= 0 or self.stop_radius <= 0:
             raise ValueError("RuleAgentConfig.body_radius and stop_radius must be positive")
         if not 0 < self.wall_goal_range_m[0] <= self.wall_goal_range_m[1]:
-            raise ValueError(f"RuleAgentConfig.wall_goal_range_m must be (least, most) > 0, got {self.wall_goal_range_m}")
+            raise ValueError(
+                f"RuleAgentConfig.wall_goal_range_m must be (least, most) > 0, got {self.wall_goal_range_m}"
+            )

@@ -49,9 +49,13 @@ class DepthGeometry:
         metres above the floor), agent frame; columns with none get a point at the clipping distance."""
         h = self.config.camera_height_m
         if not low < h < high:
-            raise ValueError(f"a scan's heights must be below and above the camera's ({h} m), got {low} and {high}")
+            raise ValueError(
+                f"a scan's heights must be below and above the camera's ({h} m), got {low} and {high}"
+            )
         key = (low, high, every)
-        if key not in self._limits:  # a pixel is between the two heights when its depth is below its row's limit
+        if (
+            key not in self._limits
+        ):  # a pixel is between the two heights when its depth is below its row's limit
             up = self.up_slope[self.rows]
             with np.errstate(divide="ignore"):
                 limit = np.where(up > 0, (high - h) / up, np.where(up < 0, (h - low) / -up, np.inf))
@@ -91,7 +95,7 @@ class DepthGeometry:
         return centre, math.atan2(normal[1], normal[0]), self._mount(depth, cols, r0, r1, points)
 
     def _mount(self, depth, cols, r0, r1, points) -> str:
-        """"wall" or "hanging": by the glyph's height (hanging faces are above head height, wall faces about
+        """ "wall" or "hanging": by the glyph's height (hanging faces are above head height, wall faces about
         eye level), and where that does not tell, by whether the depth beside the face is at it (a wall) or
         well beyond it (a hanging face keeps 0.45 m from walls)."""
         row = min(self.height - 1, (r0 + r1) // 2)
@@ -140,7 +144,9 @@ def arrival_goal(
     points = points[np.abs(points - sign.position).max(axis=1) < reach + 4.0]
     if len(points) == 0:
         return sign.position + min(float(steps[len(steps) // 2]), high) * facing
-    squared = (candidates**2).sum(axis=1)[:, None] + (points**2).sum(axis=1)[None] - 2.0 * candidates @ points.T
+    squared = (
+        (candidates**2).sum(axis=1)[:, None] + (points**2).sum(axis=1)[None] - 2.0 * candidates @ points.T
+    )
     clearance = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
     # Away from the wall the clearance rises to a plateau (as high as the room is wide from the line): the
     # goal is the plateau's middle where a wall ends it (a room), its start where it does not (a corridor).

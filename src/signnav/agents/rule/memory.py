@@ -64,6 +64,7 @@ class Memory:
     explore_heading: float | None = None
     explore_from: np.ndarray = field(default_factory=lambda: np.zeros(2))
     explore_target: np.ndarray | None = None
-    panorama: np.ndarray = field(default_factory=lambda: np.full((360, 2), np.nan))  # a look round's obstacles
+    panorama: np.ndarray = field(
+        default_factory=lambda: np.full((360, 2), np.nan)
+    )  # a look round's obstacles
     visited: list[np.ndarray] = field(default_factory=list)  # where the agent has been, every few steps
-
