@@ -15,7 +15,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from signnav.episodes.dataset import BuildOptions, build_dataset
+from signnav.datasets import BuildConfig, build_dataset
 
 
 def main() -> None:
@@ -28,7 +28,7 @@ def main() -> None:
     out = args.out or Path(tempfile.mkdtemp(prefix="signnav-bench-")) / args.preset
     shutil.rmtree(out, ignore_errors=True)
     started = time.perf_counter()
-    manifest = build_dataset(BuildOptions(args.preset, out, args.seed, workers=args.workers, progress=False))
+    manifest = build_dataset(BuildConfig(args.preset, out, args.seed, workers=args.workers, progress=False))
     seconds = time.perf_counter() - started
     size = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
     scenes = manifest["scenes"]

@@ -11,7 +11,7 @@ import numpy as np
 
 from signnav.agents import make_agent
 from signnav.env.signnav_env import SignNavEnv
-from signnav.evaluation.rollout import run_episode
+from signnav.runs.rollout import run_episode
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 
 from signnav.agents import make_agent
 from signnav.env.signnav_env import SignNavEnv
-from signnav.evaluation.rollout import run_episode
+from signnav.runs.rollout import run_episode
 
 
 class _TimedAgent:
@@ -28,8 +28,8 @@ class _TimedAgent:
     def __init__(self, agent) -> None:
         self.agent, self.privileged, self.seconds, self.steps = agent, agent.privileged, 0.0, 0
 
-    def reset(self, episode) -> None:
-        self.agent.reset(episode)
+    def reset(self, destination: str, seed: int | None = None) -> None:
+        self.agent.reset(destination, seed)
 
     def act(self, observation) -> int:
         started = time.perf_counter()

@@ -14,7 +14,7 @@ import pytest
 import shapely
 from shapely.geometry import box
 
-from signnav.episodes.dataset import BuildOptions, build_dataset
+from signnav.datasets import BuildConfig, build_dataset
 from signnav.scenes.floorplan import Door, FloorPlan, Obstacle, Place
 from signnav.signage.world import World, build_world
 
@@ -153,5 +153,5 @@ def plus_world(plus_plan: FloorPlan) -> World:
 def tiny_dataset(tmp_path_factory) -> Path:
     """The tiny preset built with seed 3 (about 30 s), once per session; tests must not change it."""
     out = tmp_path_factory.mktemp("data") / "tiny"
-    build_dataset(BuildOptions(preset="tiny", out=out, seed=3, progress=False))
+    build_dataset(BuildConfig(preset="tiny", out=out, seed=3, progress=False))
     return out

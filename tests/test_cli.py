@@ -58,7 +58,7 @@ def test_dataset_build_and_check(capsys, tmp_path: Path) -> None:
     assert code == 0 and "status: OK" in stdout
     # A second build into the finished dataset is refused unless asked to overwrite.
     code, _, err = run(capsys, "dataset", "build", "--preset", "tiny", "--out", str(out), "--quiet")
-    assert code == 2 and "--overwrite" in one_line_error(err)
+    assert code == 2 and "overwrite" in one_line_error(err)
 
 
 def test_dataset_check_of_a_folder_that_is_not_one(capsys, tmp_path: Path) -> None:

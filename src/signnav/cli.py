@@ -34,6 +34,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _parser() -> argparse.ArgumentParser:
+    from signnav.agents import AGENTS
+
     parser = argparse.ArgumentParser(
         prog="signnav", description="Signage-driven robot navigation in large buildings."
     )
@@ -101,18 +103,18 @@ def _parser() -> argparse.ArgumentParser:
     video.add_argument("--data", required=True, type=Path, help="a dataset folder")
     video.add_argument("--split", default="val_unseen")
     video.add_argument("--episode", required=True, type=int, help="episode id")
-    video.add_argument("--agent", default="oracle", help="agent name (oracle, random, rule, ...)")
+    video.add_argument("--agent", default="oracle", help=f"the agent: {', '.join(sorted(AGENTS))}")
     video.add_argument("--out", required=True, type=Path, help="the video, .mp4 or .gif")
     video.add_argument("--width", type=int, default=128, help="image size, pixels (square)")
     video.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
-    video.add_argument("--max-steps", type=int, default=500)
+    video.add_argument("--max-steps", type=int, default=None, help="default: the episode's own step limit")
     video.add_argument("--fps", type=int, default=8)
     video.set_defaults(run=_render_episode)
 
     ev = commands.add_parser(
         "eval", help="run an agent over a split and measure it (SR, NDTW, SDTW, SPL, ...)"
     )
-    ev.add_argument("--agent", required=True, help="agent name: oracle, random, rule, ...")
+    ev.add_argument("--agent", required=True, help=f"the agent: {', '.join(sorted(AGENTS))}")
     ev.add_argument("--data", required=True, type=Path, help="a dataset folder")
     ev.add_argument("--split", required=True)
     ev.add_argument(
@@ -125,7 +127,12 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--workers", type=int, default=1, help="local processes")
     ev.add_argument("--ray", default=None, help="a Ray cluster's address, or 'local' to start one here")
     ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--max-steps", type=int, default=None, help="default: 500, more for long reference paths")
+    ev.add_argument(
+        "--max-steps",
+        type=int,
+        default=None,
+        help="the step limit of every episode (default: 500, or 3 times the oracle's action count where that is more)",
+    )
     ev.add_argument("--width", type=int, default=128)
     ev.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
     ev.add_argument("--pictures", type=int, default=8, help="top-down pictures of this many episodes")
@@ -159,12 +166,9 @@ def _version() -> str:
 
 
 def _dataset_build(args: argparse.Namespace) -> int:
-    from signnav.episodes.dataset import BuildOptions, build_dataset
-    from signnav.errors import SignnavError
+    from signnav.datasets.build import BuildConfig, build_dataset
 
-    if args.workers < 1:
-        raise SignnavError(f"--workers must be at least 1, got {args.workers}")
-    options = BuildOptions(
+    options = BuildConfig(
         preset=args.preset,
         out=args.out,
         seed=args.seed,
@@ -182,7 +186,7 @@ def _dataset_build(args: argparse.Namespace) -> int:
 
 
 def _dataset_check(args: argparse.Namespace) -> int:
-    from signnav.episodes.check import check_dataset
+    from signnav.datasets.check import check_dataset
 
     report = check_dataset(args.data, args.episodes)
     print(report.summary())
@@ -190,7 +194,7 @@ def _dataset_check(args: argparse.Namespace) -> int:
 
 
 def _scenes_generate(args: argparse.Namespace) -> int:
-    from signnav.episodes.scenes import generate_scene
+    from signnav.datasets.scenes import generate_scene
 
     print(
         json.dumps(
@@ -201,7 +205,7 @@ def _scenes_generate(args: argparse.Namespace) -> int:
 
 
 def _scenes_import(args: argparse.Namespace) -> int:
-    from signnav.episodes.scenes import import_map_scene
+    from signnav.datasets.scenes import import_map_scene
 
     summary = import_map_scene(
         args.map,
@@ -218,7 +222,7 @@ def _scenes_import(args: argparse.Namespace) -> int:
 
 
 def _scenes_show(args: argparse.Namespace) -> int:
-    from signnav.episodes.scenes import show_scene
+    from signnav.datasets.scenes import show_scene
 
     print(json.dumps(show_scene(args.scene, args.out, args.paths, args.seed)))
     return 0
@@ -226,9 +230,9 @@ def _scenes_show(args: argparse.Namespace) -> int:
 
 def _render_episode(args: argparse.Namespace) -> int:
     from signnav.errors import SignnavError
-    from signnav.viz.episode import render_episode_video
+    from signnav.evaluation.video import render_episode_video
 
-    if not 8 <= args.width <= 2048 or args.fps < 1 or args.max_steps < 1:
+    if not 8 <= args.width <= 2048 or args.fps < 1 or (args.max_steps is not None and args.max_steps < 1):
         raise SignnavError("--width must be in [8, 2048], --fps and --max-steps at least 1")
     summary = render_episode_video(
         args.data,
@@ -246,9 +250,9 @@ def _render_episode(args: argparse.Namespace) -> int:
 
 
 def _eval(args: argparse.Namespace) -> int:
-    from signnav.evaluation.runner import EvalOptions, evaluate
+    from signnav.evaluation import EvalConfig, evaluate
 
-    options = EvalOptions(
+    options = EvalConfig(
         agent=args.agent,
         data=str(args.data),
         split=args.split,
@@ -271,12 +275,12 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _bench_sim(args: argparse.Namespace) -> int:
-    from signnav.sim.bench import bench_sim
+    from signnav.env.bench import bench_sim
 
     result = bench_sim(args.data, args.cache, args.scene, args.seconds)
     text = json.dumps(result, indent=1)
     if args.out is not None:
-        from signnav.episodes.format import atomic_write_bytes
+        from signnav.fileio import atomic_write_bytes
 
         atomic_write_bytes(args.out, (text + "\n").encode())
     print(text)

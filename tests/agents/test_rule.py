@@ -4,7 +4,6 @@ observation, and reaches goals by following the signs of small buildings built h
 from __future__ import annotations
 
 import math
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -13,8 +12,8 @@ from PIL import Image
 from shapely import affinity
 from shapely.geometry import box
 
-from signnav.agents import RuleAgent, make_agent
-from signnav.agents.rule import RuleAgentConfig
+from signnav.agents import make_agent
+from signnav.agents.rule import RuleAgent, RuleAgentConfig
 from signnav.agents.rule.arrows import read_arrow
 from signnav.agents.rule.geometry import DepthGeometry, arrival_goal
 from signnav.agents.rule.memory import Sighting
@@ -186,7 +185,7 @@ def _run(sim: Simulator, agent, episode, max_steps: int = 500) -> tuple[bool, in
     """Run ``agent`` through ``episode``, showing it an observation of exactly the five keys and an episode
     that holds nothing but its destination's name; (success, steps)."""
     sim.reset(sim.assets, episode)
-    agent.reset(SimpleNamespace(goal=SimpleNamespace(place=episode.goal.place)))
+    agent.reset(episode.goal.place)
     for steps in range(1, max_steps + 1):
         rgb, depth, hint = sim.frame()
         observation = {
@@ -226,7 +225,7 @@ def test_follows_the_signs_to_the_goal(building_sim, index: int) -> None:
 
 def test_does_not_stop_without_an_arrival_mark() -> None:
     agent = make_agent("rule")
-    agent.reset(SimpleNamespace(goal=SimpleNamespace(place="Stairs")))
+    agent.reset("Stairs")
     blank = {
         "rgb": np.zeros((128, 128, 3), np.uint8),
         "depth": np.full((128, 128, 1), 10.0, np.float32),

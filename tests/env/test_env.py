@@ -224,7 +224,7 @@ def _single_first(data: Path, index: int) -> tuple[dict, dict, SignNavEnv]:
 
 def test_batched_env_sees_what_single_envs_see(tiny_dataset: Path) -> None:
     n = 3
-    batched = BatchedSignNavEnv(tiny_dataset, SPLIT, num_envs=n)
+    batched = BatchedSignNavEnv(tiny_dataset, split=SPLIT, num_envs=n)
     obs, info = batched.reset(seed=0)
     assert batched.observation_space.contains(obs)
     assert set(info) >= INFO_KEYS and all(info[f"_{key}"].all() for key in INFO_KEYS)
@@ -235,7 +235,9 @@ def test_batched_env_sees_what_single_envs_see(tiny_dataset: Path) -> None:
         _assert_same({k: v[i] for k, v in obs.items()}, single_obs)
         assert info["episode_id"][i] == single_info["episode_id"] == env.episode_list[i].episode_id
         singles.append((env, single_info))
-    _assert_same(BatchedSignNavEnv(tiny_dataset, SPLIT, num_envs=n).reset(seed=0)[0], obs)  # same seed, same
+    _assert_same(
+        BatchedSignNavEnv(tiny_dataset, split=SPLIT, num_envs=n).reset(seed=0)[0], obs
+    )  # same seed, same
     for _ in range(4):  # the same actions keep them together
         actions = np.array([single_info["oracle_action"] for _, single_info in singles])
         obs, rewards, terminated, truncated, info = batched.step(actions)
@@ -249,7 +251,7 @@ def test_batched_env_sees_what_single_envs_see(tiny_dataset: Path) -> None:
 
 def test_batched_env_autoresets_on_the_next_step(tiny_dataset: Path) -> None:
     n = 3
-    batched = BatchedSignNavEnv(tiny_dataset, SPLIT, num_envs=n)
+    batched = BatchedSignNavEnv(tiny_dataset, split=SPLIT, num_envs=n)
     batched.reset(seed=0)
     _, _, terminated, truncated, info = batched.step(np.array([Action.STOP, Action.STOP, Action.TURN_LEFT]))
     assert terminated.tolist() == [True, True, False] and not truncated.any()

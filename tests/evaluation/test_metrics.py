@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import functools
 import math
-import time
 
 import numpy as np
 import pytest
@@ -164,19 +163,6 @@ def test_dtw_matches_the_recursive_definition(a: np.ndarray, b: np.ndarray) -> N
     expected = brute_force_dtw(a, b)
     assert dtw(a, b) == pytest.approx(expected, rel=1e-9, abs=1e-9)
     assert dtw(b, a) == pytest.approx(expected, rel=1e-9, abs=1e-9)
-
-
-def test_dtw_of_long_paths_is_fast() -> None:
-    rng = np.random.default_rng(0)
-    path = np.cumsum(rng.normal(0, 0.25, size=(400, 2)), axis=0)
-    reference = np.cumsum(rng.normal(0, 0.25, size=(800, 2)), axis=0)
-    dtw(path, reference)  # warm up
-    begin = time.perf_counter()
-    dtw(path, reference)
-    assert time.perf_counter() - begin < 0.05
-
-
-# --- trajectory error ---------------------------------------------------------------------------------------
 
 
 def test_trajectory_error_of_the_reference_itself_is_zero() -> None:

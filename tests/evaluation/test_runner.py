@@ -11,13 +11,15 @@ import pytest
 from signnav.cli import main
 from signnav.episodes.format import Episode, episodes_path, read_episodes
 from signnav.errors import SignnavError
-from signnav.evaluation.runner import EvalOptions, evaluate, report_markdown, summarize
+from signnav.evaluation import EvalConfig, evaluate
+from signnav.evaluation.records import summarize
+from signnav.evaluation.report import report_markdown
 
 
-def _options(data: Path, out: Path, **kw) -> EvalOptions:
+def _options(data: Path, out: Path, **kw) -> EvalConfig:
     base = dict(agent="oracle", data=str(data), split="val_seen", out=str(out), progress=False, pictures=2)
     base.update(kw)
-    return EvalOptions(**base)
+    return EvalConfig(**base)
 
 
 def _lines(out: Path) -> list[dict]:

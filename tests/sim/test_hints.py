@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from shapely.geometry import box
 
-from signnav.episodes.dataset import read_manifest
+from signnav.datasets import read_manifest
 from signnav.geometry import heading_vector, wrap_angle
 from signnav.scenes.floorplan import FloorPlan, Obstacle, Place
 from signnav.scenes.io import load_scene

@@ -15,7 +15,7 @@ import pytest
 import trimesh
 from shapely.geometry import box
 
-from signnav.episodes.dataset import read_manifest
+from signnav.datasets import read_manifest
 from signnav.scenes.floorplan import FloorPlan, Obstacle, Style
 from signnav.scenes.io import load_scene, save_scene
 from signnav.scenes.semantics import Scene

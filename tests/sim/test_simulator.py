@@ -7,7 +7,7 @@ import pytest
 
 from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.sim.agent import MotionConfig
-from signnav.sim.simulator import SceneAssets, SimConfig, Simulator
+from signnav.sim.simulator import SceneAssets, SimConfig, Simulator, episode_step_limit, oracle_step_count
 
 
 @pytest.fixture(scope="module")
@@ -55,11 +55,28 @@ def test_noise_is_off_by_default_and_seeded_when_on(small_building_world, episod
 
 
 def test_the_step_limit_truncates(small_building_world, episode) -> None:
-    config = SimConfig(max_steps=3)
+    config = SimConfig(max_steps=3, step_limit_factor=0.0)
     sim = Simulator(config)
     sim.reset(SceneAssets(small_building_world.scene, config), episode)
     outcomes = [sim.step(2) for _ in range(3)]
     assert [o.truncated for o in outcomes] == [False, False, True]
     assert not any(o.stopped for o in outcomes)
+    assert sim.info()["max_steps"] == 3
+
+
+def test_the_step_limit_is_per_episode(small_building_world, episode) -> None:
+    # VLN-CE's 500 for an episode the oracle does in fewer than 500 / 3 actions; three times the oracle's count
+    # for a longer one (here made longer by a floor of 10 actions).
+    needed = oracle_step_count(episode)
+    forward = int(np.ceil(episode.reference_length_m / 0.25))
+    assert forward < needed <= forward + 30
+    assert episode_step_limit(episode, SimConfig()) == max(500, 3 * needed)
+    assert episode_step_limit(episode, SimConfig(max_steps=10)) == 3 * needed
+    assert episode_step_limit(episode, SimConfig(max_steps=10, step_limit_factor=0.0)) == 10
+    config = SimConfig(max_steps=10)
+    sim = Simulator(config)
+    sim.reset(SceneAssets(small_building_world.scene, config), episode)
+    outcomes = [sim.step(2) for _ in range(3 * needed)]
+    assert [o.truncated for o in outcomes].index(True) == 3 * needed - 1
     with pytest.raises(ValueError, match="action must be"):
         sim.step(5)

@@ -10,7 +10,7 @@ import os
 from collections import OrderedDict
 from pathlib import Path
 
-from signnav.episodes.dataset import read_manifest
+from signnav.datasets.manifest import read_manifest
 from signnav.episodes.format import Episode, episodes_path, read_episodes
 from signnav.errors import SignnavError
 from signnav.sim.simulator import SceneAssets, SimConfig
@@ -30,7 +30,6 @@ class Dataset:
         if max_scenes < 1:
             raise ValueError(f"max_scenes must be >= 1, got {max_scenes}")
         self.max_scenes = max_scenes
-        self.labels = bool(self.manifest.get("labels", False))
         self._episodes: dict[str, list[Episode]] = {}
         self._assets: OrderedDict[tuple[str, SimConfig], SceneAssets] = OrderedDict()
 

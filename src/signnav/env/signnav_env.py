@@ -7,13 +7,15 @@
 
 Observation (a ``Dict``): ``rgb`` (H, W, 3) uint8, ``depth`` (H, W, 1) float32 metres, ``hint`` (h, w, 3) uint8,
 ``hint_box`` (5,) float32 (the paper's box feature), ``hint_visible`` 0 or 1. Action: ``Discrete(4)``
-(0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT). An episode terminates at STOP and is truncated after
-``max_steps`` actions. The reward is the geodesic progress towards the goal in metres, minus 0.01 a step, plus
+(0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT). An episode terminates at STOP and is truncated at its
+step limit: VLN-CE's 500 actions, raised to three times the oracle's action count for an episode whose oracle
+needs more (:func:`signnav.sim.simulator.episode_step_limit`; ``info["max_steps"]``). The reward is the geodesic progress towards the goal in metres, minus 0.01 a step, plus
 2.5 for a STOP within the goal radius (as VLN-CE's RL baselines); the paper trains by imitation and ignores it.
 
 ``info`` at every step: ``position`` ([x, y, z]), ``heading``, ``goal_position``, ``distance_to_goal``
-(geodesic), ``oracle_action``, ``collided``, ``episode_id``, ``scene_id``, ``steps``, ``destination`` (the
-place's name, which an agent may use); and at the end ``success``.
+(geodesic), ``oracle_action``, ``collided``, ``episode_id``, ``scene_id``, ``steps``, ``max_steps``,
+``destination`` (the place's name, which an agent may use); and at the end ``success``. ``info`` is the
+simulator's knowledge: only the oracle (a privileged agent) may act on it.
 
 In a process that has not imported signnav (a spawned vector-env worker), name it ``"signnav:SignNav-v0"``:
 gymnasium imports signnav, which registers it.
@@ -26,73 +28,64 @@ starts the sequence over, so the same seed gives the same episodes and the same 
 from __future__ import annotations
 
 import os
-from dataclasses import replace
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from signnav.env.config import EnvConfig
 from signnav.env.data import Dataset
 from signnav.episodes.format import Episode
 from signnav.errors import SignnavError
-from signnav.sim.camera import CameraConfig
-from signnav.sim.hints import HintConfig
+from signnav.observation import ObservationSpec
 from signnav.sim.simulator import SimConfig, Simulator
-
-EPISODE_ORDERS = ("sequential", "random")
 
 
 def observation_space(config: SimConfig) -> spaces.Dict:
-    """The observation space of an environment with this simulator configuration."""
-    cam, crop = config.camera, config.hints.crop_size
+    """The observation space of an environment with this simulator configuration (see
+    :mod:`signnav.observation` for the keys)."""
+    spec = observation_spec(config)
     return spaces.Dict(
         {
-            "rgb": spaces.Box(0, 255, (cam.height, cam.width, 3), np.uint8),
-            "depth": spaces.Box(0.0, cam.max_depth, (cam.height, cam.width, 1), np.float32),
-            "hint": spaces.Box(0, 255, (crop, crop, 3), np.uint8),
-            "hint_box": spaces.Box(0.0, 1.0, (5,), np.float32),
+            "rgb": spaces.Box(0, 255, spec.shapes["rgb"], np.uint8),
+            "depth": spaces.Box(0.0, spec.max_depth, spec.shapes["depth"], np.float32),
+            "hint": spaces.Box(0, 255, spec.shapes["hint"], np.uint8),
+            "hint_box": spaces.Box(0.0, 1.0, spec.shapes["hint_box"], np.float32),
             "hint_visible": spaces.Discrete(2),
         }
     )
 
 
-def make_sim_config(
-    width: int = 128,
-    height: int | None = None,
-    hfov_deg: float = 90.0,
-    max_depth: float = 10.0,
-    renderer: str = "fast",
-    max_steps: int = 500,
-    sim: SimConfig | None = None,
-    labels: bool = False,
-    **hints: Any,
-) -> SimConfig:
-    """A SimConfig from the common knobs (``sim`` given whole wins, its ``labels`` set as the dataset's);
-    SignnavError naming a bad value."""
-    if sim is not None:
-        return replace(sim, labels=labels)
-    try:
-        camera = CameraConfig(width=width, height=height or width, hfov_deg=hfov_deg, max_depth=max_depth)
-        return SimConfig(
-            camera=camera, hints=HintConfig(**hints), renderer=renderer, max_steps=max_steps, labels=labels
-        )
-    except (TypeError, ValueError) as error:
-        raise SignnavError(str(error)) from None
+def observation_spec(config: SimConfig) -> ObservationSpec:
+    """The shapes of this simulator configuration's observations."""
+    cam = config.camera
+    return ObservationSpec(cam.height, cam.width, config.hints.crop_size, cam.max_depth)
+
+
+def as_env_config(config: EnvConfig | str | os.PathLike[str] | None, kwargs: dict[str, Any]) -> EnvConfig:
+    """An EnvConfig given whole, or built from a dataset folder and ``gymnasium.make``-style keywords."""
+    if isinstance(config, EnvConfig):
+        if kwargs:
+            raise SignnavError(
+                f"give either an EnvConfig or keywords ({', '.join(sorted(kwargs))}), not both"
+            )
+        return config
+    if config is not None:
+        kwargs = {"data": config, **kwargs}
+    if "data" not in kwargs:
+        raise SignnavError("an environment needs a dataset folder: SignNavEnv(data=...) or an EnvConfig")
+    return EnvConfig.from_kwargs(**kwargs)
 
 
 class SignNavEnv(gym.Env):
     """Signage-driven navigation in one split of a dataset, one episode at a time.
 
     Args:
-        data: a dataset folder made by ``signnav dataset build``.
-        split: "train", "val_seen" or "val_unseen".
-        episode_order: "sequential" (the split's order, round and round) or "random" (seeded by reset).
-        width, height, hfov_deg, max_depth: the camera (default 128 x 128, 90 degrees, 10 m).
-        renderer: "fast" or "mesh".
-        max_steps: actions before an episode is truncated.
-        sim: a whole SimConfig instead of the knobs above (motion and hint noise, agent radius...).
-        max_scenes: scenes kept in memory at once.
+        config: an :class:`~signnav.env.config.EnvConfig`, or the dataset folder; keywords build the config
+            as :meth:`EnvConfig.from_kwargs` does (``split``, ``episode_order``, ``max_scenes``, ``sim``, or the
+            simulator's knobs ``width``, ``height``, ``hfov_deg``, ``max_depth``, ``renderer``, ``max_steps``
+            and any ``HintConfig`` field).
         render_mode: "rgb_array" to get the camera's RGB from ``render()``.
     """
 
@@ -100,31 +93,20 @@ class SignNavEnv(gym.Env):
 
     def __init__(
         self,
-        data: str | os.PathLike[str],
-        split: str = "val_unseen",
-        episode_order: str = "sequential",
-        width: int = 128,
-        height: int | None = None,
-        hfov_deg: float = 90.0,
-        max_depth: float = 10.0,
-        renderer: str = "fast",
-        max_steps: int = 500,
-        sim: SimConfig | None = None,
-        max_scenes: int = 4,
+        config: EnvConfig | str | os.PathLike[str] | None = None,
+        *,
         render_mode: str | None = None,
+        **kwargs: Any,
     ) -> None:
-        if episode_order not in EPISODE_ORDERS:
-            raise SignnavError(f"episode_order must be one of {EPISODE_ORDERS}, got {episode_order!r}")
         if render_mode not in (None, "rgb_array"):
             raise SignnavError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
-        self.dataset = Dataset(data, max_scenes=max_scenes)
-        self.split = split
-        self.episode_list = self.dataset.episodes(split)
+        self.env_config = as_env_config(config, kwargs)
+        self.dataset = Dataset(self.env_config.data, max_scenes=self.env_config.max_scenes)
+        self.split = self.env_config.split
+        self.episode_list = self.dataset.episodes(self.split)
         self._index_of = {e.episode_id: i for i, e in enumerate(self.episode_list)}
-        self.config = make_sim_config(
-            width, height, hfov_deg, max_depth, renderer, max_steps, sim, labels=self.dataset.labels
-        )
-        self.episode_order = episode_order
+        self.config = self.env_config.sim
+        self.episode_order = self.env_config.episode_order
         self.render_mode = render_mode
         self.observation_space = observation_space(self.config)
         self.action_space = spaces.Discrete(4)
@@ -135,6 +117,14 @@ class SignNavEnv(gym.Env):
     @property
     def episode(self) -> Episode | None:
         return self.sim.episode
+
+    def index_of(self, episode_id: int) -> int:
+        """The position of episode ``episode_id`` in the split; SignnavError if the split has none."""
+        if isinstance(episode_id, (bool, np.bool_)) or not isinstance(episode_id, (int, np.integer)):
+            raise SignnavError(f"an episode id is an integer, got {episode_id!r}")
+        if int(episode_id) not in self._index_of:
+            raise SignnavError(f"split {self.split!r} has no episode with id {episode_id!r}")
+        return self._index_of[int(episode_id)]
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
         super().reset(seed=seed)
@@ -169,10 +159,7 @@ class SignNavEnv(gym.Env):
                 f"unknown reset options {sorted(unknown)}; use 'episode_id' or 'episode_index'"
             )
         if "episode_id" in options:
-            episode_id = options["episode_id"]
-            if not isinstance(episode_id, (int, np.integer)) or int(episode_id) not in self._index_of:
-                raise SignnavError(f"split {self.split!r} has no episode with id {episode_id!r}")
-            index = self._index_of[int(episode_id)]
+            index = self.index_of(options["episode_id"])
         elif "episode_index" in options:
             index = options["episode_index"]
             if not isinstance(index, (int, np.integer)) or not 0 <= index < len(self.episode_list):
@@ -196,9 +183,10 @@ class SignNavEnv(gym.Env):
 
 
 def _is_action(action: Any) -> bool:
-    if isinstance(action, (bool, np.bool_)):
+    """An element of ``Discrete(4)``: an integer (Python, numpy, or a 0-d integer array) in 0..3, not a bool
+    or a string."""
+    if isinstance(action, np.ndarray) and action.shape == ():
+        action = action[()]
+    if isinstance(action, (bool, np.bool_)) or not isinstance(action, (int, np.integer)):
         return False
-    try:
-        return int(action) in (0, 1, 2, 3) and float(action) == int(action)
-    except (TypeError, ValueError):
-        return False
+    return 0 <= int(action) <= 3

@@ -18,58 +18,41 @@ from gymnasium import spaces
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from signnav.env.config import EnvConfig
 from signnav.env.data import Dataset
-from signnav.env.signnav_env import (
-    EPISODE_ORDERS,
-    make_sim_config,
-    observation_space,
-)
+from signnav.env.signnav_env import as_env_config, observation_space
 from signnav.errors import SignnavError
 from signnav.sim.oracle import GoalFieldCache
 from signnav.sim.render_fast import FastRenderer
-from signnav.sim.simulator import SimConfig, Simulator
+from signnav.sim.simulator import Simulator
 
 
 class BatchedSignNavEnv(VectorEnv):
     """``num_envs`` agents over one split, rendered in batches.
 
     Args:
-        data: a dataset folder made by ``signnav dataset build``.
-        split: "train", "val_seen" or "val_unseen".
+        config: an :class:`~signnav.env.config.EnvConfig`, or the dataset folder with keywords, as for
+            :class:`~signnav.env.signnav_env.SignNavEnv`.
         num_envs: how many agents.
-        episode_order: "sequential" or "random".
-        width, height, hfov_deg, max_depth, renderer, max_steps, sim, max_scenes: as for ``SignNavEnv``.
     """
 
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(
         self,
-        data: str | os.PathLike[str],
-        split: str = "val_unseen",
+        config: EnvConfig | str | os.PathLike[str] | None = None,
         num_envs: int = 8,
-        episode_order: str = "sequential",
-        width: int = 128,
-        height: int | None = None,
-        hfov_deg: float = 90.0,
-        max_depth: float = 10.0,
-        renderer: str = "fast",
-        max_steps: int = 500,
-        sim: SimConfig | None = None,
-        max_scenes: int = 4,
+        **kwargs: Any,
     ) -> None:
         if not 1 <= num_envs <= 4096:
             raise SignnavError(f"num_envs must be in [1, 4096], got {num_envs}")
-        if episode_order not in EPISODE_ORDERS:
-            raise SignnavError(f"episode_order must be one of {EPISODE_ORDERS}, got {episode_order!r}")
-        self.dataset = Dataset(data, max_scenes=max(max_scenes, 1))
-        self.split = split
-        self.episode_list = self.dataset.episodes(split)
-        self.config = make_sim_config(
-            width, height, hfov_deg, max_depth, renderer, max_steps, sim, labels=self.dataset.labels
-        )
+        self.env_config = as_env_config(config, kwargs)
+        self.dataset = Dataset(self.env_config.data, max_scenes=self.env_config.max_scenes)
+        self.split = self.env_config.split
+        self.episode_list = self.dataset.episodes(self.split)
+        self.config = self.env_config.sim
         self.num_envs = num_envs
-        self.episode_order = episode_order
+        self.episode_order = self.env_config.episode_order
         self.single_observation_space = observation_space(self.config)
         self.single_action_space = spaces.Discrete(4)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
@@ -95,7 +78,7 @@ class BatchedSignNavEnv(VectorEnv):
         actions = np.asarray(actions).reshape(-1)
         if actions.shape != (self.num_envs,):
             raise SignnavError(f"step() needs {self.num_envs} actions, got shape {np.shape(actions)}")
-        if not np.all(np.isin(actions, (0, 1, 2, 3))):
+        if not np.issubdtype(actions.dtype, np.integer) or not np.all(np.isin(actions, (0, 1, 2, 3))):
             raise SignnavError(
                 f"actions must be 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT or 3 TURN_RIGHT, got {actions.tolist()}"
             )

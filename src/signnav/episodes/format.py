@@ -11,8 +11,6 @@ from __future__ import annotations
 import gzip
 import io
 import json
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from signnav.errors import SignnavError
+from signnav.fileio import atomic_write_bytes
 
 EPISODES_FORMAT = "signnav-episodes"
 EPISODES_VERSION = 1
@@ -131,16 +130,3 @@ def read_episodes(path: str | Path) -> list[Episode]:
         return [Episode.from_dict(e) for e in payload["episodes"]]
     except (KeyError, TypeError, ValueError) as exc:
         raise SignnavError(f"{path}: malformed episode ({exc})") from None
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

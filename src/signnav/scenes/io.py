@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import trimesh
 
 from signnav.errors import SignnavError
+from signnav.fileio import atomic_write_bytes, read_json
 from signnav.scenes.mesh import build_scene_mesh
 from signnav.scenes.semantics import Scene
 
@@ -66,8 +65,8 @@ def save_scene(scene: Scene, directory: str | os.PathLike[str], labels: bool = F
         **scene.to_dict(),
     }
     text = json.dumps(document, sort_keys=True, separators=(",", ":"), allow_nan=False, ensure_ascii=False)
-    _write_atomic(glb_path, scene_glb_bytes(build_scene_mesh(scene, labels=labels)))
-    _write_atomic(json_path, text.encode("utf-8"))
+    atomic_write_bytes(glb_path, scene_glb_bytes(build_scene_mesh(scene, labels=labels)))
+    atomic_write_bytes(json_path, text.encode("utf-8"))
     return glb_path, json_path
 
 
@@ -84,20 +83,6 @@ def scene_glb_bytes(mesh: trimesh.Scene) -> bytes:
     return export.export(file_type="glb", include_normals=True)
 
 
-def _write_atomic(path: Path, data: bytes) -> None:
-    descriptor, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(descriptor, "wb") as file:
-            file.write(data)
-            file.flush()
-            os.fsync(file.fileno())
-        os.chmod(temporary, 0o644)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-
-
 def load_scene(path: str | os.PathLike[str]) -> Scene:
     """Read a scene from its ``.json`` (or from its ``.glb``, by finding the ``.json`` beside it).
 
@@ -107,7 +92,7 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
     path = Path(path)
     if path.suffix.lower() == ".glb":
         path = path.with_suffix(".json")
-    data = _read_json(path)
+    data = read_json(path, "scene file")
     if not isinstance(data, dict) or data.get("format") != SCENE_FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
         raise SignnavError(f"{path}: not a signnav scene file (format {found!r}, expected {SCENE_FORMAT!r})")
@@ -123,21 +108,6 @@ def load_scene(path: str | os.PathLike[str]) -> Scene:
         return Scene.from_dict(data)
     except Exception as error:  # any failure to parse untrusted content is a malformed file
         raise SignnavError(f"{path}: malformed scene file ({_one_line(error)})") from error
-
-
-def _read_json(path: Path) -> Any:
-    try:
-        raw = path.read_bytes()
-    except FileNotFoundError as error:
-        raise SignnavError(f"{path}: no such scene file") from error
-    except OSError as error:
-        raise SignnavError(f"{path}: cannot read the scene file ({error.strerror})") from error
-    try:
-        return json.loads(raw)
-    except (UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise SignnavError(
-            f"{path}: not a signnav scene file (not valid JSON: {_one_line(error)})"
-        ) from error
 
 
 def load_scene_mesh(path: str | os.PathLike[str]) -> trimesh.Trimesh:

@@ -48,7 +48,9 @@ class SimConfig:
         max_steps: an episode is cut (truncated) after this many actions.
         agent_radius: the agent's radius (m); None takes the radius the dataset was made for.
         depth_noise: standard deviation of multiplicative Gaussian noise on depth (0: none).
-        labels: the signs carry place names (as the dataset was built; set from its manifest).
+        step_limit_factor: an episode whose oracle needs more than ``max_steps / step_limit_factor`` actions
+            gets ``step_limit_factor`` times the oracle's count instead (see :func:`episode_step_limit`);
+            0 keeps ``max_steps`` for every episode.
     """
 
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -59,7 +61,7 @@ class SimConfig:
     max_steps: int = 500
     agent_radius: float | None = None
     depth_noise: float = 0.0
-    labels: bool = False
+    step_limit_factor: float = 3.0
 
     def __post_init__(self) -> None:
         if self.renderer not in RENDERERS:
@@ -70,6 +72,8 @@ class SimConfig:
             raise ValueError(f"SimConfig.agent_radius must be in (0, 1] m, got {self.agent_radius}")
         if self.depth_noise < 0:
             raise ValueError(f"SimConfig.depth_noise must be >= 0, got {self.depth_noise}")
+        if not 0.0 <= self.step_limit_factor <= 100.0:
+            raise ValueError(f"SimConfig.step_limit_factor must be in [0, 100], got {self.step_limit_factor}")
 
 
 class SceneAssets:
@@ -80,11 +84,12 @@ class SceneAssets:
         nav = WorldConfig.from_dict(scene.metadata.get("world_config", {})).nav
         radius = config.agent_radius if config.agent_radius is not None else scene.agent_radius
         self.grid: NavGrid = build_nav_grid(scene.plan, replace(nav, agent_radius=radius))
+        labels = signs_have_labels(scene)
         if config.renderer == "fast":
-            self.renderer = FastRenderer(scene, config.camera, labels=config.labels)
+            self.renderer = FastRenderer(scene, config.camera, labels=labels)
         else:
-            self.renderer = MeshRenderer.from_scene(scene, config.camera, labels=config.labels)
-        self.hints = HintFinder(scene, config.camera, config.hints, labels=config.labels)
+            self.renderer = MeshRenderer.from_scene(scene, config.camera, labels=labels)
+        self.hints = HintFinder(scene, config.camera, config.hints, labels=labels)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str], config: SimConfig) -> SceneAssets:
@@ -101,6 +106,37 @@ class SceneAssets:
     @property
     def scene_id(self) -> str:
         return self.scene.scene_id
+
+
+def signs_have_labels(scene: Scene) -> bool:
+    """Whether the scene's signs show place names beside the arrows (a fact of the scene, as it was built)."""
+    return WorldConfig.from_dict(scene.metadata.get("world_config", {})).signage.labels
+
+
+def oracle_step_count(episode: Episode, motion: MotionConfig | None = None) -> int:
+    """The actions the oracle needs to follow ``episode``'s reference path: a forward step per
+    ``forward_step`` of its length, a turn per ``turn_angle`` of its heading changes (the start heading
+    included), and STOP."""
+    motion = motion or MotionConfig()
+    path = np.asarray(episode.reference_path, dtype=np.float64)[:, :2]
+    legs = np.diff(path, axis=0)
+    legs = legs[np.linalg.norm(legs, axis=1) > 1e-9]
+    if len(legs) == 0:
+        return 1
+    headings = np.concatenate([[episode.start_heading], np.arctan2(legs[:, 1], legs[:, 0])])
+    turning = np.abs(np.angle(np.exp(1j * np.diff(headings)))).sum()
+    forward = float(np.linalg.norm(legs, axis=1).sum()) / motion.forward_step
+    return int(math.ceil(forward) + math.ceil(turning / motion.turn_angle) + 1)
+
+
+def episode_step_limit(episode: Episode, config: SimConfig) -> int:
+    """The step limit of ``episode``: ``config.max_steps`` (VLN-CE's 500 by default), raised to
+    ``config.step_limit_factor`` times the oracle's action count for an episode whose oracle needs more than a
+    third of it (long horizons)."""
+    if not config.step_limit_factor:
+        return config.max_steps
+    needed = config.step_limit_factor * oracle_step_count(episode, config.motion)
+    return max(config.max_steps, int(math.ceil(needed)))
 
 
 @dataclass
@@ -129,6 +165,7 @@ class Simulator:
         self.episode: Episode | None = None
         self.pose = Pose2(0.0, 0.0, 0.0)
         self.steps = 0
+        self.max_steps = self.config.max_steps
         self.collided = False
         self.stopped = False
         self.path: list[np.ndarray] = []
@@ -151,6 +188,7 @@ class Simulator:
         x, y = float(episode.start_position[0]), float(episode.start_position[1])
         self.pose = Pose2(x, y, float(episode.start_heading))
         self.steps = 0
+        self.max_steps = episode_step_limit(episode, self.config)
         self.collided = False
         self.stopped = False
         self.path = [np.array([x, y])]
@@ -194,13 +232,13 @@ class Simulator:
             reward += previous - self._distance
         if self.succeeded():
             reward += SUCCESS_REWARD
-        truncated = self.steps >= self.config.max_steps and not self.stopped
+        truncated = self.steps >= self.max_steps and not self.stopped
         return StepOutcome(self.collided, self.stopped, truncated, reward)
 
     @property
     def ended(self) -> bool:
         """STOP was called or the step limit reached."""
-        return self.stopped or self.steps >= self.config.max_steps
+        return self.stopped or self.steps >= self.max_steps
 
     # -- what the agent sees ---------------------------------------------------------------------------------
 
@@ -260,6 +298,7 @@ class Simulator:
             "episode_id": int(self.episode.episode_id),
             "scene_id": self.episode.scene_id,
             "steps": int(self.steps),
+            "max_steps": int(self.max_steps),
             "destination": self.episode.goal.place,
         }
         if self.ended:

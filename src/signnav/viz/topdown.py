@@ -14,7 +14,7 @@ import numpy as np  # noqa: E402
 from matplotlib.collections import LineCollection  # noqa: E402
 from matplotlib.patches import Polygon as PolygonPatch  # noqa: E402
 
-from signnav.episodes.format import atomic_write_bytes  # noqa: E402
+from signnav.fileio import atomic_write_bytes  # noqa: E402
 from signnav.geometry import heading_vector  # noqa: E402
 
 if TYPE_CHECKING:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import os
 import tempfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
@@ -14,57 +13,10 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from signnav.errors import SignnavError
-from signnav.navigation.grid import NavGrid
-from signnav.scenes.semantics import Scene
+from signnav.viz.maps import TopDown, route_panel
 
 VIDEO_SUFFIXES = (".mp4", ".gif")
 PANEL_PX = 256
-MAP_METRES_PER_PX = 0.1
-
-_WALL = (58, 58, 58)
-_FLOOR = (236, 236, 230)
-_NAVIGABLE = (200, 224, 200)
-_OBSTACLE = (140, 126, 110)
-_REFERENCE = (40, 110, 220)
-_PATH = (220, 40, 40)
-_GOAL = (20, 150, 60)
-_SIGN = (0, 92, 62)
-
-
-@dataclass
-class TopDown:
-    """A raster map of a scene (north up) and the world-to-pixel transform."""
-
-    image: np.ndarray
-    origin: tuple[float, float]
-    metres_per_px: float
-
-    def to_px(self, xy: np.ndarray) -> np.ndarray:
-        """World points (..., 2) to (column, row) pixel coordinates of ``image``."""
-        xy = np.asarray(xy, dtype=np.float64)
-        col = (xy[..., 0] - self.origin[0]) / self.metres_per_px
-        row = self.image.shape[0] - (xy[..., 1] - self.origin[1]) / self.metres_per_px
-        return np.stack([col, row], axis=-1)
-
-
-def topdown_map(scene: Scene, grid: NavGrid, metres_per_px: float = MAP_METRES_PER_PX) -> TopDown:
-    """The scene from above: walls dark, floor light, where the agent can stand green, furniture brown, signs."""
-    step = max(1, int(round(metres_per_px / grid.resolution)))
-    floor = grid.floor[::step, ::step]
-    image = np.empty((*floor.shape, 3), dtype=np.uint8)
-    image[:] = _WALL
-    image[floor] = _FLOOR
-    image[grid.navigable[::step, ::step]] = _NAVIGABLE
-    image[floor & ~grid.free[::step, ::step]] = _OBSTACLE
-    image = np.ascontiguousarray(image[::-1])  # row 0 is north
-    top = TopDown(image, (float(grid.origin[0]), float(grid.origin[1])), grid.resolution * step)
-    picture = Image.fromarray(top.image)
-    draw = ImageDraw.Draw(picture)
-    for face in scene.sign_faces:
-        c, r = top.to_px(np.array(face.center[:2]))
-        draw.rectangle([c - 1, r - 1, c + 1, r + 1], fill=_SIGN)
-    top.image = np.asarray(picture)
-    return top
 
 
 def depth_image(depth: np.ndarray, max_depth: float) -> np.ndarray:
@@ -100,7 +52,7 @@ def compose_frame(
         view.paste(inset, (size[0] - 66, 2))
         draw.rectangle([size[0] - 67, 1, size[0] - 1, 67], outline=(255, 0, 0))
     depth_view = Image.fromarray(depth_image(depth, max_depth)).resize(size, Image.NEAREST)
-    map_view = _map_panel(top, reference, path, pose, goal, size[1])
+    map_view = route_panel(top, reference, path, goal, size[1], pose=pose)
     canvas = Image.new("RGB", (size[0] * 2 + map_view.width, size[1] + 18), (20, 20, 20))
     canvas.paste(view, (0, 0))
     canvas.paste(depth_view, (size[0], 0))
@@ -110,36 +62,6 @@ def compose_frame(
     out = np.asarray(canvas)
     # Even sizes for H.264.
     return np.ascontiguousarray(out[: out.shape[0] // 2 * 2, : out.shape[1] // 2 * 2])
-
-
-def _map_panel(
-    top: TopDown, reference: np.ndarray, path: np.ndarray, pose: np.ndarray, goal: np.ndarray, height: int
-) -> Image.Image:
-    """The map cropped around the episode (reference path, goal, path so far), scaled to ``height``."""
-    picture = Image.fromarray(top.image)
-    draw = ImageDraw.Draw(picture)
-    ref = top.to_px(reference[:, :2])
-    draw.line([tuple(p) for p in ref], fill=_REFERENCE, width=2)
-    g = top.to_px(goal[:2])
-    draw.ellipse([g[0] - 4, g[1] - 4, g[0] + 4, g[1] + 4], outline=_GOAL, width=2)
-    if len(path) > 1:
-        draw.line([tuple(p) for p in top.to_px(path[:, :2])], fill=_PATH, width=2)
-    a = top.to_px(pose[:2])
-    tip = a + 6.0 * np.array([np.cos(pose[2]), -np.sin(pose[2])])
-    draw.ellipse([a[0] - 3, a[1] - 3, a[0] + 3, a[1] + 3], fill=_PATH)
-    draw.line([tuple(a), tuple(tip)], fill=(0, 0, 0), width=2)
-    points = np.vstack([ref, top.to_px(path[:, :2]), g[None]])
-    lo = points.min(axis=0) - 30
-    hi = points.max(axis=0) + 30
-    side = max(hi - lo)
-    centre = (lo + hi) / 2
-    box = (
-        int(centre[0] - side / 2),
-        int(centre[1] - side / 2),
-        int(centre[0] + side / 2),
-        int(centre[1] + side / 2),
-    )
-    return picture.crop(box).resize((height, height), Image.BILINEAR)
 
 
 def write_video(frames: list[np.ndarray], path: str | os.PathLike[str], fps: int = 8) -> Path:

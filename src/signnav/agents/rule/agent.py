@@ -9,7 +9,6 @@ from typing import Any
 
 import numpy as np
 
-from signnav.agents.base import register_agent
 from signnav.agents.rule.arrows import ARROW_TURN_DEG, read_arrow
 from signnav.agents.rule.config import RuleAgentConfig
 from signnav.agents.rule.geometry import (
@@ -21,13 +20,11 @@ from signnav.agents.rule.geometry import (
     wrap_heading,
 )
 from signnav.agents.rule.memory import BINS, WALL_POINTS, WALL_SCANS, Directive, Memory, Sighting
-from signnav.episodes.format import Episode
 from signnav.geometry import FORWARD_STEP_M, TURN_ANGLE, Action
 
 VIEW_BINS = (-2, -1, 0, 1, 2)  # the heading bins (relative) whose free distance one depth image measures
 
 
-@register_agent("rule")
 class RuleAgent:
     """The rule-based baseline (Liang et al. 2020, as the SignNav paper runs it); see the package docstring."""
 
@@ -40,8 +37,8 @@ class RuleAgent:
         self.memory = Memory()
         self.destination = ""
 
-    def reset(self, episode: Episode) -> None:
-        self.destination = episode.goal.place  # all it reads of the episode; the hint is already for it
+    def reset(self, destination: str, seed: int | None = None) -> None:
+        self.destination = destination  # unused: the hint is already for it
         self.memory = Memory(scan_turns=BINS)
 
     def act(self, observation: dict[str, Any]) -> int:

@@ -28,6 +28,7 @@ from signnav.errors import SignnavError
 from signnav.sim.camera import CameraConfig
 from signnav.sim.render_fast import FastRenderer
 from signnav.sim.render_mesh import MeshRenderer
+from signnav.sim.simulator import signs_have_labels
 
 BENCH_POSES = 200
 BATCH = 32
@@ -53,6 +54,7 @@ def bench_sim(
     from signnav.scenes.io import load_scene
 
     scene = load_scene(dataset.scene_path(scene_id))
+    labels = signs_have_labels(scene)
     poses = _poses(episodes)
     cores = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else []
     result: dict[str, Any] = {
@@ -66,8 +68,8 @@ def bench_sim(
     _pin(cores[:1], 1)
     for size in (128, 224):
         camera = CameraConfig(width=size, height=size)
-        fast = FastRenderer(scene, camera, labels=dataset.labels)
-        mesh = MeshRenderer.from_scene(scene, camera, labels=dataset.labels)
+        fast = FastRenderer(scene, camera, labels=labels)
+        mesh = MeshRenderer.from_scene(scene, camera, labels=labels)
         result[f"fast_rgbd_fps_{size}"] = round(_fps(fast.render, poses, seconds), 1)
         result[f"mesh_rgbd_fps_{size}"] = round(_fps(mesh.render, poses, seconds), 1)
         if size == 128:
@@ -81,7 +83,7 @@ def bench_sim(
     result["env_to_fast_ratio_128"] = round(result["env_steps_per_s_128"] / result["fast_rgbd_fps_128"], 3)
     if len(cores) >= 2:
         _pin(cores[:2], 2)
-        fast = FastRenderer(scene, CameraConfig(), labels=dataset.labels)
+        fast = FastRenderer(scene, CameraConfig(), labels=labels)
         batch = np.array([poses[i % len(poses)] for i in range(BATCH)])
         result["batched_rgbd_fps_128_2cores"] = round(_batch_fps(fast, batch, seconds), 1)
         result["batched_env_steps_per_s_128_2cores"] = round(_batched_env_steps(root, split, seconds), 1)
@@ -94,7 +96,7 @@ def bench_sim(
 
 def _bench_dataset(cache: Path) -> Path:
     """The bench preset's dataset in ``cache``, built there the first time."""
-    from signnav.episodes.dataset import BuildOptions, build_dataset, read_manifest
+    from signnav.datasets import BuildConfig, build_dataset, read_manifest
 
     if (cache / "manifest.json").exists():
         if read_manifest(cache).get("preset") != "bench":
@@ -102,7 +104,7 @@ def _bench_dataset(cache: Path) -> Path:
                 f"{cache}: holds another dataset than the bench preset; pass --cache elsewhere"
             )
         return cache
-    build_dataset(BuildOptions(preset="bench", out=cache, seed=0, workers=2, progress=False, pictures=False))
+    build_dataset(BuildConfig(preset="bench", out=cache, seed=0, workers=2, progress=False, pictures=False))
     return cache
 
 

@@ -1,14 +1,11 @@
-"""The reference agents: the oracle (the expert, privileged) and random."""
+"""The random baseline: actions drawn with the expert's action frequencies, as VLN-CE's."""
 
 from __future__ import annotations
 
-import zlib
 from typing import Any
 
 import numpy as np
 
-from signnav.agents.base import register_agent
-from signnav.episodes.format import Episode
 from signnav.errors import SignnavError
 
 # VLN-CE's random baseline draws actions with the expert's action frequencies on the training split. These are
@@ -17,29 +14,10 @@ from signnav.errors import SignnavError
 RANDOM_ACTION_PROBS = (0.015, 0.605, 0.19, 0.19)
 
 
-@register_agent("oracle")
-class OracleAgent:
-    """The expert: takes ``info["oracle_action"]`` (the geodesic expert of :mod:`signnav.sim.oracle`)."""
-
-    privileged = True
-
-    def reset(self, episode: Episode) -> None:
-        self.episode = episode
-
-    def act(self, observation: dict[str, Any]) -> int:
-        info = observation.get("info")
-        if info is None or "oracle_action" not in info:
-            raise SignnavError(
-                "the oracle agent needs the simulator's info (observation['info']['oracle_action'])"
-            )
-        return int(info["oracle_action"])
-
-
-@register_agent("random")
 class RandomAgent:
     """Random actions, drawn with the expert's action frequencies (``RANDOM_ACTION_PROBS``), as VLN-CE's
-    random baseline. Seeded per episode from ``seed`` and the episode's id, so results do not depend on the order in
-    which episodes run."""
+    random baseline. Seeded per episode from ``seed`` and the seed ``reset`` is given (the runner derives it from
+    its own seed and the episode's id), so results do not depend on the order in which episodes run."""
 
     privileged = False
 
@@ -53,9 +31,9 @@ class RandomAgent:
         self.probs = probs
         self.rng = np.random.default_rng(self.seed)
 
-    def reset(self, episode: Episode) -> None:
-        key = zlib.crc32(f"{episode.scene_id}/{episode.episode_id}".encode())
-        self.rng = np.random.default_rng(np.random.SeedSequence([self.seed, key]))
+    def reset(self, destination: str, seed: int | None = None) -> None:
+        key = [self.seed] if seed is None else [self.seed, int(seed)]
+        self.rng = np.random.default_rng(np.random.SeedSequence(key))
 
     def act(self, observation: dict[str, Any]) -> int:
         return int(self.rng.choice(4, p=self.probs))

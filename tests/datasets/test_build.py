@@ -11,10 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from signnav.episodes.check import check_dataset
-from signnav.episodes.dataset import BuildOptions, build_dataset, read_manifest
+from signnav.datasets import BuildConfig, build_dataset, read_manifest
+from signnav.datasets.check import check_dataset
+from signnav.datasets.presets import PRESETS
 from signnav.episodes.format import SPLITS, episodes_path, read_episodes
-from signnav.episodes.presets import PRESETS
 from signnav.errors import SignnavError
 
 REQUIRED_KEYS = {
@@ -95,12 +95,12 @@ def test_check_finds_a_changed_file(tiny_dataset: Path, tmp_path: Path) -> None:
 
 def test_same_seed_same_bytes_other_seed_other_buildings(tiny_dataset: Path, tmp_path: Path) -> None:
     again = tmp_path / "again"
-    build_dataset(BuildOptions(preset="tiny", out=again, seed=3, progress=False, workers=2))
+    build_dataset(BuildConfig(preset="tiny", out=again, seed=3, progress=False, workers=2))
     assert sorted(_files(tiny_dataset)) == sorted(_files(again))
     for name in _files(tiny_dataset):
         assert (tiny_dataset / name).read_bytes() == (again / name).read_bytes(), name
     other = tmp_path / "other"
-    build_dataset(BuildOptions(preset="tiny", out=other, seed=4, progress=False, pictures=False))
+    build_dataset(BuildConfig(preset="tiny", out=other, seed=4, progress=False, pictures=False))
     for scene in read_manifest(tiny_dataset)["scenes"]:
         a = json.loads((tiny_dataset / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
         b = json.loads((other / "scenes" / f"{scene['id']}.json").read_text())["plan"]["free_space"]
@@ -109,7 +109,7 @@ def test_same_seed_same_bytes_other_seed_other_buildings(tiny_dataset: Path, tmp
 
 def test_unfinished_build_is_told_apart_and_resumes(tmp_path: Path, monkeypatch) -> None:
     out = tmp_path / "partial"
-    import signnav.episodes.dataset as dataset
+    import signnav.datasets.build as dataset
 
     real = dataset.build_scene_job
     calls: list[str] = []
@@ -122,12 +122,12 @@ def test_unfinished_build_is_told_apart_and_resumes(tmp_path: Path, monkeypatch)
 
     monkeypatch.setattr(dataset, "build_scene_job", stop_after_first)
     with pytest.raises(KeyboardInterrupt):
-        build_dataset(BuildOptions(preset="tiny", out=out, seed=5, progress=False, pictures=False))
+        build_dataset(BuildConfig(preset="tiny", out=out, seed=5, progress=False, pictures=False))
     assert not (out / "manifest.json").exists()
     with pytest.raises(SignnavError, match="unfinished"):
         check_dataset(out)
     monkeypatch.setattr(dataset, "build_scene_job", lambda job: calls.append(real(job)) or calls[-1])
-    build_dataset(BuildOptions(preset="tiny", out=out, seed=5, progress=False, pictures=False))
+    build_dataset(BuildConfig(preset="tiny", out=out, seed=5, progress=False, pictures=False))
     assert len(calls) == 3  # the first building was not built again
     assert check_dataset(out).ok
 
@@ -137,13 +137,13 @@ def test_refuses_a_folder_with_other_files(tmp_path: Path) -> None:
     out.mkdir()
     (out / "notes.txt").write_text("mine")
     with pytest.raises(SignnavError, match="already holds other files"):
-        build_dataset(BuildOptions(preset="tiny", out=out, progress=False))
+        build_dataset(BuildConfig(preset="tiny", out=out, progress=False))
     assert sorted(os.listdir(out)) == ["notes.txt"]
 
 
 def test_unknown_preset_names_the_presets(tmp_path: Path) -> None:
     with pytest.raises(SignnavError, match="unknown preset 'huge'.*lsi.*tiny"):
-        build_dataset(BuildOptions(preset="huge", out=tmp_path / "x", progress=False))
+        build_dataset(BuildConfig(preset="huge", out=tmp_path / "x", progress=False))
     assert not (tmp_path / "x").exists()
 
 

@@ -7,8 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from signnav.episodes import presets
-from signnav.episodes.dataset import BuildOptions, build_dataset
+from signnav.datasets import BuildConfig, build_dataset, presets
 from signnav.episodes.format import episodes_path, read_episodes
 
 
@@ -24,7 +23,7 @@ def test_binned_preset_tags_and_bounds_every_episode(tmp_path: Path, monkeypatch
     )
     monkeypatch.setitem(presets.PRESETS, "tiny-bins", binned)
     build_dataset(
-        BuildOptions(preset="tiny-bins", out=tmp_path / "bins", seed=1, progress=False, pictures=False)
+        BuildConfig(preset="tiny-bins", out=tmp_path / "bins", seed=1, progress=False, pictures=False)
     )
     for split in ("val_seen", "val_unseen"):
         episodes = read_episodes(episodes_path(tmp_path / "bins", split))

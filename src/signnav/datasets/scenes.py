@@ -7,8 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from signnav.episodes.presets import EpisodeSamplingConfig
-from signnav.episodes.sampling import EpisodeSampler
+from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.errors import SignnavError
 from signnav.scenes.floorplan import FloorPlan
 

@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from signnav.episodes.dataset import read_manifest, sha256_file
+from signnav.datasets.manifest import read_manifest
 from signnav.episodes.format import SPLITS, episodes_path, read_episodes
 from signnav.errors import SignnavError
+from signnav.fileio import sha256_file
 
 
 @dataclass
@@ -28,15 +29,17 @@ class CheckReport:
 
     def summary(self) -> str:
         m = self.manifest
+        kinds = sorted({str(s.get("kind")) for s in m.get("scenes", []) if isinstance(s, dict)})
+        coverage = m.get("signage_coverage", float("nan"))
         lines = [
-            f"dataset: preset {m['preset']}, seed {m['seed']}, format version {m['version']}",
-            f"scenes: {len(m['scenes'])} ({', '.join(sorted({s['kind'] for s in m['scenes']}))}), "
-            f"mean floor area {m['mean_floor_area_m2']} m2, mean navigable area {m['mean_navigable_area_m2']} m2",
+            f"dataset: preset {m.get('preset')}, seed {m.get('seed')}, format version {m.get('version')}",
+            f"scenes: {len(m.get('scenes', []))} ({', '.join(kinds)}), mean floor area "
+            f"{m.get('mean_floor_area_m2')} m2, mean navigable area {m.get('mean_navigable_area_m2')} m2",
             "episodes: "
-            + ", ".join(f"{k} {v}" for k, v in m["episodes"].items())
-            + f"; mean reference path {m['mean_reference_length_m']} m",
-            f"signage coverage: {100 * m['signage_coverage']:.2f}% of {m['signage_choices']} choices "
-            f"({100 * m.get('signage_coverage_drawn', m['signage_coverage']):.2f}% of all drawn; "
+            + ", ".join(f"{k} {v}" for k, v in m.get("episodes", {}).items())
+            + f"; mean reference path {m.get('mean_reference_length_m')} m",
+            f"signage coverage: {100 * coverage:.2f}% of {m.get('signage_choices')} choices "
+            f"({100 * m.get('signage_coverage_drawn', coverage):.2f}% of all drawn; "
             f"{m.get('episodes_redrawn_for_signage', 0)} episodes drawn again)",
             f"checked: {self.files_checked} files, {self.episodes_checked} episodes",
         ]
@@ -50,11 +53,14 @@ def check_dataset(root: str | Path, episodes_per_split: int | None = None) -> Ch
     from signnav.scenes.io import load_scene
     from signnav.signage.world import load_world
 
+    if episodes_per_split is not None and (isinstance(episodes_per_split, bool) or episodes_per_split < 1):
+        raise SignnavError(f"episodes per split must be at least 1, got {episodes_per_split}")
     root = Path(root)
     report = CheckReport(read_manifest(root))
-    for name, digest in report.manifest["files"].items():
+    files = _manifest_files(root, report.manifest)
+    for name, digest in files.items():
         path = root / name
-        if not path.exists():
+        if not path.is_file():
             report.problems.append(f"{name}: missing")
         elif sha256_file(path) != digest:
             report.problems.append(f"{name}: checksum differs from the manifest (changed or corrupt)")
@@ -64,10 +70,9 @@ def check_dataset(root: str | Path, episodes_per_split: int | None = None) -> Ch
     worlds: dict[str, Any] = {}
     for split in SPLITS:
         episodes = read_episodes(episodes_path(root, split))
-        if len(episodes) != report.manifest["episodes"][split]:
-            report.problems.append(
-                f"{split}: {len(episodes)} episodes, the manifest says {report.manifest['episodes'][split]}"
-            )
+        expected = report.manifest["episodes"].get(split)
+        if len(episodes) != expected:
+            report.problems.append(f"{split}: {len(episodes)} episodes, the manifest says {expected}")
         for episode in episodes[:episodes_per_split]:
             if episode.scene_id not in worlds:
                 try:
@@ -104,3 +109,25 @@ def _episode_problems(world, episode) -> list[str]:
         problems.append(f"reference path comes closer to a wall than the agent radius {grid.agent_radius} m")
     # The navigable cells are one connected part, so a clear path between two navigable points proves reach.
     return problems
+
+
+REQUIRED = {"preset": str, "seed": int, "scenes": list, "episodes": dict, "files": dict}
+
+
+def _manifest_files(root: Path, manifest: dict[str, Any]) -> dict[str, str]:
+    """The manifest's file checksums, after checking its fields; SignnavError for a malformed manifest or a
+    path that leaves the dataset folder (a manifest is untrusted input)."""
+    where = root / "manifest.json"
+    for key, kind in REQUIRED.items():
+        if key not in manifest:
+            raise SignnavError(f"{where}: malformed manifest (no {key!r})")
+        if not isinstance(manifest[key], kind) or isinstance(manifest[key], bool):
+            raise SignnavError(f"{where}: malformed manifest ({key!r} must be a {kind.__name__})")
+    top = root.resolve()
+    for name, digest in manifest["files"].items():
+        if not isinstance(digest, str):
+            raise SignnavError(f"{where}: malformed manifest (the checksum of {name!r} is not a string)")
+        target = (root / name).resolve()
+        if Path(name).is_absolute() or (target != top and top not in target.parents):
+            raise SignnavError(f"{where}: the manifest names {name!r}, outside the dataset folder; refused")
+    return manifest["files"]

@@ -1,4 +1,7 @@
-"""``signnav render episode``: an agent's run through one episode, as a video a person can look at."""
+"""``signnav render episode``: an agent's run through one episode, as a video a person can look at.
+
+The run is evaluation's (an env, an agent, :func:`~signnav.runs.rollout.run_episode`); the drawing is
+:mod:`signnav.viz`'s, fed the frames and the path."""
 
 from __future__ import annotations
 
@@ -9,9 +12,12 @@ from typing import Any
 import numpy as np
 
 from signnav.agents import make_agent
+from signnav.env.config import EnvConfig, sim_config
 from signnav.env.signnav_env import SignNavEnv
-from signnav.evaluation.rollout import run_episode
-from signnav.viz.video import compose_frame, topdown_map, write_video
+from signnav.errors import SignnavError
+from signnav.runs.rollout import run_episode
+from signnav.viz.maps import topdown_map
+from signnav.viz.video import VIDEO_SUFFIXES, compose_frame, write_video
 
 _ACTION_NAMES = ("STOP", "FORWARD", "LEFT", "RIGHT")
 
@@ -24,20 +30,21 @@ def render_episode_video(
     out: str | os.PathLike[str],
     width: int = 128,
     renderer: str = "fast",
-    max_steps: int = 500,
+    max_steps: int | None = None,
     fps: int = 8,
     seed: int = 0,
 ) -> dict[str, Any]:
     """Run ``agent_name`` through episode ``episode_id`` and write the video to ``out`` (.mp4 or .gif)."""
     out = Path(out)
-    if out.suffix.lower() not in (".mp4", ".gif"):
-        from signnav.errors import SignnavError
-
+    if out.suffix.lower() not in VIDEO_SUFFIXES:
         raise SignnavError(f"{out}: the video must end in .mp4 or .gif")
-    env = SignNavEnv(data, split=split, width=width, renderer=renderer, max_steps=max_steps)
+    if out.is_dir():
+        raise SignnavError(f"{out} is a folder; give the video's file name")
+    config = EnvConfig(str(data), split, sim=sim_config(width=width, renderer=renderer, max_steps=max_steps))  # type: ignore[arg-type]
+    env = SignNavEnv(config)
     agent = make_agent(agent_name)
     frames: list[np.ndarray] = []
-    state: dict[str, Any] = {"top": None, "path": [], "last": None}
+    state: dict[str, Any] = {"top": None, "path": []}
 
     def on_step(observation: dict[str, Any], info: dict[str, Any]) -> None:
         sim = env.sim
@@ -46,18 +53,18 @@ def render_episode_video(
         position = np.asarray(info["position"][:2])
         if not state["path"] or np.any(state["path"][-1] != position):
             state["path"].append(position)
-        rgb, depth, hint = sim.frame()
         caption = (
             f"{info['scene_id']}  episode {info['episode_id']}  to {info['destination']}  step {info['steps']}  "
             f"{info['distance_to_goal']:.1f} m to go  expert: {_ACTION_NAMES[info['oracle_action']]}"
         )
+        visible = bool(observation["hint_visible"])
         frames.append(
             compose_frame(
-                rgb,
-                depth,
+                observation["rgb"],
+                observation["depth"][..., 0],
                 env.config.camera.max_depth,
-                hint.box if hint.visible else None,
-                hint.crop if hint.visible else None,
+                sim.frame()[2].box if visible else None,
+                observation["hint"] if visible else None,
                 state["top"],
                 sim.episode.reference_path,
                 np.array(state["path"]),

@@ -1,0 +1,97 @@
+"""``EvalConfig``: what ``signnav eval`` runs, validated once and saved beside its results."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any, Literal
+
+from signnav.episodes.format import SPLITS
+from signnav.errors import SignnavError
+from signnav.sim.simulator import RENDERERS
+
+Renderer = Literal["fast", "mesh"]
+Split = Literal["train", "val_seen", "val_unseen"]
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """An evaluation of one agent over one split.
+
+    Attributes:
+        agent: a name of :data:`signnav.agents.AGENTS` (oracle, random, rule, ...).
+        data: the dataset folder.
+        split: "train", "val_seen" or "val_unseen".
+        out: the folder of results (resumed when it holds this same evaluation).
+        episodes: N episodes spread evenly over the split (None: all of them).
+        checkpoint: weights for a learned agent.
+        workers: local processes (or Ray CPUs with ``ray="local"``).
+        ray: a Ray cluster's address, or "local" to start one here; None runs local processes.
+        seed: the run's seed; each episode's seed comes from it and the episode.
+        max_steps: the step limit of every episode; None: VLN-CE's 500, raised to three times the oracle's
+            action count for an episode that needs more (:func:`signnav.sim.simulator.episode_step_limit`).
+        width: the camera image's side, pixels.
+        renderer: "fast" or "mesh".
+        pictures: top-down pictures of this many episodes.
+        progress: show a progress bar.
+        overwrite: discard an earlier evaluation in ``out``, or write into a folder that is not one.
+    """
+
+    agent: str
+    data: str
+    split: Split
+    out: str
+    episodes: int | None = None
+    checkpoint: str | None = None
+    workers: int = 1
+    ray: str | None = None
+    seed: int = 0
+    max_steps: int | None = None
+    width: int = 128
+    renderer: Renderer = "fast"
+    pictures: int = 8
+    progress: bool = True
+    overwrite: bool = False
+
+    def __post_init__(self) -> None:
+        from signnav.agents import AGENTS
+        from signnav.datasets.build import check_seed
+
+        if self.agent not in AGENTS:
+            raise SignnavError(f"unknown agent {self.agent!r}; agents are {', '.join(sorted(AGENTS))}")
+        if self.split not in SPLITS:
+            raise SignnavError(f"unknown split {self.split!r}; splits are {', '.join(SPLITS)}")
+        for name in ("data", "out"):
+            object.__setattr__(self, name, str(Path(getattr(self, name))))
+        if self.checkpoint is not None:
+            object.__setattr__(self, "checkpoint", str(Path(self.checkpoint)))
+        _at_least("episodes", self.episodes, 1, optional=True)
+        _at_least("workers", self.workers, 1)
+        _at_least("max_steps", self.max_steps, 1, optional=True)
+        _at_least("pictures", self.pictures, 0)
+        check_seed(self.seed)
+        if isinstance(self.width, bool) or not isinstance(self.width, int) or not 8 <= self.width <= 2048:
+            raise SignnavError(f"width must be an integer in [8, 2048] pixels, got {self.width!r}")
+        if self.renderer not in RENDERERS:
+            raise SignnavError(f"renderer must be one of {', '.join(RENDERERS)}, got {self.renderer!r}")
+
+    def run_key(self) -> dict[str, Any]:
+        """What must match for a run to resume an earlier one in the same folder."""
+        keep = ("agent", "data", "split", "checkpoint", "seed", "max_steps", "width", "renderer")
+        return {k: getattr(self, k) for k in keep}
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def _at_least(name: str, value: Any, least: int, optional: bool = False) -> None:
+    if value is None and optional:
+        return
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise SignnavError(f"{name} must be an integer >= {least}, got {value!r}")
+
+
+def same_folder(a: str | os.PathLike[str], b: str | os.PathLike[str]) -> bool:
+    """Whether two paths name the same folder (after links)."""
+    return Path(a).resolve() == Path(b).resolve()

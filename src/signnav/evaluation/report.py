@@ -1,0 +1,94 @@
+"""What a person reads of an evaluation: ``report.md`` (the paper's metrics, Table II's layout when there are
+distance bins) and top-down pictures of a sample of episodes (drawn by :mod:`signnav.viz.maps`)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from signnav.evaluation.records import SUMMARY_KEYS
+from signnav.fileio import atomic_write_bytes, make_folder
+
+_HEADERS = ("SR", "NDTW", "SDTW", "NDTW 3m", "SDTW 3m", "SPL", "PL (m)", "NE (m)", "OSR", "RMSE (m)")
+
+
+def report_markdown(summary: dict[str, Any]) -> str:
+    """The report a person reads: the paper's metrics, and Table II's layout when there are distance bins."""
+    thresholds = summary.get("dtw_thresholds_m", {"ndtw": 1.0, "ndtw_3m": 3.0})
+    lines = [
+        f"# {summary.get('agent')} on {summary.get('split')}",
+        "",
+        f"Data: `{summary.get('data')}`; {summary['episodes']} episodes, {summary['steps']} steps, "
+        f"{summary.get('seconds')} s ({summary.get('episodes_per_minute')} episodes/min).",
+        "",
+        "| " + " | ".join(_HEADERS) + " |",
+        "| " + " | ".join("---" for _ in _HEADERS) + " |",
+        "| " + " | ".join(_fmt(summary.get(k)) for k in SUMMARY_KEYS) + " |",
+        "",
+        f"NDTW and SDTW at d_th = {thresholds['ndtw']:g} m (the success distance, as Ilharco et al.) and at "
+        f"{thresholds['ndtw_3m']:g} m (VLN-CE's). Step limit per episode: {_limits(summary)}. "
+        f"{summary.get('ended_by_max_steps', 0)} episodes ended at their step limit.",
+    ]
+    infinite = summary.get("nav_error_infinite", 0)
+    if infinite:
+        lines.append(
+            f"NE is the mean of the finite errors; {infinite} episodes ended where the goal is unreachable."
+        )
+    bins = summary.get("by_distance")
+    if bins:
+        names = list(bins)
+        lines += [
+            "",
+            "## By reference length (the paper's Table II)",
+            "",
+            "| | " + " | ".join(f"{b} m" for b in names) + " |",
+            "| --- | " + " | ".join("---" for _ in names) + " |",
+            "| SR | " + " | ".join(_fmt(bins[b]["sr"]) for b in names) + " |",
+            "| RMSE (m) | " + " | ".join(_fmt(bins[b]["trajectory_error_m"]) for b in names) + " |",
+            "| episodes | " + " | ".join(str(bins[b]["episodes"]) for b in names) + " |",
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def _limits(summary: dict[str, Any]) -> str:
+    low_high = summary.get("max_steps_range")
+    if not low_high:
+        return "-"
+    return f"{low_high[0]}" if low_high[0] == low_high[1] else f"{low_high[0]} to {low_high[1]}"
+
+
+def _fmt(value: Any) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.3f}" if isinstance(value, float) else str(value)
+
+
+def write_pictures(out: Path, dataset: Any, records: list[dict[str, Any]], split: str, count: int) -> None:
+    """Top-down pictures of ``count`` episodes spread over the run: the agent's path over the reference path."""
+    from signnav.sim.simulator import SimConfig
+    from signnav.viz.maps import route_picture, topdown_map
+
+    folder = make_folder(out / "pictures", "pictures folder")
+    episodes = {e.episode_id: e for e in dataset.episodes(split)}
+    picks = [records[int(i)] for i in np.linspace(0, len(records) - 1, min(count, len(records)))]
+    maps: dict[str, Any] = {}
+    for record in picks:
+        episode = episodes[record["episode_id"]]
+        if episode.scene_id not in maps:
+            assets = dataset.assets(episode.scene_id, SimConfig())
+            maps[episode.scene_id] = topdown_map(assets.scene, assets.grid, 0.05)
+        verdict = "success" if record["success"] else "fail"
+        caption = f"{record['scene_id']} #{record['episode_id']} {verdict} ndtw {record['ndtw']:.2f}"
+        png = route_picture(
+            maps[episode.scene_id],
+            np.asarray(episode.reference_path),
+            np.asarray(record["path"]),
+            np.asarray(episode.goal.position),
+            episode.goal.radius,
+            np.asarray(episode.start_position),
+            caption,
+        )
+        atomic_write_bytes(folder / f"episode-{record['episode_id']:05d}.png", png)

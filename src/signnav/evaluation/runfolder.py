@@ -1,0 +1,98 @@
+"""The folder of an evaluation: ``run.json`` (what ran), ``config.json``, ``episodes.jsonl`` (one record per
+finished episode, appended as they finish), ``summary.json``, ``report.md``, ``pictures/``.
+
+An interrupted evaluation resumes from its records when run again with the same configuration. A folder
+holding anything else (a dataset, a user's files) is refused unless ``overwrite`` is set; a dataset folder is
+always refused.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from signnav.errors import SignnavError
+from signnav.evaluation.config import EvalConfig, same_folder
+from signnav.evaluation.records import RECORD_FIELDS
+from signnav.fileio import atomic_write_bytes, make_folder, read_json_object, write_json
+
+RUN_FILE = "run.json"
+EPISODES_FILE = "episodes.jsonl"
+
+
+class RunFolder:
+    """The output folder of one evaluation."""
+
+    def __init__(self, config: EvalConfig) -> None:
+        self.config = config
+        self.path = Path(config.out)
+
+    @property
+    def log(self) -> Path:
+        return self.path / EPISODES_FILE
+
+    def prepare(self) -> dict[int, dict[str, Any]]:
+        """Create the folder, or resume it: the finished episodes' records of an earlier run of the same
+        evaluation, by episode id."""
+        out = self.path
+        if out.exists() and not out.is_dir():
+            raise SignnavError(f"{out} exists and is not a folder")
+        if same_folder(out, self.config.data) or (out / "manifest.json").exists():
+            raise SignnavError(f"{out} is a dataset folder; write the evaluation to another folder")
+        earlier = self.read_run()
+        if self.config.overwrite:
+            self.log.unlink(missing_ok=True)
+            earlier = {}
+        elif earlier and earlier.get("key") != self.config.run_key():
+            raise SignnavError(
+                f"{out}: holds another evaluation ({earlier.get('key')}); use another folder or overwrite"
+            )
+        elif not earlier and out.exists() and any(out.iterdir()):
+            raise SignnavError(
+                f"{out}: holds files that are not an evaluation; use another folder or overwrite"
+            )
+        make_folder(out, "evaluation folder")
+        self.save_run(float(earlier.get("seconds", 0.0)))
+        write_json(out / "config.json", self.config.to_dict())
+        return self._read_records()
+
+    def read_run(self) -> dict[str, Any]:
+        path = self.path / RUN_FILE
+        if not path.exists():
+            return {}
+        try:
+            return read_json_object(path, "run file")
+        except SignnavError as error:
+            raise SignnavError(f"{error}; overwrite to start the evaluation again") from None
+
+    def save_run(self, seconds: float) -> None:
+        run = {"key": self.config.run_key(), "config": self.config.to_dict(), "seconds": round(seconds, 3)}
+        write_json(self.path / RUN_FILE, run)
+
+    def _read_records(self) -> dict[int, dict[str, Any]]:
+        done: dict[int, dict[str, Any]] = {}
+        if not self.log.exists():
+            return done
+        for line in self.log.read_text(encoding="utf-8", errors="replace").splitlines():
+            record = _parse_record(line)
+            if record is not None:  # a line cut short, or not a whole record: that episode runs again
+                done[int(record["episode_id"])] = record
+        self.write_records(list(done.values()))  # drop the bad lines so that new lines start clean
+        return done
+
+    def write_records(self, records: list[dict[str, Any]]) -> None:
+        text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records)
+        atomic_write_bytes(self.log, text.encode())
+
+
+def _parse_record(line: str) -> dict[str, Any] | None:
+    try:
+        record = json.loads(line)
+    except ValueError:
+        return None
+    if not isinstance(record, dict) or any(key not in record for key in RECORD_FIELDS):
+        return None
+    if isinstance(record["episode_id"], bool) or not isinstance(record["episode_id"], int):
+        return None
+    return record
