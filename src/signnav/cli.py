@@ -46,10 +46,12 @@ def _parser() -> argparse.ArgumentParser:
         title="dataset commands"
     )
     build = dataset.add_parser("build", help="build a dataset of buildings with signs and episodes")
-    build.add_argument(
-        "--preset",
-        required=True,
-        help="lsi (the paper's LSI-Dataset), long-horizon (Table II), tiny (test size), bench",
+    source = build.add_mutually_exclusive_group(required=True)
+    source.add_argument(
+        "--preset", help="lsi (the paper's LSI-Dataset), long-horizon (Table II), tiny (test size), bench"
+    )
+    source.add_argument(
+        "--scenes", nargs="+", metavar="SCENE", help="your own scenes (.json files or folders of them)"
     )
     build.add_argument("--out", required=True, type=Path, help="output folder")
     build.add_argument("--seed", type=int, default=0)
@@ -57,6 +59,10 @@ def _parser() -> argparse.ArgumentParser:
     build.add_argument("--overwrite", action="store_true", help="replace whatever the output folder holds")
     build.add_argument("--no-pictures", action="store_true", help="do not write top-down pictures")
     build.add_argument("--labels", action="store_true", help="signs show place names beside the arrows")
+    build.add_argument(
+        "--episodes", type=int, default=None, help="with --scenes: episodes in all (100 a scene)"
+    )
+    build.add_argument("--split", default="val_unseen", help="with --scenes: the split of the episodes")
     build.add_argument("--quiet", action="store_true", help="no progress bar")
     build.set_defaults(run=_dataset_build)
     check = dataset.add_parser("check", help="verify a dataset's files and episodes")
@@ -167,18 +173,28 @@ def _version() -> str:
 
 def _dataset_build(args: argparse.Namespace) -> int:
     from signnav.datasets.build import BuildConfig, build_dataset
+    from signnav.datasets.from_scenes import ScenesBuildConfig, build_from_scenes
+    from signnav.errors import SignnavError
 
-    options = BuildConfig(
-        preset=args.preset,
+    common = dict(
         out=args.out,
         seed=args.seed,
         overwrite=args.overwrite,
         workers=args.workers,
         pictures=not args.no_pictures,
         progress=not args.quiet,
-        labels=args.labels,
     )
-    manifest = build_dataset(options)
+    if args.scenes:
+        if args.labels:
+            raise SignnavError("--labels is a fact of each scene (scenes generate --labels), not of --scenes")
+        config = ScenesBuildConfig(
+            scenes=tuple(args.scenes), episodes=args.episodes, split=args.split, **common
+        )
+        manifest = build_from_scenes(config)
+    else:
+        if args.episodes is not None or args.split != "val_unseen":
+            raise SignnavError("--episodes and --split go with --scenes; a preset sets its own")
+        manifest = build_dataset(BuildConfig(preset=args.preset, labels=args.labels, **common))
     summary = {k: v for k, v in manifest.items() if k not in ("files", "scenes", "coverage_failures")}
     summary["scenes"] = len(manifest["scenes"])
     print(json.dumps(summary, indent=1))
