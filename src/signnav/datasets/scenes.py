@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from signnav.datasets.build import check_seed
 from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.errors import SignnavError
 from signnav.scenes.floorplan import FloorPlan
@@ -18,7 +19,7 @@ def generate_scene(
     """Generate one procedural building with signs; write ``{name}.glb``, ``.json`` and ``.png`` into ``out``."""
     from signnav.scenes.procedural import ProceduralConfig, generate_floor_plan
 
-    rng = np.random.default_rng(np.random.SeedSequence([seed, 11]))
+    rng = np.random.default_rng(np.random.SeedSequence([check_seed(seed), 11]))
     try:
         config = ProceduralConfig(kind=kind, target_area_m2=area_m2, name=name or f"{kind}-s{seed}")
     except ValueError as exc:
@@ -41,14 +42,27 @@ def import_map_scene(
     (measured over 200 sampled reference paths; on an imported map it is reported, not forced)."""
     from signnav.scenes.mapimport import MapImportConfig, import_map
 
+    check_seed(seed)
+    if not 0.05 <= agent_radius <= 1.0:
+        raise SignnavError(f"the agent radius must be in [0.05, 1] m, got {agent_radius}")
     try:
-        config = MapImportConfig(agent_radius=agent_radius, name=name)
+        # Passages narrower than the robot are no use to it: the smallest kept is the larger of 0.6 m and
+        # its diameter.
+        passage = max(MapImportConfig.min_passage_m, 2.0 * agent_radius)
+        config = MapImportConfig(
+            agent_radius=agent_radius,
+            min_passage_m=passage,
+            goal_clearance_m=max(MapImportConfig.goal_clearance_m, agent_radius),
+            name=name,
+        )
     except ValueError as exc:
         raise SignnavError(str(exc)) from None
     plan = import_map(yaml_path, config, places, free_thresh=free_thresh, occupied_thresh=occupied_thresh)
     if len(plan.places) < 2:
+        where = f"the places file {places} names" if places is not None else "the map has"
+        hint = "name at least 2" if places is not None else "give a places file"
         raise SignnavError(
-            f"{yaml_path}: found {len(plan.places)} place(s); a scene needs at least 2 (give a places file)"
+            f"{yaml_path}: {where} {len(plan.places)} usable place(s); a scene needs 2 ({hint})"
         )
     rng = np.random.default_rng(np.random.SeedSequence([seed, 12]))
     return _sign_and_save(plan, out, rng, labels=False, agent_radius=agent_radius)
@@ -60,8 +74,10 @@ def show_scene(scene_path: Path, out: Path, paths: int = 6, seed: int = 0) -> di
     from signnav.signage.world import load_world
     from signnav.viz.topdown import save_topdown
 
+    if paths < 0:
+        raise SignnavError(f"paths must be >= 0, got {paths}")
     world = load_world(load_scene(scene_path))
-    episodes = _sample(world, paths, np.random.default_rng(seed))
+    episodes = _sample(world, paths, np.random.default_rng(check_seed(seed))) if paths else []
     save_topdown(world, out, episodes=episodes)
     return {"picture": str(out), "scene": world.scene.scene_id}
 
