@@ -45,7 +45,9 @@ def test_layout_and_manifest(tiny_dataset: Path) -> None:
     assert manifest["signage_coverage"] == 1.0 and manifest["signage_choices"] > 0
     assert 0.0 < manifest["signage_coverage_drawn"] <= 1.0
     assert manifest["signage_choices_drawn"] >= manifest["signage_choices"]
-    assert manifest["episodes_redrawn_for_signage"] >= 0
+    # An episode is drawn again exactly when the signs do not guide all of its choices.
+    redrawn = manifest["episodes_redrawn_for_signage"]
+    assert (redrawn > 0) == (manifest["signage_coverage_drawn"] < 1.0) == bool(manifest["coverage_failures"])
     assert not (tiny_dataset / ".build").exists()
 
 

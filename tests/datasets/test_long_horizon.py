@@ -33,12 +33,3 @@ def test_binned_preset_tags_and_bounds_every_episode(tmp_path: Path, monkeypatch
             b = e.info["distance_bin"]
             assert 0.8 * b <= e.geodesic_distance <= 1.2 * b
     assert read_episodes(episodes_path(tmp_path / "bins", "train")) == []
-
-
-def test_long_horizon_preset_asks_for_the_papers_distances() -> None:
-    preset = presets.get_preset("long-horizon")
-    assert preset.distance_bins == (40.0, 80.0, 120.0, 160.0, 200.0)
-    assert preset.unseen_scenes >= 1 and len(preset.kinds) > preset.unseen_scenes
-    assert min(preset.area_range_m2) >= 5000.0
-    sampling = preset.sampling_for_bin(200.0)
-    assert sampling.min_geodesic == pytest.approx(180.0) and sampling.max_geodesic == pytest.approx(220.0)

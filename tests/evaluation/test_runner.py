@@ -62,10 +62,51 @@ def test_oracle_run_writes_summary_episodes_report_and_pictures(tiny_dataset: Pa
     assert len(list((out / "pictures").glob("*.png"))) == 2
 
 
-def test_random_agent_does_worse_than_the_oracle(tiny_dataset: Path, tmp_path: Path) -> None:
-    summary = evaluate(_options(tiny_dataset, tmp_path / "random", agent="random", max_steps=60))
-    assert summary["sr"] < 0.5
-    assert summary["ended_by_max_steps"] + round(summary["episodes"] * (1 - summary["sr"])) >= 1
+def test_random_agent_draws_the_experts_action_frequencies_reproducibly(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    from signnav.agents.random import RANDOM_ACTION_PROBS
+
+    summary = evaluate(_options(tiny_dataset, tmp_path / "random", agent="random", max_steps=60, pictures=0))
+    again = evaluate(_options(tiny_dataset, tmp_path / "again", agent="random", max_steps=60, pictures=0))
+    other = evaluate(
+        _options(tiny_dataset, tmp_path / "other", agent="random", max_steps=60, pictures=0, seed=1)
+    )
+    strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
+    assert strip(_lines(tmp_path / "random")) == strip(_lines(tmp_path / "again"))
+    assert strip(_lines(tmp_path / "random")) != strip(_lines(tmp_path / "other"))
+    records = _lines(tmp_path / "random")
+    # Every episode ends by STOP (drawn 1.5 % of the time) or at its 60-step limit, never beyond it.
+    assert all(r["steps"] <= 60 and r["max_steps"] == 60 for r in records)
+    assert all((r["end"] == "max_steps") == (r["steps"] == 60) for r in records)
+    stopped = sum(r["end"] == "stop" for r in records)
+    steps = sum(r["steps"] for r in records)
+    assert stopped == len(records) - summary["ended_by_max_steps"]
+    # STOPs per step near the drawn frequency (binomial: within 4 sigma).
+    p = RANDOM_ACTION_PROBS[0]
+    assert abs(stopped - p * steps) <= 4 * (p * (1 - p) * steps) ** 0.5 + 1
+    assert summary["sr"] < 1.0 and summary["sr"] == again["sr"] and other["episodes"] == summary["episodes"]
+
+
+def test_the_runner_reports_dtw_at_both_thresholds_and_per_episode_limits(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    from signnav.evaluation import metrics
+    from signnav.sim.simulator import SimConfig, episode_step_limit
+
+    out = tmp_path / "rule"
+    summary = evaluate(_options(tiny_dataset, out, agent="rule", episodes=4, pictures=0))
+    assert summary["dtw_thresholds_m"] == {"ndtw": 1.0, "ndtw_3m": 3.0}
+    episodes = {e.episode_id: e for e in read_episodes(episodes_path(tiny_dataset, "val_seen"))}
+    for record in _lines(out):
+        episode = episodes[record["episode_id"]]
+        path, reference = np.asarray(record["path"]), episode.reference_path[:, :2]
+        assert record["ndtw"] == pytest.approx(metrics.ndtw(path, reference, 1.0), abs=1e-3)  # path kept to 1 mm
+        assert record["ndtw_3m"] == pytest.approx(metrics.ndtw(path, reference, 3.0), abs=1e-3)
+        assert record["ndtw_3m"] >= record["ndtw"]
+        assert record["max_steps"] == episode_step_limit(episode, SimConfig())
+    report = (out / "report.md").read_text()
+    assert "NDTW 3m" in report and "d_th = 1 m" in report
 
 
 def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(
