@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Protocol
 
 import numba
 import numpy as np
@@ -27,17 +26,7 @@ from signnav.scenes.mesh import sign_face_corners
 from signnav.scenes.semantics import Scene
 from signnav.scenes.textures import glyph_box_in_face
 from signnav.sim.camera import CameraConfig
-
-
-class Renderer(Protocol):
-    camera: CameraConfig
-
-    def render(
-        self,
-        pose: np.ndarray,
-        window: tuple[float, float, float, float] | None = None,
-        size: tuple[int, int] | None = None,
-    ) -> tuple[np.ndarray, np.ndarray]: ...
+from signnav.sim.renderer import Renderer
 
 
 @dataclass(frozen=True)

@@ -21,10 +21,11 @@ import math
 import numba
 import numpy as np
 
-from signnav.scenes.mesh import SIGN_ATLAS_PX_PER_M, MeshPart, scene_parts
+from signnav.scenes.mesh import MeshPart, scene_parts
 from signnav.scenes.semantics import Scene
 from signnav.scenes.textures import material_tile_m
 from signnav.sim.camera import CameraConfig
+from signnav.sim.renderer import RENDER_SIGN_PX_PER_M
 from signnav.sim.shading import (
     SIGN_MIN_BRIGHTNESS,
     TextureBank,
@@ -37,7 +38,6 @@ from signnav.sim.shading import (
 
 CELL_SIZE_M = 1.0
 MAX_HITS = 48
-RENDER_SIGN_PX_PER_M = 2 * SIGN_ATLAS_PX_PER_M
 
 # Columns of the segment table (float64).
 _X0, _Y0, _X1, _Y1, _ZLO, _ZHI, _U0, _U1, _V0, _V1, _NX, _NY, _TPM, _CAPZ = range(14)

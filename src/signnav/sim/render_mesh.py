@@ -21,7 +21,7 @@ from signnav.errors import SignnavError
 from signnav.scenes.mesh import MeshPart, scene_parts
 from signnav.scenes.semantics import Scene
 from signnav.sim.camera import CameraConfig, camera_basis
-from signnav.sim.render_fast import RENDER_SIGN_PX_PER_M
+from signnav.sim.renderer import RENDER_SIGN_PX_PER_M
 from signnav.sim.shading import (
     SIGN_MIN_BRIGHTNESS,
     TextureBank,
