@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -25,6 +26,7 @@ from signnav.sim.renderer import RENDER_SIGN_PX_PER_M
 from signnav.sim.shading import (
     SIGN_MIN_BRIGHTNESS,
     TextureBank,
+    Textures,
     brightness,
     footprint_texels,
     incidence,
@@ -35,6 +37,24 @@ from signnav.sim.shading import (
 GREY_RGB = (160, 160, 160)
 # glTF is y up; signnav's world is z up (x east, y north).
 GLTF_TO_WORLD = np.array([[1.0, 0, 0, 0], [0, 0, -1.0, 0], [0, 1.0, 0, 0], [0, 0, 0, 1.0]])
+
+
+class MeshSurfaces(NamedTuple):
+    """What shading a hit needs of the triangle it hit, passed to compiled code as one argument.
+
+    Attributes:
+        normals: (M, 3) unit normals, counter-clockwise winding.
+        face_uv: (M, 6) texture coordinates of the three corners.
+        face_texture: (M,) int64 texture of each triangle.
+        texels_per_m: (M,) level-0 texel density of each triangle.
+        textures: the texture bank's arrays.
+    """
+
+    normals: np.ndarray
+    face_uv: np.ndarray
+    face_texture: np.ndarray
+    texels_per_m: np.ndarray
+    textures: Textures
 
 
 class MeshRenderer:
@@ -84,6 +104,9 @@ class MeshRenderer:
         self.texels_per_m = np.sqrt(uv_area2 / area2)
         self.face_texture = np.ascontiguousarray(face_texture)
         self.triangle_count = len(faces)
+        self._surfaces = MeshSurfaces(
+            self.normals, self.face_uv, self.face_texture, self.texels_per_m, self.bank.arrays()
+        )
         self._scene = rtcore_scene.EmbreeScene()
         mesh_construction.TriangleMesh(self._scene, corners.astype(np.float32))
 
@@ -189,16 +212,12 @@ class MeshRenderer:
         rgb = np.empty((len(rows), len(cols), 3), dtype=np.uint8)
         depth = np.empty((len(rows), len(cols)), dtype=np.float32)
         _shade_hits(
+            self._surfaces,
             hits["primID"],
             hits["u"],
             hits["v"],
             hits["tfar"],
             directions,
-            self.normals,
-            self.face_uv,
-            self.face_texture,
-            self.texels_per_m,
-            *self.bank.arrays(),
             focal,
             cam.max_depth,
             rgb,
@@ -226,27 +245,11 @@ def _texture_of(geometry: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray | Non
 
 
 @numba.njit(cache=True)
-def _shade_hits(
-    prim,
-    bu,
-    bv,
-    tfar,
-    directions,
-    normals,
-    face_uv,
-    face_texture,
-    texels_per_m,
-    texels,
-    offset,
-    level_width,
-    level_height,
-    levels,
-    min_brightness,
-    focal,
-    max_depth,
-    rgb,
-    depth,
-) -> None:
+def _shade_hits(surfaces, prim, bu, bv, tfar, directions, focal, max_depth, rgb, depth) -> None:
+    """Shade Embree's hits (triangle ``prim``, barycentric ``bu``, ``bv``, depth ``tfar``, -1: none) of the
+    rays ``directions`` (row after row of the image) into ``rgb`` and ``depth``."""
+    face_uv = surfaces.face_uv
+    textures = surfaces.textures
     height = rgb.shape[0]
     width = rgb.shape[1]
     for k in range(prim.shape[0]):
@@ -267,15 +270,17 @@ def _shade_hits(
         dx = directions[k, 0]
         dy = directions[k, 1]
         dz = directions[k, 2]
-        nx = normals[f, 0]
-        ny = normals[f, 1]
-        nz = normals[f, 2]
+        nx = surfaces.normals[f, 0]
+        ny = surfaces.normals[f, 1]
+        nz = surfaces.normals[f, 2]
         if dx * nx + dy * ny + dz * nz > 0:
             nx, ny, nz = -nx, -ny, -nz
-        tex = face_texture[f]
+        tex = surfaces.face_texture[f]
         level = mip_level(
-            levels, tex, footprint_texels(t, focal, texels_per_m[f], incidence(nx, ny, nz, dx, dy, dz))
+            textures,
+            tex,
+            footprint_texels(t, focal, surfaces.texels_per_m[f], incidence(nx, ny, nz, dx, dy, dz)),
         )
-        light = brightness(min_brightness, tex, nx, ny, nz, t)
-        write_texel(texels, offset, level_width, level_height, tex, level, u, v, light, rgb, r, c)
+        light = brightness(textures, tex, nx, ny, nz, t)
+        write_texel(textures, tex, level, u, v, light, rgb, r, c)
         depth[r, c] = t if t < max_depth else max_depth

@@ -16,6 +16,7 @@ real wayfinding signs are).
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -29,6 +30,20 @@ BACKGROUND_RGB = (0, 0, 0)
 MAX_MIP_LEVELS = 16
 
 _LX, _LY, _LZ = (float(v) for v in LIGHT_DIRECTION)
+
+
+class Textures(NamedTuple):
+    """A :class:`TextureBank`'s arrays, passed to compiled code as one argument (see its attributes).
+
+    The compiled functions below read ``textures`` by field name, so any tuple with these fields will do.
+    """
+
+    texels: np.ndarray
+    offset: np.ndarray
+    level_width: np.ndarray
+    level_height: np.ndarray
+    levels: np.ndarray
+    min_brightness: np.ndarray
 
 
 class TextureBank:
@@ -67,9 +82,9 @@ class TextureBank:
         self.widths = self.level_width[:, 0].astype(np.float64)
         self.heights = self.level_height[:, 0].astype(np.float64)
 
-    def arrays(self) -> tuple[np.ndarray, ...]:
-        """The arrays the compiled samplers take, in their order."""
-        return (
+    def arrays(self) -> Textures:
+        """The arrays the compiled samplers take."""
+        return Textures(
             self.texels,
             self.offset,
             self.level_width,
@@ -94,11 +109,11 @@ def mip_chain(image: np.ndarray) -> list[np.ndarray]:
 
 
 @numba.njit(cache=True, inline="always")
-def mip_level(levels: np.ndarray, tex: int, footprint: float) -> int:
+def mip_level(textures: Textures, tex: int, footprint: float) -> int:
     """The mip level of texture ``tex`` whose texels match a pixel ``footprint`` level-0 texels wide."""
     level = 0
     f = footprint
-    last = levels[tex] - 1
+    last = textures.levels[tex] - 1
     while f >= 2.0 and level < last:
         f *= 0.5
         level += 1
@@ -106,19 +121,16 @@ def mip_level(levels: np.ndarray, tex: int, footprint: float) -> int:
 
 
 @numba.njit(cache=True, inline="always")
-def brightness(min_brightness: np.ndarray, tex: int, nx: float, ny: float, nz: float, depth: float) -> float:
+def brightness(textures: Textures, tex: int, nx: float, ny: float, nz: float, depth: float) -> float:
     """The light on a surface of texture ``tex`` with unit normal (nx, ny, nz) facing the viewer, at ``depth``."""
     value = (AMBIENT + DIFFUSE * (nx * _LX + ny * _LY + nz * _LZ)) / (1.0 + DISTANCE_FALLOFF * depth)
-    floor = min_brightness[tex]
+    floor = textures.min_brightness[tex]
     return floor if value < floor else value
 
 
 @numba.njit(cache=True, inline="always")
 def write_texel(
-    texels: np.ndarray,
-    offset: np.ndarray,
-    level_width: np.ndarray,
-    level_height: np.ndarray,
+    textures: Textures,
     tex: int,
     level: int,
     u: float,
@@ -129,17 +141,17 @@ def write_texel(
     col: int,
 ) -> None:
     """Write texture ``tex``'s texel at (u, v) (v up, wrapping) on ``level``, times ``light``, into out[row, col]."""
-    w = level_width[tex, level]
-    h = level_height[tex, level]
+    w = textures.level_width[tex, level]
+    h = textures.level_height[tex, level]
     ix = int((u - math.floor(u)) * w)
     iy = int((1.0 - (v - math.floor(v))) * h)
     if ix >= w:
         ix = w - 1
     if iy >= h:
         iy = h - 1
-    k = offset[tex, level] + iy * w + ix
+    k = textures.offset[tex, level] + iy * w + ix
     for c in range(3):
-        value = texels[k, c] * light
+        value = textures.texels[k, c] * light
         out[row, col, c] = 255 if value >= 255.0 else np.uint8(value + 0.5)
 
 
