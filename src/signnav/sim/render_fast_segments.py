@@ -183,38 +183,7 @@ def trace_column(segments, ox, oy, dx, dy, hits, cam_h, y_top, y_bottom) -> int:
         t_exit = next_x if next_x < next_y else next_y
         c = cy * gnx + cx
         for k in range(segments.cell_start[c], segments.cell_start[c + 1]):
-            i = segments.cell_items[k]
-            ex = seg[i, X1] - seg[i, X0]
-            ey = seg[i, Y1] - seg[i, Y0]
-            den = dx * ey - dy * ex
-            if abs(den) < 1e-12:
-                continue
-            wx = seg[i, X0] - ox
-            wy = seg[i, Y0] - oy
-            t = (wx * ey - wy * ex) / den
-            if t <= 1e-6 or t < t_enter - 1e-9 or t > t_exit + 1e-9:
-                continue
-            s = (wx * dy - wy * dx) / den
-            if s < 0.0 or s > 1.0:
-                continue
-            seen = False
-            for j in range(n):
-                if hits.segment[j] == i:
-                    seen = True
-                    break
-            if seen:
-                continue
-            if n < hits.t.shape[0]:
-                n += 1
-            j = n - 1
-            while j > 0 and hits.t[j - 1] > t:
-                hits.t[j] = hits.t[j - 1]
-                hits.along[j] = hits.along[j - 1]
-                hits.segment[j] = hits.segment[j - 1]
-                j -= 1
-            hits.t[j] = t
-            hits.along[j] = s
-            hits.segment[j] = i
+            n = _add_hit(seg, segments.cell_items[k], ox, oy, dx, dy, t_enter, t_exit, hits, n)
         # Only this cell's hits (and one before, for a tie at the cell edge) can block: an earlier one ended the walk.
         for j in range(max(first - 1, 0), n):
             i = hits.segment[j]
