@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -97,6 +98,37 @@ class Hint:
 _SAMPLES = np.array([(0.5, 0.5), (0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)])
 
 
+class PlaceGlyphs(NamedTuple):
+    """The glyphs of the rows that serve one place, as the compiled visibility test takes them.
+
+    Attributes:
+        rows: (K, 2) int64 (face, row) of each.
+        corners: (K, 4, 3) world corners (:meth:`HintFinder.glyph_corners`).
+        centres: (K, 3) their means.
+        normals: (K, 2) unit normal of the face, in the floor plane.
+        samples: (K, 5, 3) the points checked for occlusion, the centre first.
+    """
+
+    rows: np.ndarray
+    corners: np.ndarray
+    centres: np.ndarray
+    normals: np.ndarray
+    samples: np.ndarray
+
+
+class Sight(NamedTuple):
+    """The camera and the rules of :class:`HintConfig` that say whether a glyph is seen (see the module)."""
+
+    camera_height: float
+    width: int
+    height: int
+    focal: float
+    max_depth: float
+    reading_distance: float
+    cos_max_angle: float
+    min_pixels: float
+
+
 class HintFinder:
     """Finds the hint for a destination in a scene, from a pose and the depth image rendered there."""
 
@@ -114,7 +146,17 @@ class HintFinder:
         ).reshape(-1, 2)
         self._glyphs: dict[tuple[int, int], np.ndarray] = {}
         self._rows_for: dict[str, list[tuple[int, int]]] = {}
-        self._place_arrays: dict[str, tuple[np.ndarray, ...]] = {}
+        self._place_glyphs: dict[str, PlaceGlyphs] = {}
+        self._sight = Sight(
+            camera.height_m,
+            camera.width,
+            camera.height,
+            camera.focal_px,
+            camera.max_depth,
+            self.config.reading_distance,
+            math.cos(math.radians(self.config.max_view_angle_deg)),
+            self.config.min_pixels,
+        )
 
     def candidates(self, place: str) -> list[tuple[int, int]]:
         """(face, row) of every row in the scene that serves ``place``."""
@@ -142,10 +184,9 @@ class HintFinder:
             self._glyphs[key] = np.array([at(u0, v0), at(u1, v0), at(u1, v1), at(u0, v1)])
         return self._glyphs[key]
 
-    def _arrays(self, place: str) -> tuple[np.ndarray, ...]:
-        """(candidates (K, 2), glyph corners (K, 4, 3), centres (K, 3), normals (K, 2), occlusion samples
-        (K, 5, 3)) of the rows serving ``place``, computed once per place."""
-        if place not in self._place_arrays:
+    def _glyphs_serving(self, place: str) -> PlaceGlyphs:
+        """The glyphs of the rows serving ``place``, computed once per place."""
+        if place not in self._place_glyphs:
             found = self.candidates(place)
             corners = np.array([self.glyph_corners(f, r) for f, r in found]).reshape(-1, 4, 3)
             top_left, across, down = (
@@ -159,14 +200,14 @@ class HintFinder:
                 + _SAMPLES[None, :, 1:] * down[:, None]
             )
             normals = self._normals[[f for f, _ in found]].reshape(-1, 2)
-            self._place_arrays[place] = (
+            self._place_glyphs[place] = PlaceGlyphs(
                 np.array(found, dtype=np.int64).reshape(-1, 2),
                 corners,
                 corners.mean(axis=1),
                 normals,
                 samples,
             )
-        return self._place_arrays[place]
+        return self._place_glyphs[place]
 
     def find(
         self,
@@ -230,27 +271,16 @@ class HintFinder:
 
     def _visible(self, pose: np.ndarray, place: str, depth: np.ndarray) -> tuple[int, int, np.ndarray] | None:
         """(face, row, box) of the visible glyph for ``place`` that looks tallest, or None."""
-        config, cam = self.config, self.camera
-        found, corners, centres, normals, samples = self._arrays(place)
-        if len(found) == 0:
+        glyphs = self._glyphs_serving(place)
+        if len(glyphs.rows) == 0:
             return None
         box = np.zeros(4)
         best = _best_visible(
-            corners,
-            centres,
-            normals,
-            samples,
+            glyphs,
+            self._sight,
             float(pose[0]),
             float(pose[1]),
             float(pose[2]),
-            cam.height_m,
-            cam.width,
-            cam.height,
-            cam.focal_px,
-            cam.max_depth,
-            config.reading_distance,
-            math.cos(math.radians(config.max_view_angle_deg)),
-            config.min_pixels,
             np.ascontiguousarray(depth),
             box,
         )
@@ -259,7 +289,7 @@ class HintFinder:
         clipped = self._clip(box)
         if clipped is None:
             return None
-        face, row = (int(x) for x in found[best])
+        face, row = (int(x) for x in glyphs.rows[best])
         return face, row, clipped
 
     def _box(self, pose: np.ndarray, corners: np.ndarray) -> np.ndarray | None:
@@ -284,56 +314,39 @@ class HintFinder:
 
 
 @numba.njit(cache=True, inline="always")
-def _project(px, py, fx, fy, rx, ry, cam_h, width, height, focal, x, y, z):
+def _project(sight, px, py, fx, fy, rx, ry, x, y, z):
     """(u, v, depth) of a world point in the image of a camera at (px, py) looking along (fx, fy)."""
     dx = x - px
     dy = y - py
     d = dx * fx + dy * fy
     safe = d if abs(d) > 1e-9 else 1e-9
-    u = width / 2.0 + focal * (dx * rx + dy * ry) / safe
-    v = height / 2.0 - focal * (z - cam_h) / safe
+    u = sight.width / 2.0 + sight.focal * (dx * rx + dy * ry) / safe
+    v = sight.height / 2.0 - sight.focal * (z - sight.camera_height) / safe
     return u, v, d
 
 
 @numba.njit(cache=True)
-def _best_visible(
-    corners,
-    centres,
-    normals,
-    samples,
-    px,
-    py,
-    heading,
-    cam_h,
-    width,
-    height,
-    focal,
-    max_depth,
-    reading_distance,
-    cos_max_angle,
-    min_pixels,
-    depth,
-    box,
-) -> int:
+def _best_visible(glyphs, sight, px, py, heading, depth, box) -> int:
     """Index of the visible glyph that looks tallest (its box into ``box``), or -1. See the module's rules."""
     fx = math.cos(heading)
     fy = math.sin(heading)
     rx = math.sin(heading)
     ry = -math.cos(heading)
+    width = sight.width
+    height = sight.height
     best = -1
     best_tall = -1.0
-    for k in range(corners.shape[0]):
-        ex = px - centres[k, 0]
-        ey = py - centres[k, 1]
-        ez = cam_h - centres[k, 2]
+    for k in range(glyphs.corners.shape[0]):
+        centre = glyphs.centres[k]
+        ex = px - centre[0]
+        ey = py - centre[1]
+        ez = sight.camera_height - centre[2]
         flat = math.sqrt(ex * ex + ey * ey)
-        if flat < 1e-6 or math.sqrt(flat * flat + ez * ez) > reading_distance:
+        if flat < 1e-6 or math.sqrt(flat * flat + ez * ez) > sight.reading_distance:
             continue
-        if ex * normals[k, 0] + ey * normals[k, 1] < cos_max_angle * flat:
+        if ex * glyphs.normals[k, 0] + ey * glyphs.normals[k, 1] < sight.cos_max_angle * flat:
             continue
-        cu, cv, cd = _project(
-            px, py, fx, fy, rx, ry, cam_h, width, height, focal, centres[k, 0], centres[k, 1], centres[k, 2]
-        )
+        cu, cv, cd = _project(sight, px, py, fx, fy, rx, ry, centre[0], centre[1], centre[2])
         if cd <= 0.05 or cu < 0 or cu >= width or cv < 0 or cv >= height:
             continue
         umin = 1e30
@@ -342,21 +355,8 @@ def _best_visible(
         vmax = -1e30
         behind = False
         for j in range(4):
-            u, v, d = _project(
-                px,
-                py,
-                fx,
-                fy,
-                rx,
-                ry,
-                cam_h,
-                width,
-                height,
-                focal,
-                corners[k, j, 0],
-                corners[k, j, 1],
-                corners[k, j, 2],
-            )
+            corner = glyphs.corners[k, j]
+            u, v, d = _project(sight, px, py, fx, fy, rx, ry, corner[0], corner[1], corner[2])
             if d <= 0.05:
                 behind = True
             umin = min(umin, u)
@@ -364,37 +364,9 @@ def _best_visible(
             vmin = min(vmin, v)
             vmax = max(vmax, v)
         tall = vmax - vmin
-        if behind or tall < min_pixels or tall <= best_tall:
+        if behind or tall < sight.min_pixels or tall <= best_tall:
             continue
-        # Occlusion: most of five points across the glyph, its centre among them, must be what depth sees.
-        inside = 0
-        seen = 0
-        centre_seen = False
-        for j in range(samples.shape[1]):
-            u, v, d = _project(
-                px,
-                py,
-                fx,
-                fy,
-                rx,
-                ry,
-                cam_h,
-                width,
-                height,
-                focal,
-                samples[k, j, 0],
-                samples[k, j, 1],
-                samples[k, j, 2],
-            )
-            if d <= 0.05 or u < 0 or u >= width or v < 0 or v >= height:
-                continue
-            inside += 1
-            expected = min(d, max_depth)
-            if depth[int(v), int(u)] >= expected - max(0.05, 0.02 * expected):
-                seen += 1
-                if j == 0:
-                    centre_seen = True
-        if not centre_seen or 2 * seen <= inside:
+        if not _seen(glyphs.samples[k], sight, px, py, fx, fy, rx, ry, depth):
             continue
         best = k
         best_tall = tall
@@ -403,3 +375,25 @@ def _best_visible(
         box[2] = umax
         box[3] = vmax
     return best
+
+
+@numba.njit(cache=True, inline="always")
+def _seen(samples, sight, px, py, fx, fy, rx, ry, depth) -> bool:
+    """Whether depth shows the glyph of occlusion ``samples`` (5, 3): most of the samples in the image, its
+    centre (the first) among them, are what depth sees."""
+    width = sight.width
+    height = sight.height
+    inside = 0
+    seen = 0
+    centre_seen = False
+    for j in range(samples.shape[0]):
+        u, v, d = _project(sight, px, py, fx, fy, rx, ry, samples[j, 0], samples[j, 1], samples[j, 2])
+        if d <= 0.05 or u < 0 or u >= width or v < 0 or v >= height:
+            continue
+        inside += 1
+        expected = min(d, sight.max_depth)
+        if depth[int(v), int(u)] >= expected - max(0.05, 0.02 * expected):
+            seen += 1
+            if j == 0:
+                centre_seen = True
+    return centre_seen and 2 * seen > inside
