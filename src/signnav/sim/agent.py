@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -43,6 +44,23 @@ class MotionConfig:
             raise ValueError(f"MotionConfig.turn_angle must be in (0, pi], got {self.turn_angle}")
         if self.forward_noise < 0 or self.turn_noise < 0:
             raise ValueError("MotionConfig.forward_noise and turn_noise must be >= 0")
+
+
+class MotionGrid(NamedTuple):
+    """A :class:`~signnav.navigation.grid.NavGrid` as the compiled motion code takes it (:func:`motion_grid`).
+
+    Attributes:
+        navigable: (rows, cols) bool, where the agent's centre may be.
+        clearance: (rows, cols) float64, metres from each cell centre to the nearest blocked space.
+        origin_x, origin_y: world position of the lower-left corner of cell (0, 0).
+        resolution: cell size, metres.
+    """
+
+    navigable: np.ndarray
+    clearance: np.ndarray
+    origin_x: float
+    origin_y: float
+    resolution: float
 
 
 @dataclass(frozen=True)
@@ -96,105 +114,84 @@ def move_many(
     motions = np.ascontiguousarray(motions, dtype=np.float64).reshape(-1, 2)
     ends = np.empty_like(motions)
     collided = np.empty(len(motions), dtype=np.bool_)
-    navigable, clearance = motion_arrays(grid)
-    move_kernel(
-        navigable,
-        clearance,
-        float(grid.origin[0]),
-        float(grid.origin[1]),
-        float(grid.resolution),
-        float(start[0]),
-        float(start[1]),
-        motions,
-        bool(slide),
-        ends,
-        collided,
-    )
+    move_kernel(motion_grid(grid), float(start[0]), float(start[1]), motions, bool(slide), ends, collided)
     return ends, collided
 
 
 def segment_navigable(grid: NavGrid, a: np.ndarray, b: np.ndarray) -> bool:
     """True if every sample (half a cell apart) of segment a-b is navigable, as ``grid.segment_clear``."""
-    navigable, _ = motion_arrays(grid)
-    return (
-        free_part(
-            navigable,
-            float(grid.origin[0]),
-            float(grid.origin[1]),
-            float(grid.resolution),
-            float(a[0]),
-            float(a[1]),
-            float(b[0] - a[0]),
-            float(b[1] - a[1]),
-        )
-        >= 1.0
-    )
+    motion = motion_grid(grid)
+    return free_part(motion, float(a[0]), float(a[1]), float(b[0] - a[0]), float(b[1] - a[1])) >= 1.0
 
 
 def sample_layer(grid: NavGrid, layer: np.ndarray, xy: np.ndarray, outside: float) -> np.ndarray:
     """Nearest-cell values of a float (rows, cols) layer at points (N, 2), as ``grid.sample``, compiled."""
     xy = np.ascontiguousarray(xy, dtype=np.float64).reshape(-1, 2)
     out = np.empty(len(xy))
-    _sample_kernel(
-        layer, float(grid.origin[0]), float(grid.origin[1]), float(grid.resolution), xy, float(outside), out
-    )
+    _sample_kernel(motion_grid(grid), layer, xy, float(outside), out)
     return out
 
 
 @numba.njit(cache=True)
-def _sample_kernel(layer, ox, oy, res, xy, outside, out) -> None:
+def _sample_kernel(grid, layer, xy, outside, out) -> None:
+    res = grid.resolution
     for k in range(xy.shape[0]):
-        col = int(math.floor((xy[k, 0] - ox) / res))
-        row = int(math.floor((xy[k, 1] - oy) / res))
+        col = int(math.floor((xy[k, 0] - grid.origin_x) / res))
+        row = int(math.floor((xy[k, 1] - grid.origin_y) / res))
         if row < 0 or col < 0 or row >= layer.shape[0] or col >= layer.shape[1]:
             out[k] = outside
         else:
             out[k] = layer[row, col]
 
 
-def motion_arrays(grid: NavGrid) -> tuple[np.ndarray, np.ndarray]:
-    """The grid's navigable mask and clearance as contiguous arrays for the compiled kernel (cached on it)."""
-    cached = grid.__dict__.get("_motion_arrays")
+def motion_grid(grid: NavGrid) -> MotionGrid:
+    """The grid as the compiled motion code takes it, with contiguous arrays (made once, cached on it)."""
+    cached = grid.__dict__.get("_motion_grid")
     if cached is None:
-        cached = (
+        cached = MotionGrid(
             np.ascontiguousarray(grid.navigable, dtype=np.bool_),
             np.ascontiguousarray(grid.clearance, dtype=np.float64),
+            float(grid.origin[0]),
+            float(grid.origin[1]),
+            float(grid.resolution),
         )
-        grid.__dict__["_motion_arrays"] = cached
+        grid.__dict__["_motion_grid"] = cached
     return cached
 
 
 @numba.njit(cache=True)
-def _navigable_at(navigable, ox, oy, res, x, y) -> bool:
-    col = int(math.floor((x - ox) / res))
-    row = int(math.floor((y - oy) / res))
+def _navigable_at(grid, x, y) -> bool:
+    navigable = grid.navigable
+    col = int(math.floor((x - grid.origin_x) / grid.resolution))
+    row = int(math.floor((y - grid.origin_y) / grid.resolution))
     if row < 0 or col < 0 or row >= navigable.shape[0] or col >= navigable.shape[1]:
         return False
     return navigable[row, col]
 
 
 @numba.njit(cache=True)
-def free_part(navigable, ox, oy, res, sx, sy, mx, my) -> float:
+def free_part(grid, sx, sy, mx, my) -> float:
     """The largest fraction t in [0, 1] such that every sample of start + s * motion, s <= t, is navigable
-    (samples half a cell apart)."""
+    (samples half a cell apart) in ``grid`` (a :class:`MotionGrid`)."""
     length = math.hypot(mx, my)
     if length < 1e-9:
         return 1.0
-    count = max(2, int(math.ceil(length / (0.5 * res))) + 1)
+    count = max(2, int(math.ceil(length / (0.5 * grid.resolution))) + 1)
     previous = 0.0
     for i in range(count):
         t = i / (count - 1)
-        if not _navigable_at(navigable, ox, oy, res, sx + t * mx, sy + t * my):
+        if not _navigable_at(grid, sx + t * mx, sy + t * my):
             return previous
         previous = t
     return 1.0
 
 
 @numba.njit(cache=True)
-def _clearance_at(clearance, ox, oy, res, x, y) -> float:
+def _clearance_at(grid, x, y) -> float:
     """Clearance bilinear between cell centres, 0 beyond the grid."""
-    fr = (y - oy) / res - 0.5
-    fc = (x - ox) / res - 0.5
+    clearance = grid.clearance
+    fr = (y - grid.origin_y) / grid.resolution - 0.5
+    fc = (x - grid.origin_x) / grid.resolution - 0.5
     r0 = int(math.floor(fr))
     c0 = int(math.floor(fc))
     ar = fr - r0
@@ -211,11 +208,14 @@ def _clearance_at(clearance, ox, oy, res, x, y) -> float:
 
 
 @numba.njit(cache=True)
-def move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends, collided) -> None:
+def move_kernel(grid, sx, sy, motions, slide, ends, collided) -> None:
+    """:func:`move_many` in ``grid`` (a :class:`MotionGrid`) from (sx, sy): end points into ``ends`` (N, 2),
+    whether each move was cut short or deflected into ``collided`` (N,)."""
+    res = grid.resolution
     for k in range(motions.shape[0]):
         mx = motions[k, 0]
         my = motions[k, 1]
-        reached = free_part(navigable, ox, oy, res, sx, sy, mx, my)
+        reached = free_part(grid, sx, sy, mx, my)
         if reached >= 1.0:
             ends[k, 0] = sx + mx
             ends[k, 1] = sy + my
@@ -238,12 +238,8 @@ def move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends,
         for which in range(2):
             qx = px if which == 0 else bx
             qy = py if which == 0 else by
-            gx = _clearance_at(clearance, ox, oy, res, qx + res, qy) - _clearance_at(
-                clearance, ox, oy, res, qx - res, qy
-            )
-            gy = _clearance_at(clearance, ox, oy, res, qx, qy + res) - _clearance_at(
-                clearance, ox, oy, res, qx, qy - res
-            )
+            gx = _clearance_at(grid, qx + res, qy) - _clearance_at(grid, qx - res, qy)
+            gy = _clearance_at(grid, qx, qy + res) - _clearance_at(grid, qx, qy - res)
             norm = math.hypot(gx, gy)
             if norm > 1e-9:
                 nx = gx / norm
@@ -261,6 +257,6 @@ def move_kernel(navigable, clearance, ox, oy, res, sx, sy, motions, slide, ends,
         ay = ry - dot * ny
         if math.hypot(ax, ay) < 1e-6:
             continue
-        part = free_part(navigable, ox, oy, res, px, py, ax, ay)
+        part = free_part(grid, px, py, ax, ay)
         ends[k, 0] = px + part * ax
         ends[k, 1] = py + part * ay

@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
@@ -35,7 +36,7 @@ import numpy as np
 from signnav.geometry import Action, Pose2
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import geodesic_field
-from signnav.sim.agent import MotionConfig, free_part, motion_arrays, move_kernel, sample_layer
+from signnav.sim.agent import MotionConfig, free_part, motion_grid, move_kernel, sample_layer
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,41 @@ class OracleConfig:
             raise ValueError(f"OracleConfig.collision_penalty must be >= 0 m, got {self.collision_penalty}")
 
 
+class OracleRules(NamedTuple):
+    """An :class:`OracleConfig` and the agent's motion, as the compiled decision takes them.
+
+    Attributes:
+        turns: signed turn counts of the headings weighed (:func:`_turn_counts`).
+        turn_angle, forward_step, slide: the agent's motion (:class:`~signnav.sim.agent.MotionConfig`).
+        stop_distance, on_path_m, lookahead_m, heading_slack, progress_slack, collision_penalty: the config's.
+    """
+
+    turns: np.ndarray
+    turn_angle: float
+    forward_step: float
+    slide: bool
+    stop_distance: float
+    on_path_m: float
+    lookahead_m: float
+    heading_slack: float
+    progress_slack: float
+    collision_penalty: float
+
+
+class ReferencePolyline(NamedTuple):
+    """A reference path in the floor plane, as the compiled decision takes it.
+
+    Attributes:
+        starts: (N, 2) the start of each of its N segments (of nonzero length).
+        arc: (N + 1,) arc length at each segment's start, and at the end.
+        end: (2,) its last point.
+    """
+
+    starts: np.ndarray
+    arc: np.ndarray
+    end: np.ndarray
+
+
 class Oracle:
     """The expert for one goal (and, optionally, the reference path to it) in one navigable grid.
 
@@ -118,8 +154,19 @@ class Oracle:
         elif field.shape != grid.shape:
             raise ValueError(f"Oracle field has shape {field.shape}, the grid {grid.shape}")
         self.field = field
-        self._turns = _turn_counts(self.motion.turn_angle)
-        self._path = None if reference_path is None else _Polyline(reference_path)
+        self._rules = OracleRules(
+            _turn_counts(self.motion.turn_angle),
+            float(self.motion.turn_angle),
+            float(self.motion.forward_step),
+            bool(self.motion.slide),
+            self.config.stop_distance,
+            self.config.on_path_m,
+            self.config.lookahead_m,
+            self.config.heading_slack,
+            self.config.progress_slack,
+            self.config.collision_penalty,
+        )
+        self._path = None if reference_path is None else _polyline(reference_path)
 
     def distance_to_goal(self, xy: np.ndarray) -> float:
         """Geodesic distance (m) from a point (x, y) or (x, y, z) to the goal; inf where it is unreachable."""
@@ -128,48 +175,27 @@ class Oracle:
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
-        navigable, clearance = motion_arrays(self.grid)
         path = self._path
-        has_path = path is not None
         code = _decide(
-            navigable,
-            clearance,
+            motion_grid(self.grid),
             self.field,
-            float(self.grid.origin[0]),
-            float(self.grid.origin[1]),
-            float(self.grid.resolution),
+            self._rules,
+            _NO_PATH if path is None else path,
+            path is not None,
             float(pose.x),
             float(pose.y),
             float(pose.heading),
-            self._turns,
-            float(self.motion.turn_angle),
-            float(self.motion.forward_step),
-            bool(self.motion.slide),
-            self.config.stop_distance,
-            has_path,
-            path.starts if has_path else _NO_PATH,
-            path.segments if has_path else _NO_PATH,
-            path.lengths if has_path else _NO_LENGTHS,
-            path.arc if has_path else _NO_LENGTHS,
-            path.end if has_path else _NO_END,
-            self.config.on_path_m,
-            self.config.lookahead_m,
-            self.config.heading_slack,
-            self.config.progress_slack,
-            self.config.collision_penalty,
         )
         return Action(code)
 
 
-_NO_PATH = np.zeros((1, 2))
-_NO_LENGTHS = np.ones(2)
-_NO_END = np.zeros(2)
+_NO_PATH = ReferencePolyline(np.zeros((1, 2)), np.ones(2), np.zeros(2))
 
 
 @numba.njit(cache=True)
-def _field_at(field, ox, oy, res, x, y) -> float:
-    col = int(math.floor((x - ox) / res))
-    row = int(math.floor((y - oy) / res))
+def _field_at(field, grid, x, y) -> float:
+    col = int(math.floor((x - grid.origin_x) / grid.resolution))
+    row = int(math.floor((y - grid.origin_y) / grid.resolution))
     if row < 0 or col < 0 or row >= field.shape[0] or col >= field.shape[1]:
         return np.inf
     return field[row, col]
@@ -195,95 +221,84 @@ def _fewest_turns(turns, score, slack) -> int:
 
 
 @numba.njit(cache=True)
-def _decide(
-    navigable,
-    clearance,
-    field,
-    ox,
-    oy,
-    res,
-    px,
-    py,
-    heading,
-    turns,
-    turn_angle,
-    step,
-    slide,
-    stop_distance,
-    has_path,
-    starts,
-    segments,
-    lengths,
-    arc,
-    end,
-    on_path_m,
-    lookahead_m,
-    heading_slack,
-    progress_slack,
-    collision_penalty,
-) -> int:
-    """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT."""
-    distance = _field_at(field, ox, oy, res, px, py)
-    if distance <= stop_distance or not math.isfinite(distance):
+def _decide(grid, field, rules, path, has_path, px, py, heading) -> int:
+    """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT.
+
+    ``grid`` is a :class:`~signnav.sim.agent.MotionGrid`, ``field`` the goal's geodesic field on it,
+    ``rules`` an :class:`OracleRules`, ``path`` a :class:`ReferencePolyline` (followed if ``has_path``).
+    """
+    distance = _field_at(field, grid, px, py)
+    if distance <= rules.stop_distance or not math.isfinite(distance):
         return 0
+    turns = rules.turns
     n = turns.shape[0]
     headings = np.empty(n)
     motions = np.empty((n, 2))
     for k in range(n):
-        headings[k] = heading + turns[k] * turn_angle
-        motions[k, 0] = math.cos(headings[k]) * step
-        motions[k, 1] = math.sin(headings[k]) * step
+        headings[k] = heading + turns[k] * rules.turn_angle
+        motions[k, 0] = math.cos(headings[k]) * rules.forward_step
+        motions[k, 1] = math.sin(headings[k]) * rules.forward_step
     ends = np.empty((n, 2))
     collided = np.empty(n, dtype=np.bool_)
-    move_kernel(navigable, clearance, ox, oy, res, px, py, motions, slide, ends, collided)
+    move_kernel(grid, px, py, motions, rules.slide, ends, collided)
     progress = np.empty(n)
     for k in range(n):
-        progress[k] = distance - _field_at(field, ox, oy, res, ends[k, 0], ends[k, 1])
+        progress[k] = distance - _field_at(field, grid, ends[k, 0], ends[k, 1])
     chosen = -999
     if has_path:
-        # The nearest vertex of the reference path, and the first vertex lookahead_m further along: stepping
-        # from vertex to vertex keeps the agent's positions in step with the path's (what NDTW compares).
-        best_gap = np.inf
-        nearest = 0
-        count = starts.shape[0] + 1
-        for i in range(count):
-            vx = starts[i, 0] if i < count - 1 else end[0]
-            vy = starts[i, 1] if i < count - 1 else end[1]
-            gap = math.hypot(vx - px, vy - py)
-            if gap < best_gap:
-                best_gap = gap
-                nearest = i
-        if best_gap <= on_path_m:
-            j = nearest + 1
-            while j < count - 1 and arc[j] - arc[nearest] < lookahead_m - 1e-6:
-                j += 1
-            j = min(j, count - 1)
-            tx = starts[j, 0] if j < count - 1 else end[0]
-            ty = starts[j, 1] if j < count - 1 else end[1]
-            dx = tx - px
-            dy = ty - py
-            if math.hypot(dx, dy) >= 1e-6 and (
-                lookahead_m <= 0.5 or free_part(navigable, ox, oy, res, px, py, dx, dy) >= 1.0
-            ):
-                direction = math.atan2(dy, dx)
-                score = np.empty(n)
-                for k in range(n):
-                    if progress[k] > 0 and not collided[k]:
-                        g = (headings[k] - direction + math.pi) % (2.0 * math.pi) - math.pi
-                        score[k] = -abs(g)
-                    else:
-                        score[k] = -np.inf
-                chosen = _fewest_turns(turns, score, heading_slack)
+        chosen = _path_turns(grid, rules, path, px, py, headings, progress, collided)
     if chosen == -999:
         score = np.empty(n)
         for k in range(n):
-            score[k] = progress[k] - collision_penalty * collided[k] if progress[k] > 0 else -np.inf
-        chosen = _fewest_turns(turns, score, progress_slack)
+            score[k] = progress[k] - rules.collision_penalty * collided[k] if progress[k] > 0 else -np.inf
+        chosen = _fewest_turns(turns, score, rules.progress_slack)
     if chosen == -999:  # no move gets closer: this is as near as the agent can come
         return 0
     if chosen == 0:
         return 1
     return 2 if chosen > 0 else 3
+
+
+@numba.njit(cache=True)
+def _path_turns(grid, rules, path, px, py, headings, progress, collided) -> int:
+    """On the reference path, the turn count of the heading chosen towards its look-ahead point among the
+    moves (to ``headings``) that make ``progress`` and do not collide; -999 off the path or with none."""
+    # The nearest vertex of the reference path, and the first vertex lookahead_m further along: stepping
+    # from vertex to vertex keeps the agent's positions in step with the path's (what NDTW compares).
+    starts = path.starts
+    end = path.end
+    best_gap = np.inf
+    nearest = 0
+    count = starts.shape[0] + 1
+    for i in range(count):
+        vx = starts[i, 0] if i < count - 1 else end[0]
+        vy = starts[i, 1] if i < count - 1 else end[1]
+        gap = math.hypot(vx - px, vy - py)
+        if gap < best_gap:
+            best_gap = gap
+            nearest = i
+    if not best_gap <= rules.on_path_m:
+        return -999
+    j = nearest + 1
+    while j < count - 1 and path.arc[j] - path.arc[nearest] < rules.lookahead_m - 1e-6:
+        j += 1
+    j = min(j, count - 1)
+    dx = (starts[j, 0] if j < count - 1 else end[0]) - px
+    dy = (starts[j, 1] if j < count - 1 else end[1]) - py
+    if not (
+        math.hypot(dx, dy) >= 1e-6 and (rules.lookahead_m <= 0.5 or free_part(grid, px, py, dx, dy) >= 1.0)
+    ):
+        return -999
+    direction = math.atan2(dy, dx)
+    n = headings.shape[0]
+    score = np.empty(n)
+    for k in range(n):
+        if progress[k] > 0 and not collided[k]:
+            g = (headings[k] - direction + math.pi) % (2.0 * math.pi) - math.pi
+            score[k] = -abs(g)
+        else:
+            score[k] = -np.inf
+    return _fewest_turns(rules.turns, score, rules.heading_slack)
 
 
 class GoalFieldCache:
@@ -340,24 +355,19 @@ class GoalFieldCache:
         self._fields.clear()
 
 
-class _Polyline:
-    """A reference path as a polyline in the floor plane: nearest points and points by arc length."""
-
-    def __init__(self, points: np.ndarray) -> None:
-        points = np.asarray(points, dtype=np.float64)
-        if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) < 2:
-            raise ValueError(
-                f"reference_path must have shape (N, 2) or (N, 3) with N >= 2, got {points.shape}"
-            )
-        points = points[:, :2]
-        seg = np.diff(points, axis=0)
-        length = np.linalg.norm(seg, axis=1)
-        keep = length > 1e-9
-        if not keep.any():
-            raise ValueError("reference_path has no length")
-        self.starts, self.segments, self.lengths = points[:-1][keep], seg[keep], length[keep]
-        self.arc = np.concatenate([[0.0], np.cumsum(self.lengths)])  # arc length at each segment's start
-        self.end = points[-1]
+def _polyline(points: np.ndarray) -> ReferencePolyline:
+    """A reference path (N, 2) or (N, 3) as a polyline in the floor plane, its zero-length segments left out."""
+    points = np.asarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) < 2:
+        raise ValueError(f"reference_path must have shape (N, 2) or (N, 3) with N >= 2, got {points.shape}")
+    points = points[:, :2]
+    seg = np.diff(points, axis=0)
+    length = np.linalg.norm(seg, axis=1)
+    keep = length > 1e-9
+    if not keep.any():
+        raise ValueError("reference_path has no length")
+    arc = np.concatenate([[0.0], np.cumsum(length[keep])])  # arc length at each segment's start
+    return ReferencePolyline(points[:-1][keep], arc, points[-1])
 
 
 def _turn_counts(turn_angle: float) -> np.ndarray:
