@@ -14,8 +14,8 @@ cleans it the way a laser map needs and polygonises what is left:
    chair legs) become :class:`Obstacle` s of kind "clutter", ``clutter_height`` tall; larger ones (courtyards,
    unmapped blocks) stay holes of the free space, that is walls up to the ceiling.
 
-Places come from a places file (:func:`load_places_file`) or are found automatically
-(:mod:`signnav.scenes.placefinding`), and the room segmentation fills ``regions``.
+Places come from a places file or are found automatically (:mod:`signnav.scenes.mapimport_places`), and the
+room segmentation (:mod:`signnav.scenes.placefinding`) fills ``regions``.
 The map frame (row 0 north, ``origin`` at the lower-left corner) is that of :mod:`signnav.scenes.occupancy`.
 """
 
@@ -35,7 +35,8 @@ from skimage import measure
 from signnav.errors import SignnavError
 from signnav.scenes import placefinding
 from signnav.scenes.floorplan import FloorPlan, Obstacle, Place, Region, Style, largest_component
-from signnav.scenes.occupancy import FREE, OccupancyMap, is_number, load_occupancy_map, read_yaml_mapping
+from signnav.scenes.mapimport_places import Goal, found_goals, given_goals, load_places_file
+from signnav.scenes.occupancy import FREE, OccupancyMap, load_occupancy_map
 
 __all__ = [
     "MapImportConfig",
@@ -183,53 +184,13 @@ def _goals(
     segments: list[placefinding.Segment],
     walkable: shapely.Geometry,
     places: list[tuple[str, float, float]] | None,
-) -> list[tuple[str, str, tuple[float, float]]]:
-    """(name, category, (x, y)) of every place: the given ones settled clear of walls, or those found."""
+) -> list[Goal]:
+    """Every place: the given ones settled clear of walls, or those found."""
     if places is not None:
-        names = [n for n, _, _ in places]
-        repeated = sorted({n for n in names if names.count(n) > 1})
-        if repeated:
-            raise SignnavError(
-                f"{_where(occ)}: places must have unique names; repeated: {', '.join(repeated)}"
-            )
-        return [
-            (n, "named", _settle_place(n, x, y, occ, free, clearance, walkable, config)) for n, x, y in places
-        ]
-    found = placefinding.find_places(
-        free, clearance, labels, segments, occ.resolution, config.goal_clearance_m, config.place_spacing_m
+        return given_goals(places, occ, free, clearance, walkable, config.wall_margin_m, config.simplify_m)
+    return found_goals(
+        occ, free, clearance, labels, segments, walkable, config.goal_clearance_m, config.place_spacing_m
     )
-    named = [(n, cat, tuple(float(v) for v in occ.pixel_to_world([r], [c])[0])) for n, cat, r, c in found]
-    # The polygon is simplified, the mask is not: a goal on the mask's edge of clearance may fall just outside.
-    return [(n, cat, xy) for n, cat, xy in named if walkable.contains(Point(xy))]
-
-
-def load_places_file(path: str | Path) -> list[tuple[str, float, float]]:
-    """Read named points, YAML or JSON: ``{"places": [{"name": "Kitchen", "x": 12.3, "y": 4.5}, ...]}``.
-
-    Raises:
-        SignnavError: a missing file, bad syntax, a missing field, a non-numeric coordinate or a repeated name.
-    """
-    path = Path(path)
-    doc = read_yaml_mapping(path)  # JSON is YAML
-    entries = doc.get("places")
-    if not isinstance(entries, list):
-        raise SignnavError(f"{path}: expected a list under 'places' of {{name, x, y}} entries")
-    places: list[tuple[str, float, float]] = []
-    for i, entry in enumerate(entries):
-        if not isinstance(entry, dict) or not {"name", "x", "y"} <= set(entry):
-            raise SignnavError(f"{path}: place {i + 1} must have name, x and y, got {entry!r}")
-        name = entry["name"]
-        if (
-            not isinstance(name, str)
-            or not name.strip()
-            or not is_number(entry["x"])
-            or not is_number(entry["y"])
-        ):
-            raise SignnavError(f"{path}: place {i + 1} needs a text name and numeric x and y, got {entry!r}")
-        if any(name == p[0] for p in places):
-            raise SignnavError(f"{path}: place {name!r} appears twice")
-        places.append((name, float(entry["x"]), float(entry["y"])))
-    return places
 
 
 def import_map(
@@ -320,40 +281,10 @@ def _largest_polygon(geometry: shapely.Geometry) -> Polygon:
     return max(parts, key=lambda p: p.area) if parts else Polygon()
 
 
-def _settle_place(
-    name: str,
-    x: float,
-    y: float,
-    occ: OccupancyMap,
-    free: np.ndarray,
-    clearance: np.ndarray,
-    walkable: shapely.Geometry,
-    config: MapImportConfig,
-) -> tuple[float, float]:
-    """A given place's goal: where it is, or the nearest point ``wall_margin_m`` clear when it is too close."""
-    if not walkable.contains(Point(x, y)):
-        raise SignnavError(
-            f"{_where(occ)}: place {name!r} at ({x:.2f}, {y:.2f}) is not in the map's free space"
-        )
-    if walkable.boundary.distance(Point(x, y)) >= config.wall_margin_m:
-        return (x, y)
-    rc = occ.world_to_pixel(x, y)
-    # The polygon may stand up to simplify_m nearer than the pixels: search with that much to spare.
-    wanted = config.wall_margin_m + config.simplify_m
-    moved = placefinding.nearest_clear_pixel(free, clearance, rc, wanted, occ.resolution)
-    if moved is None:
-        raise SignnavError(
-            f"{_where(occ)}: place {name!r} at ({x:.2f}, {y:.2f}) is within {config.wall_margin_m} m of a wall "
-            "and no point near it has that clearance"
-        )
-    wx, wy = occ.pixel_to_world([moved[0]], [moved[1]])[0]
-    return (float(wx), float(wy))
-
-
 def _regions(
     labels: np.ndarray,
     segments: list[placefinding.Segment],
-    named: list[tuple[str, str, tuple[float, float]]],
+    named: list[Goal],
     occ: OccupancyMap,
     free_space: MultiPolygon,
 ) -> tuple[list[Region], dict[int, str]]:
@@ -392,10 +323,6 @@ def _region_polygon(mask: np.ndarray, box: tuple[slice, slice], occ: OccupancyMa
     crop_origin = (ox + cos * dx - sin * dy, oy + sin * dx + cos * dy, yaw)
     crop = OccupancyMap(np.zeros(mask.shape, np.int8), occ.resolution, crop_origin)
     return mask_to_polygon(mask, crop, 0.5 * occ.resolution)
-
-
-def _where(occ: OccupancyMap) -> str:
-    return Path(occ.source).name if occ.source else "map"
 
 
 def _label_at(labels: np.ndarray, occ: OccupancyMap, xy: tuple[float, float]) -> int:
