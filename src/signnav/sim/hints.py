@@ -23,7 +23,7 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from signnav.scenes.mesh import sign_face_corners
+from signnav.scenes.mesh_signs import sign_face_corners
 from signnav.scenes.semantics import Scene
 from signnav.scenes.textures import glyph_box_in_face
 from signnav.sim.camera import CameraConfig

@@ -7,7 +7,7 @@ from typing import Protocol
 
 import numpy as np
 
-from signnav.scenes.mesh import SIGN_ATLAS_PX_PER_M
+from signnav.scenes.mesh_signs import SIGN_ATLAS_PX_PER_M
 from signnav.sim.camera import CameraConfig
 
 # Sign textures sharper than the GLB's, so that the arrow stays legible in the hint's close-up crop.
