@@ -11,6 +11,8 @@ Seen from above (x east along the concourse, y north, airside up)::
 
 The loop Departures Hall - Security - Concourse - Passport Control - Baggage Claim - Departures Hall makes the
 terminal one ring; piers and the concourse ends are dead ends lined with gates.
+
+The layout is drawn by :mod:`signnav.scenes.procedural.airport_layout`'s :func:`sample_layout`.
 """
 
 from __future__ import annotations
@@ -18,11 +20,16 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Iterator
-from dataclasses import dataclass
 
 import numpy as np
 
 from signnav.scenes.procedural import airport_furniture as furniture
+from signnav.scenes.procedural.airport_layout import (
+    AirportLayout,
+    landside_boxes,
+    length_bounds,
+    sample_layout,
+)
 from signnav.scenes.procedural.boxes import (
     INTO_ROOM,
     Box,
@@ -36,89 +43,15 @@ from signnav.scenes.procedural.boxes import (
     wall_point,
 )
 from signnav.scenes.procedural.builder import PlanBuilder
-from signnav.scenes.procedural.config import ProceduralConfig
 from signnav.scenes.procedural.names import AIRPORT_LANDSIDE, AIRPORT_SERVICES, NameDeck, letter
+
+# What the generator (:mod:`signnav.scenes.procedural.generator`) calls on each kind's module.
+__all__ = ["OBSTACLE_SHARE", "build_structure", "furnish", "length_bounds", "sample_layout"]
 
 OBSTACLE_SHARE = 0.05  # expected share of the free space under furniture
 CONCOURSE_MIX = {"gate": 5, "shop": 3, "toilets": 1, "lifts": 1, "service": 1}
 PIER_MIX = {"gate": 6, "shop": 1, "toilets": 1}
 BAND_MIX = {"shop": 5, "toilets": 2, "service": 2, "lifts": 1}
-
-
-@dataclass(frozen=True)
-class AirportLayout:
-    """The drawn dimensions and choices of one terminal; the concourse length is searched later."""
-
-    seed: int
-    layout: str
-    wall: float
-    wall_height: float
-    concourse_width: float
-    gate_size: tuple[float, float]
-    unit_scale: float
-    pier_width: float
-    piers: int
-    pier_ratio: float
-    hall_size: tuple[float, float]
-    baggage_width: float
-    band_depth: float
-    checkpoint_width: float
-    checkpoint_gap: float
-    concourse_offset: float
-    end_gate: bool
-    landside_rooms: bool
-
-
-def sample_layout(config: ProceduralConfig, rng: np.random.Generator) -> AirportLayout:
-    target = config.target_area_m2
-    scale = math.sqrt(target / 1000.0)
-    concourse = snap(np.clip(3.5 + 5.5 * scale + rng.uniform(-1.0, 1.0), 8.0, 20.0))
-    hall_area = 0.13 * target * rng.uniform(0.85, 1.15)
-    hall_w = snap(math.sqrt(hall_area * 1.7))
-    return AirportLayout(
-        seed=int(rng.integers(2**31)),
-        layout="piers",
-        wall=float(rng.choice([0.2, 0.25, 0.3])),
-        wall_height=config.wall_height,
-        concourse_width=concourse,
-        gate_size=(
-            snap(np.clip(11.0 * scale, 6.0, 13.0) * rng.uniform(0.9, 1.1)),
-            snap(np.clip(7.0 * scale, 5.0, 12.0) * rng.uniform(0.9, 1.1)),
-        ),
-        unit_scale=float(np.clip(scale, 0.65, 1.0)),
-        pier_width=snap(np.clip(0.6 * concourse, 5.0, 14.0)),
-        piers=int(np.clip(round(target / 3500 + rng.uniform(0.3, 1.0)), 1, 4)),
-        pier_ratio=float(rng.uniform(0.35, 0.6)),
-        hall_size=(hall_w, snap(max(5.0, hall_area / hall_w))),
-        baggage_width=snap(max(6.0, hall_w * rng.uniform(0.35, 0.5))),
-        band_depth=snap(np.clip(4.5 * scale, 4.0, 10.0) * rng.uniform(0.9, 1.1)),
-        checkpoint_width=snap(np.clip(7.0 * scale, 3.0, 16.0)),
-        checkpoint_gap=snap(np.clip(0.25 * hall_w, 2.5, 18.0)),
-        concourse_offset=float(rng.uniform(0.2, 0.8)),
-        end_gate=target >= 1500 and rng.random() < 0.7,
-        landside_rooms=target >= 800,
-    )
-
-
-def length_bounds(lay: AirportLayout) -> tuple[float, float, float]:
-    """(shortest, first guess, longest) concourse length: it must reach both checkpoints."""
-    _, _, security, passport = _landside_boxes(lay)
-    shortest = passport[2] - security[0] + 2.0
-    return shortest, shortest * 2.0, 1500.0
-
-
-def _landside_boxes(lay: AirportLayout) -> tuple[Box, Box, Box, Box]:
-    """Departures hall, baggage claim, security and passport control, side by side under the concourse."""
-    t = lay.wall
-    hall_w, hall_d = lay.hall_size
-    hall = make_box(0.0, 0.0, hall_w, hall_d)
-    baggage = make_box(hall_w + t, 0.0, hall_w + t + lay.baggage_width, hall_d)
-    band_y, join, half_gap = hall_d + t, hall_w + t / 2, lay.checkpoint_gap / 2
-    west = max(hall[0] + 0.5, join - half_gap - lay.checkpoint_width)
-    east = min(baggage[2] - 0.5, join + half_gap + max(3.0, 0.7 * lay.checkpoint_width))
-    security = make_box(west, band_y, join - half_gap, band_y + lay.band_depth)
-    passport = make_box(join + half_gap, band_y, east, band_y + lay.band_depth)
-    return hall, baggage, security, passport
 
 
 class _Units:
@@ -138,7 +71,7 @@ def build_structure(lay: AirportLayout, length: float) -> PlanBuilder:
     b = PlanBuilder(lay.wall, lay.wall_height)
     names = _Names(np.random.default_rng([lay.seed, 1]))
     t, gd = lay.wall, lay.gate_size[1]
-    hall, baggage, security, passport = _landside_boxes(lay)
+    hall, baggage, security, passport = landside_boxes(lay)
     shortest = passport[2] - security[0] + 2.0
     cx0 = snap(security[0] - 1.0 - max(0.0, length - shortest) * lay.concourse_offset)
     cy0 = snap(security[3] + t)
