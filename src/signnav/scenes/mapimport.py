@@ -150,18 +150,6 @@ def occupancy_to_floor_plan(
         Place(n, cat, (float(xy[0]), float(xy[1])), region_names.get(_label_at(labels, occ, xy)))
         for n, cat, xy in named
     )
-    pixel_m2 = occ.resolution**2
-    metadata = {
-        "source": Path(occ.source).name if occ.source else "",
-        "resolution": occ.resolution,
-        "origin": list(occ.origin),
-        "image_shape": list(occ.occupancy.shape),
-        "free_pixels_before": int(free_before.sum()),
-        "free_pixels_after": int(free.sum()),
-        "free_area_m2_before": round(float(free_before.sum()) * pixel_m2, 2),
-        "free_area_m2_after": round(float(free.sum()) * pixel_m2, 2),
-        "places_from": "automatic" if places is None else "given",
-    }
     return FloorPlan(
         name=name,
         kind="imported",
@@ -171,8 +159,24 @@ def occupancy_to_floor_plan(
         places=plan_places,
         wall_height=config.wall_height,
         style=Style(),
-        metadata=metadata,
+        metadata=_metadata(occ, free_before, free, places is None),
     )
+
+
+def _metadata(occ: OccupancyMap, free_before: np.ndarray, free: np.ndarray, automatic: bool) -> dict:
+    """What the plan records of its map: source, frame, and the free space before and after cleaning."""
+    pixel_m2 = occ.resolution**2
+    return {
+        "source": Path(occ.source).name if occ.source else "",
+        "resolution": occ.resolution,
+        "origin": list(occ.origin),
+        "image_shape": list(occ.occupancy.shape),
+        "free_pixels_before": int(free_before.sum()),
+        "free_pixels_after": int(free.sum()),
+        "free_area_m2_before": round(float(free_before.sum()) * pixel_m2, 2),
+        "free_area_m2_after": round(float(free.sum()) * pixel_m2, 2),
+        "places_from": "automatic" if automatic else "given",
+    }
 
 
 def _goals(
