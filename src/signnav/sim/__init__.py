@@ -2,7 +2,8 @@
 renderer and a general Embree one), the agent's motion and collision, the hint it reads, and the oracle.
 
 - :mod:`signnav.sim.camera`: the pinhole camera and its conventions.
-- :mod:`signnav.sim.renderer`: what a renderer provides; :mod:`signnav.sim.render_fast`,
+- :mod:`signnav.sim.renderer`: what a renderer provides; :mod:`signnav.sim.render_fast` (its segments and
+  grid walk in :mod:`signnav.sim.render_fast_segments`, its kernels in :mod:`signnav.sim.render_fast_columns`),
   :mod:`signnav.sim.render_mesh`, :mod:`signnav.sim.shading`: rendering.
 - :mod:`signnav.sim.agent`: actions, sliding along walls.
 - :mod:`signnav.sim.hints`: which sign the agent reads, its box, feature and crop.
