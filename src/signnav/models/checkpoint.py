@@ -1,0 +1,129 @@
+"""START checkpoints: one safetensors file whose metadata holds the model config, a format name and version.
+
+    save_checkpoint("runs/start/step-1000.safetensors", model, {"step": 1000, "val_seen_sr": 0.61})
+    model, extra = load_checkpoint("runs/start/step-1000.safetensors")
+
+The metadata (safetensors' ``__metadata__``, strings only) holds ``format`` ("signnav-start"),
+``format_version`` ("1"), ``config`` (``StartConfig.to_dict`` as JSON), ``extra`` (the caller's JSON object:
+step, optimiser settings, metrics) and ``signnav_version``. Any safetensors reader opens the weights; the file
+is written through a temporary file and a rename, so a reader never sees half of one. A bad file raises a
+one-line SignnavError naming the file and what is wrong with it.
+"""
+
+from __future__ import annotations
+
+import json
+import struct
+from pathlib import Path
+from typing import Any
+
+from signnav.episodes.format import atomic_write_bytes
+from signnav.errors import SignnavError
+from signnav.models.configuration_start import StartConfig
+from signnav.models.modeling_start import StartModel
+
+FORMAT_NAME = "signnav-start"
+FORMAT_VERSION = 1
+
+
+def save_checkpoint(path: str | Path, model: StartModel, extra: dict[str, Any] | None = None) -> Path:
+    """Write ``model``'s weights and config, and ``extra`` (a JSON-serialisable dict), to ``path``."""
+    from safetensors.torch import save
+
+    import signnav
+
+    extra = {} if extra is None else extra
+    if not isinstance(extra, dict):
+        raise ValueError(f"extra must be a dict, got {type(extra).__name__}")
+    try:
+        extra_json = json.dumps(extra)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"extra must be JSON-serialisable: {error}") from None
+    metadata = {
+        "format": FORMAT_NAME,
+        "format_version": str(FORMAT_VERSION),
+        "config": json.dumps(model.config.to_dict()),
+        "extra": extra_json,
+        "signnav_version": signnav.__version__,
+    }
+    tensors = {name: t.detach().cpu().contiguous() for name, t in model.state_dict().items()}
+    path = Path(path)
+    atomic_write_bytes(path, save(tensors, metadata=metadata))
+    return path
+
+
+def load_checkpoint(path: str | Path, device: str = "cpu") -> tuple[StartModel, dict[str, Any]]:
+    """The model (in eval mode, on ``device``) and the ``extra`` dict saved in ``path``; SignnavError for a
+    file that is not a START checkpoint, is truncated, has a bad config, or weights that do not fit it."""
+    from safetensors.torch import load
+
+    path = Path(path)
+    if not path.is_file():
+        raise SignnavError(f"{path}: no such checkpoint file")
+    data = path.read_bytes()
+    metadata = _read_metadata(path, data)
+    try:
+        config = StartConfig.from_dict(json.loads(metadata["config"]))
+        extra = json.loads(metadata.get("extra", "{}"))
+    except (KeyError, ValueError, TypeError) as error:
+        raise SignnavError(f"{path}: bad model config in checkpoint: {_one_line(error)}") from None
+    try:
+        tensors = load(data)
+    except Exception as error:  # safetensors raises its own error type for a damaged file
+        raise SignnavError(f"{path}: damaged checkpoint weights ({_one_line(error)})") from None
+    model = StartModel(config, load_hint_weights=False)
+    _check_weights(path, model, tensors)
+    model.load_state_dict(tensors)
+    return model.to(device).eval(), extra
+
+
+def _one_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
+
+
+def _read_metadata(path: Path, data: bytes) -> dict[str, str]:
+    """The safetensors header's metadata, after checking that the file is one whole START checkpoint."""
+    if len(data) < 8:
+        raise SignnavError(f"{path}: not a START checkpoint (only {len(data)} bytes)")
+    (header_size,) = struct.unpack("<Q", data[:8])
+    if header_size > len(data) - 8:
+        raise SignnavError(
+            f"{path}: not a START checkpoint, or truncated (header of {header_size} bytes, file of {len(data)})"
+        )
+    try:
+        header = json.loads(data[8 : 8 + header_size])
+    except (UnicodeDecodeError, ValueError):
+        raise SignnavError(f"{path}: not a START checkpoint (no safetensors header)") from None
+    metadata = header.get("__metadata__") if isinstance(header, dict) else None
+    if not isinstance(metadata, dict) or metadata.get("format") != FORMAT_NAME:
+        raise SignnavError(f'{path}: not a START checkpoint (no format "{FORMAT_NAME}" in its metadata)')
+    version = metadata.get("format_version", "")
+    if not version.isdigit():
+        raise SignnavError(f"{path}: checkpoint format version must be an integer, got {version!r}")
+    if int(version) > FORMAT_VERSION:
+        raise SignnavError(
+            f"{path}: checkpoint format version {version} is newer than this signnav's ({FORMAT_VERSION}); "
+            "upgrade signnav"
+        )
+    ends = [t["data_offsets"][1] for k, t in header.items() if k != "__metadata__" and isinstance(t, dict)]
+    expected = 8 + header_size + max(ends, default=0)
+    if len(data) < expected:
+        raise SignnavError(f"{path}: truncated checkpoint ({len(data)} of {expected} bytes)")
+    return metadata
+
+
+def _check_weights(path: Path, model: StartModel, tensors: dict) -> None:
+    expected = model.state_dict()
+    missing = sorted(set(expected) - set(tensors))
+    if missing:
+        raise SignnavError(f"{path}: weights do not fit the config: tensor {missing[0]} is missing")
+    unexpected = sorted(set(tensors) - set(expected))
+    if unexpected:
+        raise SignnavError(f"{path}: weights do not fit the config: unexpected tensor {unexpected[0]}")
+    for name, tensor in tensors.items():
+        if tensor.shape != expected[name].shape:
+            raise SignnavError(
+                f"{path}: weights do not fit the config: tensor {name} has shape {tuple(tensor.shape)}, "
+                f"the config's is {tuple(expected[name].shape)}"
+            )

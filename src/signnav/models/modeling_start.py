@@ -1,0 +1,290 @@
+"""START, the Spatial-Temporal Aware Transformer of the paper's section IV.
+
+    model = StartModel(start_config("small"))
+    logits = model(batch)                                  # (B, T, 4), training on whole episodes
+    loss = action_loss(logits, actions, weights, batch.mask)
+
+    state = model.new_state(batch_size=1)                  # inference, one frame at a time
+    logits, state = model.step(state, batch_from_observations(obs, prev_action))   # (1, 4)
+
+At step i of an episode (all shapes per frame; D is the hidden size):
+
+1. Observation embedding: RGB and depth CNNs of the same architecture (3 and 1 input channels), fused as
+   v_o = LayerNorm(v_r + v_d), a grid of C_o channels (one of the two alone for the "rgb"/"depth" modalities).
+2. Hint embedding: v_h = LayerNorm(f_h W_h) + LayerNorm(f_b W_p) from the hint CNN's feature f_h and the box
+   feature f_b. When no hint is visible, v_h is instead a learnt "no hint" vector (the paper does not say
+   what the hint token is then); the hint CNN does not run on those frames.
+3. Spatial-aware transformer: a ViT over the grid's patches (linear patch projection, learnt position
+   embeddings) whose [CLS] token is v_h. Its patch outputs are f_spa_i; its hint-token output is c_i.
+4. State: s_i = LayerNorm(mean(f_spa_i) W_spa) + LayerNorm(c_i W_c) + LayerNorm(onehot(a_{i-1}) W_a), with
+   a_{i-1} the action taken before step i (a start token at i = 0). The paper passes the hint token's output
+   on to the temporal transformer as its [CLS]; here it is a term of every state, so that the hints of past
+   steps stay in the history and the last spatial layer's hint attention (the paper's figure) is trained.
+5. Temporal-aware transformer: post-layer-norm (BERT) blocks over the window s_{i-k+1} .. s_i (fewer at an
+   episode's start), with learnt position embeddings by the token's age; its last token's output f_s_i goes
+   to an MLP action head: 4 logits (0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT).
+
+The sequence forward encodes each frame once, then runs the temporal transformer on every step's own window
+of k states (cheap vectors). A window, not a banded mask over the whole sequence: with more than one layer a
+banded mask lets a step see further back than k - 1 steps through the layers, and then a step of the
+incremental path, which keeps only k states, would not give the sequence forward's logits.
+Without the spatial-aware transformer (``use_spatial=False``), mean(f_spa_i) is the grid's average and c_i is
+v_h; without the temporal one (``use_temporal=False``) there is no action term and the head reads s_i.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor, nn
+
+from signnav.models.configuration_start import StartConfig
+from signnav.models.inputs import NUM_ACTIONS, START_ACTION, StartInputs
+from signnav.models.layers import (
+    ConvEncoder,
+    LightHintEncoder,
+    NormedProjection,
+    ResNet50HintEncoder,
+    SpatialBlock,
+    TemporalBlock,
+)
+
+
+@dataclass(frozen=True)
+class StartState:
+    """The incremental path's history: the states of the last k - 1 steps of each of B episodes.
+
+    Attributes:
+        past: (B, k - 1, D) states, oldest first.
+        valid: (B, k - 1) bool: False where the episode has no step that far back.
+    """
+
+    past: Tensor
+    valid: Tensor
+
+    def reset(self, done: Tensor) -> StartState:
+        """The state with the history of the episodes where ``done`` (B,) is True cleared."""
+        keep = ~done.to(self.valid.device).view(-1, 1)
+        return StartState(self.past * keep[:, :, None], self.valid & keep)
+
+
+def _unit(image: Tensor) -> Tensor:
+    """uint8 images -> float in [0, 1]; float images are taken as already in [0, 1]."""
+    return image.float() / 255.0 if image.dtype == torch.uint8 else image.float()
+
+
+class StartModel(nn.Module):
+    """START (see the module docstring). ``load_hint_weights=False`` skips ``config.hint_weights`` (a
+    checkpoint brings its own)."""
+
+    def __init__(self, config: StartConfig, load_hint_weights: bool = True) -> None:
+        super().__init__()
+        self.config = c = config
+        dim, grid_channels = c.hidden_size, c.cnn_channels[-1]
+        self.rgb_encoder = ConvEncoder(3, c.cnn_channels) if c.modalities in ("rgbd", "rgb") else None
+        self.depth_encoder = ConvEncoder(1, c.cnn_channels) if c.modalities in ("rgbd", "depth") else None
+        self.fuse_norm = nn.LayerNorm(grid_channels)
+        if c.hint_encoder == "resnet50":
+            self.hint_encoder = ResNet50HintEncoder(frozen=c.freeze_hint_encoder)
+        else:
+            self.hint_encoder = LightHintEncoder(c.hint_channels)
+            self.hint_encoder.requires_grad_(not c.freeze_hint_encoder)
+        self.hint_proj = NormedProjection(c.hint_features, dim)  # LayerNorm(f_h W_h)
+        self.box_proj = NormedProjection(5, dim)  # LayerNorm(f_b W_p)
+        self.no_hint = nn.Parameter(torch.zeros(dim))
+        if c.use_spatial:
+            rows, cols = c.patch_grid
+            self.patch_embed = nn.Conv2d(grid_channels, dim, c.patch_cells, stride=c.patch_cells)
+            self.spatial_pos = nn.Parameter(torch.zeros(1, 1 + rows * cols, dim))
+            self.spatial_blocks = nn.ModuleList(
+                SpatialBlock(dim, c.spatial_heads, c.mlp_ratio, c.dropout) for _ in range(c.spatial_depth)
+            )
+            self.spatial_norm = nn.LayerNorm(dim)
+        self.state_spatial = NormedProjection(dim if c.use_spatial else grid_channels, dim)  # W_spa
+        self.state_hint = NormedProjection(dim, dim)  # W_c
+        if c.use_temporal:
+            self.state_action = nn.Sequential(nn.Embedding(NUM_ACTIONS + 1, dim), nn.LayerNorm(dim))  # W_a
+            self.temporal_pos = nn.Parameter(torch.zeros(1, c.history_length, dim))
+            self.temporal_norm = nn.LayerNorm(dim)
+            self.temporal_drop = nn.Dropout(c.dropout)
+            self.temporal_blocks = nn.ModuleList(
+                TemporalBlock(dim, c.temporal_heads, c.mlp_ratio, c.dropout) for _ in range(c.temporal_depth)
+            )
+        self.head = nn.Sequential(nn.Linear(dim, dim), nn.GELU(), nn.Linear(dim, NUM_ACTIONS))
+        self._init_weights()
+        if c.hint_weights is not None and load_hint_weights:
+            self.hint_encoder.load_imagenet_weights(c.hint_weights)
+
+    def _init_weights(self) -> None:
+        for name, module in self.named_modules():
+            if name.startswith("hint_encoder"):  # torchvision's own initialisation, or pretrained weights
+                continue
+            if isinstance(module, (nn.Linear, nn.Embedding)):
+                nn.init.trunc_normal_(module.weight, std=0.02)
+            if isinstance(module, nn.Linear) and module.bias is not None:
+                nn.init.zeros_(module.bias)
+        for name in ("spatial_pos", "temporal_pos", "no_hint"):
+            if hasattr(self, name):
+                nn.init.trunc_normal_(getattr(self, name), std=0.02)
+
+    def num_parameters(self, trainable_only: bool = False) -> int:
+        return sum(p.numel() for p in self.parameters() if p.requires_grad or not trainable_only)
+
+    # ----- one frame -> one state ------------------------------------------------------------------------
+
+    def _observation_grid(self, rgb: Tensor, depth: Tensor) -> Tensor:
+        """(N, 3, H, W), (N, 1, H, W) -> v_o (N, C_o, H / cell_px, W / cell_px)."""
+        fused = 0
+        if self.rgb_encoder is not None:
+            fused = fused + self.rgb_encoder(_unit(rgb) - 0.5)
+        if self.depth_encoder is not None:
+            fused = fused + self.depth_encoder((depth.float() / self.config.max_depth).clamp(0.0, 1.0) - 0.5)
+        return self.fuse_norm(fused.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)  # LayerNorm over channels
+
+    def _hint_embedding(self, hint: Tensor, hint_box: Tensor, visible: Tensor) -> Tensor:
+        """(N, 3, c, c), (N, 5), (N,) -> v_h (N, D); the "no hint" vector where not visible."""
+        embedding = self.no_hint.expand(len(visible), -1)
+        if bool(visible.any()):
+            f_h = self.hint_encoder(_unit(hint[visible]))  # (n_visible, hint_features)
+            v_h = self.hint_proj(f_h) + self.box_proj(hint_box[visible].float())
+            embedding = embedding.index_put((visible.nonzero()[:, 0],), v_h.to(embedding.dtype))
+        return embedding
+
+    def _spatial(
+        self, grid: Tensor, v_h: Tensor, need_weights: bool = False
+    ) -> tuple[Tensor, Tensor, Tensor | None]:
+        """v_o (N, C_o, h, w), v_h (N, D) -> mean(f_spa) (N, D), hint-token output c (N, D), and the last
+        layer's attention weights (N, heads, 1 + P, 1 + P) if asked."""
+        patches = self.patch_embed(grid).flatten(2).transpose(1, 2)  # (N, P, D)
+        x = torch.cat([v_h[:, None].to(patches.dtype), patches], dim=1) + self.spatial_pos  # (N, 1 + P, D)
+        weights = None
+        for i, block in enumerate(self.spatial_blocks):
+            x, weights = block(x, need_weights=need_weights and i == len(self.spatial_blocks) - 1)
+        x = self.spatial_norm(x)
+        return x[:, 1:].mean(dim=1), x[:, 0], weights
+
+    def _frame_states(self, frames: StartInputs) -> Tensor:
+        """Frames flattened to (N, ...) in a StartInputs' fields -> states s (N, D)."""
+        grid = self._observation_grid(frames.rgb, frames.depth)
+        v_h = self._hint_embedding(frames.hint, frames.hint_box, frames.hint_visible.bool())
+        if self.config.use_spatial:
+            pooled, hint_out, _ = self._spatial(grid, v_h)
+        else:
+            pooled, hint_out = grid.mean(dim=(2, 3)), v_h
+        state = self.state_spatial(pooled) + self.state_hint(hint_out)
+        if self.config.use_temporal:
+            state = state + self.state_action(frames.prev_action)
+        return state
+
+    # ----- the temporal transformer and the head ---------------------------------------------------------
+
+    def _temporal(self, windows: Tensor, key_valid: Tensor) -> Tensor:
+        """Windows of states (M, k, D), oldest first, and (M, k) bool -> f_s of each window's last token (M, D)."""
+        x = self.temporal_drop(self.temporal_norm(windows + self.temporal_pos))
+        mask = key_valid[:, None, None, :]  # (M, 1, 1, k): keys only, broadcast over heads and queries
+        for block in self.temporal_blocks:
+            x = block(x, mask)
+        return x[:, -1]
+
+    def forward(self, inputs: StartInputs) -> Tensor:
+        """A batch of B sequences of T steps -> action logits (B, T, 4); padded steps' logits are meaningless."""
+        self._check(inputs)
+        batch, length = inputs.shape
+        real = inputs.mask.flatten()  # (B T,): padding is not encoded
+        frames = StartInputs(
+            *(getattr(inputs, f).flatten(0, 1)[real] for f in StartInputs.__dataclass_fields__)
+        )
+        encoded = self._frame_states(frames)  # (n_real, D)
+        states = encoded.new_zeros(batch * length, encoded.shape[-1])
+        states = states.index_put((real.nonzero()[:, 0],), encoded).view(batch, length, -1)  # (B, T, D)
+        if not self.config.use_temporal:
+            return self.head(states)
+        k = self.config.history_length
+        windows = F.pad(states, (0, 0, k - 1, 0)).unfold(1, k, 1).transpose(2, 3)  # (B, T, k, D)
+        key_valid = F.pad(inputs.mask, (k - 1, 0)).unfold(1, k, 1).clone()  # (B, T, k)
+        key_valid[..., -1] = True  # a padded step sees itself, so that no row of attention is empty
+        out = self._temporal(windows.reshape(batch * length, k, -1), key_valid.reshape(batch * length, k))
+        return self.head(out).view(batch, length, NUM_ACTIONS)
+
+    # ----- inference, one step at a time -----------------------------------------------------------------
+
+    def new_state(self, batch_size: int = 1) -> StartState:
+        """An empty history for ``batch_size`` episodes starting now."""
+        k, dim = self.config.history_length, self.config.hidden_size
+        device = self.head[0].weight.device
+        past = torch.zeros(batch_size, k - 1, dim, device=device)
+        return StartState(past, torch.zeros(batch_size, k - 1, dtype=torch.bool, device=device))
+
+    def step(self, state: StartState, inputs: StartInputs) -> tuple[Tensor, StartState]:
+        """One new frame per episode (a (B, 1) batch) -> logits (B, 4) and the history with it added.
+
+        Encodes the frame once; the logits equal ``forward``'s at this step of the whole sequence."""
+        self._check(inputs)
+        if inputs.shape[1] != 1:
+            raise ValueError(f"step takes one frame per episode, a (B, 1) batch; got (B, T) = {inputs.shape}")
+        frames = StartInputs(*(getattr(inputs, f)[:, 0] for f in StartInputs.__dataclass_fields__))
+        current = self._frame_states(frames)  # (B, D)
+        if not self.config.use_temporal:
+            return self.head(current), state
+        window = torch.cat([state.past, current[:, None].to(state.past.dtype)], dim=1)  # (B, k, D)
+        key_valid = F.pad(state.valid, (0, 1), value=True)  # (B, k)
+        logits = self.head(self._temporal(window, key_valid))
+        return logits, StartState(window[:, 1:], key_valid[:, 1:])
+
+    # ----- the attention figure ----------------------------------------------------------------------------
+
+    def hint_attention(self, inputs: StartInputs, average_heads: bool = False) -> Tensor:
+        """The last spatial layer's attention of the hint token over the patches: (B, T, heads, P), or
+        (B, T, P) averaged over heads; P = rows x columns of ``config.patch_grid``, row-major.
+
+        The weights over the patches sum to 1 minus the hint token's attention to itself."""
+        if not self.config.use_spatial:
+            raise ValueError("hint_attention needs the spatial-aware transformer (use_spatial=True)")
+        self._check(inputs)
+        batch, length = inputs.shape
+        frames = StartInputs(*(getattr(inputs, f).flatten(0, 1) for f in StartInputs.__dataclass_fields__))
+        grid = self._observation_grid(frames.rgb, frames.depth)
+        v_h = self._hint_embedding(frames.hint, frames.hint_box, frames.hint_visible.bool())
+        _, _, weights = self._spatial(grid, v_h, need_weights=True)
+        attention = weights[:, :, 0, 1:].reshape(batch, length, self.config.spatial_heads, -1)
+        return attention.mean(dim=2) if average_heads else attention
+
+    def _check(self, inputs: StartInputs) -> None:
+        c = self.config
+        expected = {
+            "rgb": (3, c.image_height, c.image_width),
+            "depth": (1, c.image_height, c.image_width),
+            "hint": (3, c.hint_size, c.hint_size),
+            "hint_box": (5,),
+        }
+        for name, shape in expected.items():
+            got = tuple(getattr(inputs, name).shape)
+            if got[2:] != shape or got[:2] != inputs.shape:
+                raise ValueError(
+                    f"StartInputs.{name} must be (B, T, {', '.join(map(str, shape))}), got {got}"
+                )
+        action = inputs.prev_action
+        if bool(((action < 0) | (action > START_ACTION)).any()):
+            raise ValueError(f"StartInputs.prev_action must be in 0..{START_ACTION}")
+
+
+def action_loss(
+    logits: Tensor, actions: Tensor, weights: Tensor | None = None, mask: Tensor | None = None
+) -> Tensor:
+    """Weighted cross-entropy: sum_t w_t CE(logits_t, a*_t) / sum_t w_t over the real steps of the batch.
+
+    Args:
+        logits: (B, T, 4), as ``StartModel.forward`` gives them (computed in float32 whatever their dtype).
+        actions: (B, T) int64 teacher actions; any value on padded steps.
+        weights: (B, T) per-step weights (inflection weighting is the trainer's); None weighs all steps 1.
+        mask: (B, T) bool, True on real steps; None takes all as real.
+    """
+    mask = torch.ones_like(actions, dtype=torch.bool) if mask is None else mask.bool()
+    weights = torch.ones_like(logits[..., 0], dtype=torch.float32) if weights is None else weights.float()
+    targets = actions.masked_fill(~mask, 0)
+    ce = F.cross_entropy(logits.float().flatten(0, 1), targets.flatten(), reduction="none").view_as(targets)
+    weights = torch.where(mask, weights, torch.zeros_like(weights))
+    ce = torch.where(mask, ce, torch.zeros_like(ce))
+    return (ce * weights).sum() / weights.sum().clamp_min(1e-12)
