@@ -1,0 +1,131 @@
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+from safetensors.torch import load_file, save_file
+
+from signnav.errors import SignnavError
+from signnav.models import StartModel, load_checkpoint, save_checkpoint
+
+
+@pytest.fixture
+def saved(tmp_path, tiny_config):
+    model = StartModel(tiny_config()).eval()
+    path = save_checkpoint(tmp_path / "start.safetensors", model, {"step": 12, "lr": [1e-4]})
+    return model, path
+
+
+def _rewrite(path, metadata_changes=None, tensors_from=None):
+    """Write the checkpoint at ``path`` again with its metadata changed or another model's tensors."""
+    from safetensors import safe_open
+
+    with safe_open(str(path), "pt") as f:
+        metadata = f.metadata()
+    tensors = load_file(str(path)) if tensors_from is None else tensors_from.state_dict()
+    save_file(
+        {k: v.contiguous() for k, v in tensors.items()}, str(path), {**metadata, **(metadata_changes or {})}
+    )
+
+
+def _raises_one_line(path, match):
+    with pytest.raises(SignnavError, match=match) as error:
+        load_checkpoint(path)
+    assert "\n" not in str(error.value) and str(path) in str(error.value)
+
+
+def test_round_trip_gives_identical_logits(saved, tiny_config, make_inputs):
+    model, path = saved
+    loaded, extra = load_checkpoint(path)
+    assert extra == {"step": 12, "lr": [1e-4]} and loaded.config == model.config and not loaded.training
+    inputs = make_inputs(model.config, batch=2, length=4)
+    with torch.no_grad():
+        torch.testing.assert_close(loaded(inputs), model(inputs), rtol=0, atol=0)
+    assert [p.name for p in path.parent.iterdir()] == ["start.safetensors"]  # no temporary file left
+
+
+def test_saving_again_replaces_the_file(saved):
+    model, path = saved
+    save_checkpoint(path, model, {"step": 13})
+    assert load_checkpoint(path)[1] == {"step": 13}
+
+
+def test_extra_must_be_json(tmp_path, tiny_config):
+    with pytest.raises(ValueError, match="JSON"):
+        save_checkpoint(tmp_path / "x.safetensors", StartModel(tiny_config()), {"tensor": torch.zeros(1)})
+    assert not (tmp_path / "x.safetensors").exists()
+
+
+def test_not_a_checkpoint(tmp_path, tiny_config):
+    _raises_one_line(tmp_path / "missing.safetensors", "no such checkpoint")
+    text = tmp_path / "config.json"
+    text.write_text(json.dumps(tiny_config().to_dict()))
+    _raises_one_line(text, "not a START checkpoint")
+    tiny = tmp_path / "tiny.bin"
+    tiny.write_bytes(b"abc")
+    _raises_one_line(tiny, "not a START checkpoint")
+    other = tmp_path / "other.safetensors"
+    save_file({"w": torch.zeros(2)}, str(other))  # a safetensors file, not ours
+    _raises_one_line(other, 'no format "signnav-start"')
+
+
+def test_truncated(saved):
+    _, path = saved
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) - 100])
+    _raises_one_line(path, "truncated checkpoint")
+    path.write_bytes(data[:20])
+    _raises_one_line(path, "truncated")
+
+
+def test_config_with_an_unknown_field_or_a_bad_value(saved):
+    _, path = saved
+    config = json.loads(_metadata(path)["config"])
+    _rewrite(path, {"config": json.dumps({**config, "width_multiplier": 2})})
+    _raises_one_line(path, "bad model config.*width_multiplier")
+    _rewrite(path, {"config": json.dumps({**config, "history_length": 0})})
+    _raises_one_line(path, "bad model config.*history_length")
+
+
+def test_weights_that_do_not_fit_the_config(saved, tiny_config):
+    _, path = saved
+    _rewrite(path, tensors_from=StartModel(tiny_config(history_length=5)))
+    _raises_one_line(path, r"tensor temporal_pos has shape \(1, 5, 32\), the config's is \(1, 3, 32\)")
+    _rewrite(path, tensors_from=StartModel(tiny_config(use_temporal=False)))
+    _raises_one_line(path, "tensor state_action.0.weight is missing")
+
+
+def test_newer_format_version(saved):
+    _, path = saved
+    _rewrite(path, {"format_version": "99"})
+    _raises_one_line(path, "version 99 is newer.*upgrade signnav")
+
+
+def _metadata(path):
+    from safetensors import safe_open
+
+    with safe_open(str(path), "pt") as f:
+        return f.metadata()
+
+
+def test_resnet50_hint_weights_from_a_local_file(tmp_path, tiny_config, make_inputs):
+    from torchvision.models import resnet18, resnet50
+
+    imagenet = resnet50(weights=None).state_dict()  # stands in for ImageNet weights; nothing is downloaded
+    torch.save(imagenet, tmp_path / "resnet50.pth")
+    config = tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "resnet50.pth"))
+    model = StartModel(config).eval()
+    torch.testing.assert_close(model.hint_encoder.net.conv1.weight, imagenet["conv1.weight"], rtol=0, atol=0)
+    path = save_checkpoint(tmp_path / "start.safetensors", model)
+    (tmp_path / "resnet50.pth").unlink()  # a checkpoint brings its own weights
+    loaded, _ = load_checkpoint(path)
+    assert loaded.config.hint_weights == config.hint_weights
+    torch.save(resnet18(weights=None).state_dict(), tmp_path / "resnet18.pth")
+    with pytest.raises(SignnavError, match="not ResNet-50 weights"):
+        StartModel(tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "resnet18.pth")))
+    (tmp_path / "junk.pth").write_bytes(b"not a state dict")
+    with pytest.raises(SignnavError, match="cannot read hint weights"):
+        StartModel(tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "junk.pth")))
+    with pytest.raises(SignnavError, match="no such hint weights"):
+        StartModel(tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "gone.pth")))
