@@ -8,7 +8,7 @@ torch = pytest.importorskip(
     "torch"
 )  # the learning stage's extra: without it these tests are reported skipped
 
-from signnav.models import StartConfig, StartInputs, start_config  # noqa: E402
+from signnav.models import StartConfig, StartInputs, StartModel, start_config  # noqa: E402
 
 torch.set_num_threads(1)
 
@@ -26,6 +26,12 @@ TINY = {
     "hint_channels": (8, 16),
     "hint_size": 16,
 }
+
+
+@pytest.fixture(autouse=True)
+def _seeded():
+    """Every test builds its models from the same seed, whatever order the tests run in."""
+    torch.manual_seed(0)
 
 
 @pytest.fixture
@@ -63,3 +69,17 @@ def random_inputs(config: StartConfig, batch: int, length: int, seed: int = 0, l
 def make_inputs():
     """``random_inputs(config, batch, length, seed=0, lengths=None)``."""
     return random_inputs
+
+
+@pytest.fixture
+def make_model():
+    """A model in eval mode whose action head's last layer is scaled up, so that its logits are of order 1
+    (about 0.01 at initialisation) and a tolerance of 1e-4 on them means something."""
+
+    def make(config: StartConfig) -> StartModel:
+        model = StartModel(config).eval()
+        with torch.no_grad():
+            model.head[-1].weight.mul_(100.0)
+        return model
+
+    return make

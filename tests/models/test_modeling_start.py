@@ -21,9 +21,9 @@ def _run_steps(model: StartModel, inputs, state=None):
     return torch.stack(logits, dim=1), state
 
 
-def test_shapes(tiny_config, make_inputs):
+def test_shapes(make_model, tiny_config, make_inputs):
     config = tiny_config()
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=3, length=5)
     assert model(inputs).shape == (3, 5, 4)
     logits, state = model.step(model.new_state(3), inputs.step(0))
@@ -35,9 +35,9 @@ def test_shapes(tiny_config, make_inputs):
     assert model.hint_attention(inputs, average_heads=True).shape == (3, 5, 16)
 
 
-def test_later_frames_do_not_change_earlier_logits(tiny_config, make_inputs):
+def test_later_frames_do_not_change_earlier_logits(make_model, tiny_config, make_inputs):
     config = tiny_config()
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=6)
     changed = replace(inputs, rgb=inputs.rgb.clone(), prev_action=inputs.prev_action.clone())
     changed.rgb[:, 3] = 255 - changed.rgb[:, 3]
@@ -48,32 +48,32 @@ def test_later_frames_do_not_change_earlier_logits(tiny_config, make_inputs):
     assert (before[:, 3] - after[:, 3]).abs().max() > 1e-4
 
 
-def test_a_frame_more_than_k_steps_back_does_not_change_the_logits(tiny_config, make_inputs):
+def test_a_frame_more_than_k_steps_back_does_not_change_the_logits(make_model, tiny_config, make_inputs):
     config = tiny_config(history_length=3, temporal_depth=3)  # depth > 1: a banded mask would leak
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=7)
     changed = replace(inputs, rgb=inputs.rgb.clone(), depth=inputs.depth.clone())
     changed.rgb[:, 1] = 255 - changed.rgb[:, 1]
     changed.depth[:, 1] = config.max_depth - changed.depth[:, 1]
     with torch.no_grad():
         before, after = model(inputs), model(changed)
-    assert (before[:, 1:4] - after[:, 1:4]).abs().amax(dim=(0, 2)).min() > 1e-7  # steps 1..3 see frame 1
+    assert (before[:, 1:4] - after[:, 1:4]).abs().amax(dim=(0, 2)).min() > 1e-4  # steps 1..3 see frame 1
     torch.testing.assert_close(before[:, 4:], after[:, 4:], rtol=0, atol=0)  # steps 4.. do not
 
 
-def test_incremental_steps_give_the_sequence_logits(tiny_config, make_inputs):
+def test_incremental_steps_give_the_sequence_logits(make_model, tiny_config, make_inputs):
     config = tiny_config(history_length=4)
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=9, seed=1)
     with torch.no_grad():
         sequence = model(inputs)
         incremental, _ = _run_steps(model, inputs)
-    torch.testing.assert_close(incremental, sequence, rtol=1e-4, atol=1e-6)  # logits are about 0.01 at init
+    torch.testing.assert_close(incremental, sequence, rtol=0, atol=1e-4)
 
 
-def test_padding_does_not_change_a_shorter_episode(tiny_config, make_inputs):
+def test_padding_does_not_change_a_shorter_episode(make_model, tiny_config, make_inputs):
     config = tiny_config()
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=6, lengths=[6, 4], seed=2)
     alone = make_inputs(config, batch=2, length=4, seed=2)
     alone = replace(alone, **{k: getattr(inputs, k)[1:, :4] for k in ("rgb", "depth", "hint", "hint_box")})
@@ -85,9 +85,9 @@ def test_padding_does_not_change_a_shorter_episode(tiny_config, make_inputs):
     torch.testing.assert_close(padded[1:, :4], single, rtol=0, atol=1e-5)
 
 
-def test_reset_starts_one_episode_over(tiny_config, make_inputs):
+def test_reset_starts_one_episode_over(make_model, tiny_config, make_inputs):
     config = tiny_config()
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=5, seed=3)
     with torch.no_grad():
         _, state = _run_steps(model, inputs)  # both episodes have a history now
@@ -98,9 +98,9 @@ def test_reset_starts_one_episode_over(tiny_config, make_inputs):
     assert (logits[1] - fresh[1]).abs().max() > 1e-4
 
 
-def test_hint_crop_is_ignored_where_no_hint_is_visible(tiny_config, make_inputs):
+def test_hint_crop_is_ignored_where_no_hint_is_visible(make_model, tiny_config, make_inputs):
     config = tiny_config()
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=4)
     inputs = replace(inputs, hint_visible=torch.zeros_like(inputs.hint_visible), hint_box=inputs.hint_box * 0)
     other = replace(inputs, hint=255 - inputs.hint)
@@ -110,7 +110,7 @@ def test_hint_crop_is_ignored_where_no_hint_is_visible(tiny_config, make_inputs)
         assert (model(seen) - model(other)).abs().max() > 1e-4
 
 
-def test_ablations_change_the_parameters(tiny_config, make_inputs):
+def test_ablations_change_the_parameters(make_model, tiny_config, make_inputs):
     full = _names(StartModel(tiny_config()))
     assert {"patch_embed", "spatial_blocks", "temporal_blocks", "state_action"} <= full
     for overrides, gone in [
@@ -118,14 +118,16 @@ def test_ablations_change_the_parameters(tiny_config, make_inputs):
         ({"use_temporal": False}, {"temporal_blocks", "temporal_pos", "temporal_norm", "state_action"}),
     ]:
         config = tiny_config(**overrides)
-        model = StartModel(config).eval()
+        model = make_model(config)
         assert _names(model) == full - gone
         assert model(make_inputs(config, batch=2, length=3)).shape == (2, 3, 4)
 
 
-def test_without_temporal_transformer_the_action_is_from_the_current_frame(tiny_config, make_inputs):
+def test_without_temporal_transformer_the_action_is_from_the_current_frame(
+    make_model, tiny_config, make_inputs
+):
     config = tiny_config(use_temporal=False)
-    model = StartModel(config).eval()
+    model = make_model(config)
     inputs = make_inputs(config, batch=2, length=4)
     changed = replace(inputs, rgb=255 - inputs.rgb, prev_action=inputs.prev_action.clone())
     changed.rgb[:, 3] = inputs.rgb[:, 3]
@@ -145,9 +147,9 @@ def test_without_spatial_transformer_no_attention_readout(tiny_config, make_inpu
 @pytest.mark.parametrize(
     ("modalities", "gone", "ignored"), [("rgb", "depth_encoder", "depth"), ("depth", "rgb_encoder", "rgb")]
 )
-def test_modalities(tiny_config, make_inputs, modalities, gone, ignored):
+def test_modalities(make_model, tiny_config, make_inputs, modalities, gone, ignored):
     config = tiny_config(modalities=modalities)
-    model = StartModel(config).eval()
+    model = make_model(config)
     assert _names(model) == _names(StartModel(tiny_config())) - {gone}
     inputs = make_inputs(config, batch=2, length=3)
     other = replace(inputs, **{ignored: getattr(make_inputs(config, batch=2, length=3, seed=9), ignored)})
