@@ -1,6 +1,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 
 import pytest
 import torch
@@ -121,6 +122,11 @@ def test_resnet50_hint_weights_from_a_local_file(tmp_path, tiny_config, make_inp
     (tmp_path / "resnet50.pth").unlink()  # a checkpoint brings its own weights
     loaded, _ = load_checkpoint(path)
     assert loaded.config.hint_weights == config.hint_weights
+    save_file(imagenet, str(tmp_path / "resnet50.safetensors"))
+    again = StartModel(replace(config, hint_weights=str(tmp_path / "resnet50.safetensors")))
+    torch.testing.assert_close(
+        again.hint_encoder.net.layer4[2].conv3.weight, imagenet["layer4.2.conv3.weight"]
+    )
     torch.save(resnet18(weights=None).state_dict(), tmp_path / "resnet18.pth")
     with pytest.raises(SignnavError, match="not ResNet-50 weights"):
         StartModel(tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "resnet18.pth")))

@@ -70,6 +70,12 @@ class StartState:
         return StartState(self.past * keep[:, :, None], self.valid & keep)
 
 
+def _frames(inputs: StartInputs, select: Tensor | None = None) -> StartInputs:
+    """A (B, T) batch's frames flattened to (N, ...) fields, only those where ``select`` (B T,) if given."""
+    fields = (getattr(inputs, name).flatten(0, 1) for name in StartInputs.__dataclass_fields__)
+    return StartInputs(*(f if select is None else f[select] for f in fields))
+
+
 def _unit(image: Tensor) -> Tensor:
     """uint8 images -> float in [0, 1]; float images are taken as already in [0, 1]."""
     return image.float() / 255.0 if image.dtype == torch.uint8 else image.float()
@@ -192,13 +198,13 @@ class StartModel(nn.Module):
         """A batch of B sequences of T steps -> action logits (B, T, 4); padded steps' logits are meaningless."""
         self._check(inputs)
         batch, length = inputs.shape
-        real = inputs.mask.flatten()  # (B T,): padding is not encoded
-        frames = StartInputs(
-            *(getattr(inputs, f).flatten(0, 1)[real] for f in StartInputs.__dataclass_fields__)
-        )
-        encoded = self._frame_states(frames)  # (n_real, D)
-        states = encoded.new_zeros(batch * length, encoded.shape[-1])
-        states = states.index_put((real.nonzero()[:, 0],), encoded).view(batch, length, -1)  # (B, T, D)
+        real = inputs.mask.flatten()  # (B T,)
+        if bool(real.all()):
+            states = self._frame_states(_frames(inputs)).view(batch, length, -1)  # (B, T, D)
+        else:  # padding is not encoded
+            encoded = self._frame_states(_frames(inputs, real))  # (n_real, D)
+            states = encoded.new_zeros(batch * length, encoded.shape[-1])
+            states = states.index_put((real.nonzero()[:, 0],), encoded).view(batch, length, -1)
         if not self.config.use_temporal:
             return self.head(states)
         k = self.config.history_length
@@ -224,8 +230,7 @@ class StartModel(nn.Module):
         self._check(inputs)
         if inputs.shape[1] != 1:
             raise ValueError(f"step takes one frame per episode, a (B, 1) batch; got (B, T) = {inputs.shape}")
-        frames = StartInputs(*(getattr(inputs, f)[:, 0] for f in StartInputs.__dataclass_fields__))
-        current = self._frame_states(frames)  # (B, D)
+        current = self._frame_states(_frames(inputs))  # (B, D)
         if not self.config.use_temporal:
             return self.head(current), state
         window = torch.cat([state.past, current[:, None].to(state.past.dtype)], dim=1)  # (B, k, D)
@@ -244,7 +249,7 @@ class StartModel(nn.Module):
             raise ValueError("hint_attention needs the spatial-aware transformer (use_spatial=True)")
         self._check(inputs)
         batch, length = inputs.shape
-        frames = StartInputs(*(getattr(inputs, f).flatten(0, 1) for f in StartInputs.__dataclass_fields__))
+        frames = _frames(inputs)
         grid = self._observation_grid(frames.rgb, frames.depth)
         v_h = self._hint_embedding(frames.hint, frames.hint_box, frames.hint_visible.bool())
         _, _, weights = self._spatial(grid, v_h, need_weights=True)

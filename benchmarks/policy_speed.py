@@ -1,0 +1,137 @@
+"""Measure START's size and speed on this CPU, as one JSON object.
+
+Usage: python benchmarks/policy_speed.py [--batch 8] [--length 32] [--iters 5] [--steps 20]
+
+- parameters of the ``small`` and ``paper`` presets (and the ablations of ``small``);
+- training throughput of ``small`` on one thread: frames/s of forward + backward + AdamW over a batch of
+  ``batch`` episodes of ``length`` steps, in float32 and under bfloat16 autocast;
+- milliseconds per incremental inference step (``model.step``, one frame, history full) of ``small`` on one
+  thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and without.
+
+Frames are random (the model's cost does not depend on what they show); the best of the timed repeats is
+reported beside their median, as the machine may be shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import statistics
+import time
+
+import torch
+
+from signnav.models import StartInputs, StartModel, action_loss, start_config
+
+
+def _random_inputs(config, batch: int, length: int, visible: float = 0.5) -> StartInputs:
+    g = torch.Generator().manual_seed(0)
+    h, w, c = config.image_height, config.image_width, config.hint_size
+    seen = torch.rand(batch, length, generator=g) < visible
+    return StartInputs(
+        rgb=torch.randint(0, 256, (batch, length, 3, h, w), generator=g, dtype=torch.uint8),
+        depth=torch.rand(batch, length, 1, h, w, generator=g) * config.max_depth,
+        hint=torch.randint(0, 256, (batch, length, 3, c, c), generator=g, dtype=torch.uint8),
+        hint_box=torch.rand(batch, length, 5, generator=g) * seen[..., None],
+        hint_visible=seen,
+        prev_action=torch.randint(0, 4, (batch, length), generator=g),
+        mask=torch.ones(batch, length, dtype=torch.bool),
+    )
+
+
+def _timed(run, repeats: int) -> dict:
+    run()  # warm-up: allocation, oneDNN kernel choice
+    seconds = []
+    for _ in range(repeats):
+        started = time.perf_counter()
+        run()
+        seconds.append(time.perf_counter() - started)
+    return {"best_s": min(seconds), "median_s": statistics.median(seconds)}
+
+
+def train_throughput(batch: int, length: int, iters: int, bf16: bool) -> dict:
+    """Frames/s of one training update of ``small`` on one thread."""
+    torch.set_num_threads(1)
+    config = start_config("small")
+    model = StartModel(config).train()
+    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
+    inputs = _random_inputs(config, batch, length)
+    actions = torch.randint(0, 4, (batch, length))
+
+    def update() -> None:
+        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+            loss = action_loss(model(inputs), actions, None, inputs.mask)
+        optimiser.zero_grad(set_to_none=True)
+        loss.backward()
+        optimiser.step()
+
+    t = _timed(update, iters)
+    frames = batch * length
+    return {
+        "frames_per_s": round(frames / t["best_s"], 1),
+        "median_frames_per_s": round(frames / t["median_s"], 1),
+    }
+
+
+def step_latency(preset: str, threads: int, steps: int, visible: bool) -> dict:
+    """Milliseconds per ``model.step`` with a full history, one frame, float32."""
+    torch.set_num_threads(threads)
+    config = start_config(preset)
+    model = StartModel(config).eval()
+    frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0)
+    state = model.new_state(1)
+    with torch.inference_mode():
+        for _ in range(config.history_length):
+            _, state = model.step(state, frame)
+        t = _timed(lambda: model.step(state, frame), steps)
+    return {"ms": round(1000 * t["best_s"], 2), "median_ms": round(1000 * t["median_s"], 2)}
+
+
+def parameter_counts() -> dict:
+    counts = {}
+    for name, overrides in [
+        ("small", {}),
+        ("small, use_spatial=False", {"use_spatial": False}),
+        ("small, use_temporal=False", {"use_temporal": False}),
+        ("small, modalities=depth", {"modalities": "depth"}),
+        ("paper", {}),
+    ]:
+        preset = name.split(",")[0]
+        model = StartModel(start_config(preset, **overrides))
+        counts[name] = model.num_parameters()
+        if preset == "paper":
+            counts["paper, of which the ResNet-50 hint encoder"] = sum(
+                p.numel() for p in model.hint_encoder.parameters()
+            )
+    return counts
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch", type=int, default=8)
+    parser.add_argument("--length", type=int, default=32)
+    parser.add_argument("--iters", type=int, default=5, help="timed training updates")
+    parser.add_argument("--steps", type=int, default=20, help="timed inference steps")
+    args = parser.parse_args()
+    report = {
+        "machine": {"cpu": platform.processor() or platform.machine(), "torch": torch.__version__},
+        "parameters": parameter_counts(),
+        "train_small_1_thread": {
+            "batch": f"{args.batch} x {args.length}",
+            "fp32": train_throughput(args.batch, args.length, args.iters, bf16=False),
+            "bf16_autocast": train_throughput(args.batch, args.length, args.iters, bf16=True),
+        },
+        "step": {},
+    }
+    for preset, threads in [("small", 1), ("paper", 1), ("paper", 2)]:
+        for visible in (True, False):
+            key = (
+                f"{preset}, {threads} thread{'s' if threads > 1 else ''}, {'hint' if visible else 'no hint'}"
+            )
+            report["step"][key] = step_latency(preset, threads, args.steps, visible)
+    print(json.dumps(report, indent=2))
+
+
+if __name__ == "__main__":
+    main()
