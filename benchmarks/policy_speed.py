@@ -6,7 +6,8 @@ Usage: python benchmarks/policy_speed.py [--batch 8] [--length 32] [--iters 5] [
 - training throughput of ``small`` on one thread: frames/s of forward + backward + AdamW over a batch of
   ``batch`` episodes of ``length`` steps, in float32 and under bfloat16 autocast;
 - milliseconds per incremental inference step (``model.step``, one frame, history full) of ``small`` on one
-  thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and without.
+  thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and without;
+  and of ``paper`` on one thread under bfloat16 autocast.
 
 Frames are random (the model's cost does not depend on what they show); the best of the timed repeats is
 reported beside their median, as the machine may be shared.
@@ -74,14 +75,14 @@ def train_throughput(batch: int, length: int, iters: int, bf16: bool) -> dict:
     }
 
 
-def step_latency(preset: str, threads: int, steps: int, visible: bool) -> dict:
-    """Milliseconds per ``model.step`` with a full history, one frame, float32."""
+def step_latency(preset: str, threads: int, steps: int, visible: bool, bf16: bool = False) -> dict:
+    """Milliseconds per ``model.step`` with a full history, one frame, float32 (or bfloat16 autocast)."""
     torch.set_num_threads(threads)
     config = start_config(preset)
     model = StartModel(config).eval()
     frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0)
     state = model.new_state(1)
-    with torch.inference_mode():
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         for _ in range(config.history_length):
             _, state = model.step(state, frame)
         t = _timed(lambda: model.step(state, frame), steps)
@@ -130,6 +131,9 @@ def main() -> None:
                 f"{preset}, {threads} thread{'s' if threads > 1 else ''}, {'hint' if visible else 'no hint'}"
             )
             report["step"][key] = step_latency(preset, threads, args.steps, visible)
+    report["step"]["paper, 1 thread, hint, bf16 autocast"] = step_latency(
+        "paper", 1, args.steps, True, bf16=True
+    )
     print(json.dumps(report, indent=2))
 
 
