@@ -101,7 +101,9 @@ def test_the_runner_reports_dtw_at_both_thresholds_and_per_episode_limits(
     for record in _lines(out):
         episode = episodes[record["episode_id"]]
         path, reference = np.asarray(record["path"]), episode.reference_path[:, :2]
-        assert record["ndtw"] == pytest.approx(metrics.ndtw(path, reference, 1.0), abs=1e-3)  # path kept to 1 mm
+        assert record["ndtw"] == pytest.approx(
+            metrics.ndtw(path, reference, 1.0), abs=1e-3
+        )  # path kept to 1 mm
         assert record["ndtw_3m"] == pytest.approx(metrics.ndtw(path, reference, 3.0), abs=1e-3)
         assert record["ndtw_3m"] >= record["ndtw"]
         assert record["max_steps"] == episode_step_limit(episode, SimConfig())

@@ -175,8 +175,7 @@ def _build_one(job: _Job) -> str:
     """One scene: load it, save it into the dataset, draw and measure its episodes, record it."""
     from signnav.scenes.io import load_scene, save_scene
     from signnav.signage.coverage import CoverageReport, path_coverage
-    from signnav.signage.world import load_world
-    from signnav.sim.simulator import signs_have_labels
+    from signnav.signage.world import load_world, signs_have_labels
 
     scene = load_scene(job.path)
     try:

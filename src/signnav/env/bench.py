@@ -25,10 +25,10 @@ from signnav.env.data import Dataset
 from signnav.env.signnav_env import SignNavEnv
 from signnav.env.vector import BatchedSignNavEnv
 from signnav.errors import SignnavError
+from signnav.signage.world import signs_have_labels
 from signnav.sim.camera import CameraConfig
 from signnav.sim.render_fast import FastRenderer
 from signnav.sim.render_mesh import MeshRenderer
-from signnav.sim.simulator import signs_have_labels
 
 BENCH_POSES = 200
 BATCH = 32

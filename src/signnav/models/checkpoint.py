@@ -17,8 +17,8 @@ import struct
 from pathlib import Path
 from typing import Any
 
-from signnav.episodes.format import atomic_write_bytes
 from signnav.errors import SignnavError
+from signnav.fileio import atomic_write_bytes
 from signnav.models.configuration_start import StartConfig
 from signnav.models.modeling_start import StartModel
 

@@ -75,6 +75,11 @@ def build_world(plan: FloorPlan, config: WorldConfig | None = None, graph_seed: 
     return World(scene, grid, graph, planner)
 
 
+def signs_have_labels(scene: Scene) -> bool:
+    """Whether the scene's signs show place names beside the arrows (a fact of the scene, as it was built)."""
+    return WorldConfig.from_dict(scene.metadata.get("world_config", {})).signage.labels
+
+
 def load_world(scene: Scene) -> World:
     """Rebuild the navigation structures of a saved scene (the same grid and graph as when it was built)."""
     config = WorldConfig.from_dict(scene.metadata.get("world_config", {}))

@@ -22,7 +22,7 @@ from signnav.geometry import Action, Pose2
 from signnav.navigation.grid import NavGrid, build_nav_grid
 from signnav.scenes.io import load_scene
 from signnav.scenes.semantics import Scene
-from signnav.signage.world import WorldConfig
+from signnav.signage.world import WorldConfig, signs_have_labels
 from signnav.sim.agent import MotionConfig, step
 from signnav.sim.camera import CameraConfig
 from signnav.sim.hints import Hint, HintConfig, HintFinder
@@ -106,11 +106,6 @@ class SceneAssets:
     @property
     def scene_id(self) -> str:
         return self.scene.scene_id
-
-
-def signs_have_labels(scene: Scene) -> bool:
-    """Whether the scene's signs show place names beside the arrows (a fact of the scene, as it was built)."""
-    return WorldConfig.from_dict(scene.metadata.get("world_config", {})).signage.labels
 
 
 def oracle_step_count(episode: Episode, motion: MotionConfig | None = None) -> int:
