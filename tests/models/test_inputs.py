@@ -4,12 +4,13 @@ import numpy as np
 import pytest
 import torch
 
-from signnav.env.signnav_env import make_sim_config, observation_space
+from signnav.env.config import sim_config
+from signnav.env.signnav_env import observation_space
 from signnav.models import START_ACTION, StartModel, batch_from_observations, previous_actions
 
 
 def _observations(count: int, seed: int) -> list[dict]:
-    space = observation_space(make_sim_config(width=32, crop_size=16))
+    space = observation_space(sim_config(width=32, crop_size=16))
     space.seed(seed)
     return [space.sample() for _ in range(count)]
 

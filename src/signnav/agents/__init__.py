@@ -22,6 +22,7 @@ AGENTS: dict[str, str] = {
     "oracle": "signnav.agents.oracle:OracleAgent",
     "random": "signnav.agents.random:RandomAgent",
     "rule": "signnav.agents.rule:RuleAgent",
+    "start": "signnav.agents.start:StartAgent",
 }
 
 
