@@ -139,7 +139,9 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="the step limit of every episode (default: 500, or 3 times the oracle's action count where that is more)",
     )
-    ev.add_argument("--width", type=int, default=128)
+    ev.add_argument(
+        "--width", type=int, default=None, help="image side, pixels (default: the agent's, or 128)"
+    )
     ev.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
     ev.add_argument("--pictures", type=int, default=8, help="top-down pictures of this many episodes")
     ev.add_argument("--overwrite", action="store_true", help="discard an earlier run in --out")
@@ -158,6 +160,13 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--seconds", type=float, default=3.0, help="time per measurement")
     sim.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     sim.set_defaults(run=_bench_sim)
+    policy = bench.add_parser("policy", help="START's parameters, training frames/s and ms per step (JSON)")
+    policy.add_argument("--batch", type=int, default=8, help="training batch: episodes")
+    policy.add_argument("--length", type=int, default=32, help="training batch: steps per episode")
+    policy.add_argument("--iters", type=int, default=5, help="timed training updates")
+    policy.add_argument("--steps", type=int, default=20, help="timed inference steps")
+    policy.add_argument("--out", type=Path, default=None, help="also write the JSON here")
+    policy.set_defaults(run=_bench_policy)
     return parser
 
 
@@ -295,6 +304,24 @@ def _bench_sim(args: argparse.Namespace) -> int:
 
     result = bench_sim(args.data, args.cache, args.scene, args.seconds)
     text = json.dumps(result, indent=1)
+    if args.out is not None:
+        from signnav.fileio import atomic_write_bytes
+
+        atomic_write_bytes(args.out, (text + "\n").encode())
+    print(text)
+    return 0
+
+
+def _bench_policy(args: argparse.Namespace) -> int:
+    from signnav.errors import SignnavError
+
+    if min(args.batch, args.length, args.iters, args.steps) < 1:
+        raise SignnavError("--batch, --length, --iters and --steps must be at least 1")
+    try:
+        from signnav.models.bench import bench_policy
+    except ImportError:
+        raise SignnavError("bench policy needs torch: pip install 'signnav[learn]'") from None
+    text = json.dumps(bench_policy(args.batch, args.length, args.iters, args.steps), indent=1)
     if args.out is not None:
         from signnav.fileio import atomic_write_bytes
 

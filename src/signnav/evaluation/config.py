@@ -31,7 +31,8 @@ class EvalConfig:
         seed: the run's seed; each episode's seed comes from it and the episode.
         max_steps: the step limit of every episode; None: VLN-CE's 500, raised to three times the oracle's
             action count for an episode that needs more (:func:`signnav.sim.simulator.episode_step_limit`).
-        width: the camera image's side, pixels.
+        width: the camera image's side, pixels (None: the agent's own, e.g. a learned model's input size, or
+            128).
         renderer: "fast" or "mesh".
         pictures: top-down pictures of this many episodes.
         progress: show a progress bar.
@@ -48,7 +49,7 @@ class EvalConfig:
     ray: str | None = None
     seed: int = 0
     max_steps: int | None = None
-    width: int = 128
+    width: int | None = None
     renderer: Renderer = "fast"
     pictures: int = 8
     progress: bool = True
@@ -71,7 +72,9 @@ class EvalConfig:
         _at_least("max_steps", self.max_steps, 1, optional=True)
         _at_least("pictures", self.pictures, 0)
         check_seed(self.seed)
-        if isinstance(self.width, bool) or not isinstance(self.width, int) or not 8 <= self.width <= 2048:
+        if self.width is not None and (
+            isinstance(self.width, bool) or not isinstance(self.width, int) or not 8 <= self.width <= 2048
+        ):
             raise SignnavError(f"width must be an integer in [8, 2048] pixels, got {self.width!r}")
         if self.renderer not in RENDERERS:
             raise SignnavError(f"renderer must be one of {', '.join(RENDERERS)}, got {self.renderer!r}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -25,12 +26,16 @@ from signnav.evaluation.runfolder import RunFolder
 from signnav.fileio import atomic_write_bytes, write_json
 from signnav.runs.parallel import map_chunks, scene_chunks
 
+DEFAULT_WIDTH = 128
+
 
 def evaluate(config: EvalConfig) -> dict[str, Any]:
     """Run the evaluation (see the module) and return the summary."""
     from signnav.env.data import Dataset
 
-    make_evaluated_agent(config)  # a bad checkpoint fails here, before any work
+    agent = make_evaluated_agent(config)  # a bad checkpoint fails here, before any work
+    if config.width is None:
+        config = replace(config, width=int(getattr(agent, "image_width", DEFAULT_WIDTH)))
     dataset = Dataset(config.data)
     episodes = dataset.episodes(config.split)
     if config.episodes is not None and config.episodes < len(episodes):

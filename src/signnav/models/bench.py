@@ -1,6 +1,6 @@
-"""Measure START's size and speed on this CPU, as one JSON object.
+"""``signnav bench policy``: START's size and speed on this CPU, as one JSON object.
 
-Usage: python benchmarks/policy_speed.py [--batch 8] [--length 32] [--iters 5] [--steps 20]
+Usage: signnav bench policy [--batch 8] [--length 32] [--iters 5] [--steps 20]
 
 - parameters of the ``small`` and ``paper`` presets (and the ablations of ``small``);
 - training throughput of ``small`` on one thread: frames/s of forward + backward + AdamW over a batch of
@@ -15,8 +15,6 @@ reported beside their median, as the machine may be shared.
 
 from __future__ import annotations
 
-import argparse
-import json
 import platform
 import statistics
 import time
@@ -108,34 +106,31 @@ def parameter_counts() -> dict:
     return counts
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--batch", type=int, default=8)
-    parser.add_argument("--length", type=int, default=32)
-    parser.add_argument("--iters", type=int, default=5, help="timed training updates")
-    parser.add_argument("--steps", type=int, default=20, help="timed inference steps")
-    args = parser.parse_args()
-    report = {
-        "machine": {"cpu": platform.processor() or platform.machine(), "torch": torch.__version__},
-        "parameters": parameter_counts(),
-        "train_small_1_thread": {
-            "batch": f"{args.batch} x {args.length}",
-            "fp32": train_throughput(args.batch, args.length, args.iters, bf16=False),
-            "bf16_autocast": train_throughput(args.batch, args.length, args.iters, bf16=True),
-        },
-        "step": {},
-    }
-    for preset, threads in [("small", 1), ("paper", 1), ("paper", 2)]:
-        for visible in (True, False):
-            key = (
-                f"{preset}, {threads} thread{'s' if threads > 1 else ''}, {'hint' if visible else 'no hint'}"
-            )
-            report["step"][key] = step_latency(preset, threads, args.steps, visible)
-    report["step"]["paper, 1 thread, hint, bf16 autocast"] = step_latency(
-        "paper", 1, args.steps, True, bf16=True
-    )
-    print(json.dumps(report, indent=2))
-
-
-if __name__ == "__main__":
-    main()
+def bench_policy(batch: int = 8, length: int = 32, iters: int = 5, steps: int = 20) -> dict:
+    """The figures of the module docstring; restores torch's thread count after."""
+    threads = torch.get_num_threads()
+    try:
+        report = {
+            "machine": {"cpu": platform.processor() or platform.machine(), "torch": torch.__version__},
+            "parameters": parameter_counts(),
+            "train_small_1_thread": {
+                "batch": f"{batch} x {length}",
+                "fp32": train_throughput(batch, length, iters, bf16=False),
+                "bf16_autocast": train_throughput(batch, length, iters, bf16=True),
+            },
+            "step": {},
+        }
+        for preset, count in [("small", 1), ("small", 2), ("paper", 1), ("paper", 2)]:
+            for visible in (True, False):
+                name = (
+                    f"{preset}, {count} thread{'s' if count > 1 else ''}, {'hint' if visible else 'no hint'}"
+                )
+                report["step"][name] = step_latency(preset, count, steps, visible)
+        report["step"]["paper, 1 thread, hint, bf16 autocast"] = step_latency(
+            "paper", 1, steps, True, bf16=True
+        )
+        small = report["step"]["small, 1 thread, hint"]["ms"]
+        report["small_steps_per_s_1_thread"] = round(1000.0 / small, 1)
+        return report
+    finally:
+        torch.set_num_threads(threads)
