@@ -148,6 +148,23 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=_eval)
 
+    viz = commands.add_parser("viz", help="figures of learned policies").add_subparsers(title="viz commands")
+    attention = viz.add_parser(
+        "attention", help="where START's hint token looks, over the frames of an episode"
+    )
+    attention.add_argument(
+        "--checkpoint", type=Path, default=None, help="a START checkpoint (default: the project's)"
+    )
+    attention.add_argument("--data", required=True, type=Path, help="a dataset folder")
+    attention.add_argument("--split", default="val_unseen")
+    attention.add_argument("--episode", required=True, type=int, help="episode id")
+    attention.add_argument("--frames", type=int, default=6, help="panels, spread over the steps with a hint")
+    attention.add_argument(
+        "--follow", choices=["policy", "oracle"], default="policy", help="whose route the frames are on"
+    )
+    attention.add_argument("--out", required=True, type=Path, help="the figure, .png")
+    attention.set_defaults(run=_viz_attention)
+
     bench = commands.add_parser("bench", help="speed benchmarks").add_subparsers(title="bench commands")
     sim = bench.add_parser(
         "sim", help="frames per second of the renderers and steps per second of the env (JSON)"
@@ -309,6 +326,20 @@ def _bench_sim(args: argparse.Namespace) -> int:
 
         atomic_write_bytes(args.out, (text + "\n").encode())
     print(text)
+    return 0
+
+
+def _viz_attention(args: argparse.Namespace) -> int:
+    from signnav.errors import SignnavError
+
+    try:
+        from signnav.evaluation.attention import render_attention
+    except ImportError:
+        raise SignnavError("viz attention needs torch: pip install 'signnav[learn]'") from None
+    summary = render_attention(
+        args.checkpoint, args.data, args.split, args.episode, args.out, args.frames, follow=args.follow
+    )
+    print(json.dumps(summary, indent=1))
     return 0
 
 

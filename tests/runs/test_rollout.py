@@ -33,7 +33,7 @@ def test_a_plain_agent_gets_only_the_destination_and_observations(tiny_dataset: 
     episode = env.episode_list[2]
     spy = _Spy()
     rollout = run_episode(env, spy, episode.episode_id, seed=5)
-    (destination, seed), = spy.resets
+    ((destination, seed),) = spy.resets
     assert destination == episode.goal.place and isinstance(destination, str)
     assert seed == episode_seed(5, episode)
     assert len(spy.seen) == 4 and rollout.actions == [1, 1, 1, 0]

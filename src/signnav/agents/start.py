@@ -8,7 +8,8 @@ Each frame is encoded once; the last k states are kept (:meth:`signnav.models.St
 costs one frame's encoding and one pass of the temporal transformer. The agent sees only what a robot would
 (the destination's name and the observations; the hint is already the destination's row). It takes the
 most likely action (greedy), as the paper's evaluation does. The environment must render at the model's
-image size (``image_width``): ``signnav eval`` does so.
+image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
+to it.
 """
 
 from __future__ import annotations
@@ -69,9 +70,19 @@ class StartAgent:
                 f"the observation is {shape[0]} x {shape[1]} but the model takes "
                 f"{self.image_height} x {self.image_width}; render at its size (signnav eval --width)"
             )
+        size = int(self.model.config.hint_size)
+        if observation["hint"].shape[0] != size:  # a crop cut finer than the model reads: scale it down
+            observation = {**observation, "hint": _resized(observation["hint"], size)}
         inputs = batch_from_observations(observation, self._previous)
         with torch.inference_mode():
             logits, self._state = self.model.step(self._state, inputs)
         action = int(logits[0].argmax())
         self._previous = action
         return action
+
+
+def _resized(crop: Any, size: int) -> Any:
+    import numpy as np
+    from PIL import Image
+
+    return np.asarray(Image.fromarray(np.asarray(crop)).resize((size, size), Image.BOX))

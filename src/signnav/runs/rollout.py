@@ -86,11 +86,12 @@ def run_episode(
     episode = env.episode_list[env.index_of(episode_id)]
     this_seed = episode_seed(seed, episode)
     observation, info = env.reset(seed=this_seed, options={"episode_id": int(episode_id)})
-    privileged = is_privileged(agent)
-    if privileged:
+    if is_privileged(agent):
         agent.reset_episode(episode, seed=this_seed)  # type: ignore[union-attr]
+        act = agent.act_with_info  # type: ignore[union-attr]
     else:
         agent.reset(episode.goal.place, seed=this_seed)  # type: ignore[union-attr]
+        act = lambda observation, _info: agent.act(observation)  # type: ignore[union-attr]  # noqa: E731
     positions = [np.asarray(info["position"], dtype=np.float64)]
     actions: list[int] = []
     collisions = 0
@@ -98,10 +99,7 @@ def run_episode(
     if on_step is not None:
         on_step(observation, info)
     while True:
-        if privileged:
-            action = int(agent.act_with_info(observation, info))  # type: ignore[union-attr]
-        else:
-            action = int(agent.act(observation))  # type: ignore[union-attr]
+        action = int(act(observation, info))
         observation, _, terminated, truncated, info = env.step(action)
         actions.append(action)
         positions.append(np.asarray(info["position"], dtype=np.float64))

@@ -1,0 +1,147 @@
+"""The START agent end to end on the tiny dataset: eval with a checkpoint, the attention figure."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch")  # the learning stage's extra
+
+from signnav.cli import main  # noqa: E402
+from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
+
+TINY = {
+    "image_height": 32,
+    "image_width": 32,
+    "cnn_channels": (8, 16),
+    "patch_cells": 2,
+    "hidden_size": 32,
+    "spatial_depth": 1,
+    "spatial_heads": 2,
+    "temporal_depth": 1,
+    "temporal_heads": 2,
+    "history_length": 3,
+    "hint_channels": (8, 16),
+    "hint_size": 16,
+}
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory) -> Path:
+    torch.manual_seed(0)
+    path = tmp_path_factory.mktemp("ckpt") / "tiny.safetensors"
+    save_checkpoint(path, StartModel(start_config("small", **TINY)))
+    return path
+
+
+def test_eval_runs_the_start_agent_at_its_own_image_size(
+    tiny_dataset: Path, tmp_path: Path, checkpoint, capsys
+):
+    out = tmp_path / "start"
+
+    def argv(folder: Path) -> list[str]:
+        return [
+            "eval",
+            "--agent",
+            "start",
+            "--checkpoint",
+            str(checkpoint),
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "val_seen",
+            "--episodes",
+            "2",
+            "--max-steps",
+            "15",
+            "--out",
+            str(folder),
+            "--quiet",
+            "--pictures",
+            "0",
+        ]
+
+    assert main(argv(out)) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["episodes"] == 2 and summary["agent"] == "start"
+    assert json.loads((out / "config.json").read_text())["width"] == 32
+    records = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert all(1 <= r["steps"] <= 15 for r in records)
+    # The same checkpoint and seed give the same run.
+    assert main(argv(tmp_path / "again")) == 0
+    capsys.readouterr()
+    again = [json.loads(line) for line in (tmp_path / "again" / "episodes.jsonl").read_text().splitlines()]
+    assert [r["path"] for r in again] == [r["path"] for r in records]
+
+
+def test_a_checkpoint_that_is_not_one_is_one_line(tiny_dataset: Path, tmp_path: Path, capsys) -> None:
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"not a checkpoint")
+    code = main(
+        [
+            "eval",
+            "--agent",
+            "start",
+            "--checkpoint",
+            str(bad),
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "val_seen",
+            "--out",
+            str(tmp_path / "o"),
+            "--quiet",
+        ]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and str(bad) in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_viz_attention_draws_the_hint_tokens_attention(
+    tiny_dataset: Path, tmp_path: Path, checkpoint, capsys
+):
+    from PIL import Image
+
+    from signnav.env.signnav_env import SignNavEnv
+
+    env = SignNavEnv(tiny_dataset, split="val_seen")
+    episode = env.episode_list[0]
+    out = tmp_path / "attention.png"
+    code = main(
+        [
+            "viz",
+            "attention",
+            "--checkpoint",
+            str(checkpoint),
+            "--data",
+            str(tiny_dataset),
+            "--split",
+            "val_seen",
+            "--episode",
+            str(episode.episode_id),
+            "--frames",
+            "2",
+            "--follow",
+            "oracle",
+            "--out",
+            str(out),
+        ]
+    )
+    summary = json.loads(capsys.readouterr().out)
+    assert code == 0 and summary["panels"] == 2 and summary["steps_with_hint"] >= 2
+    assert Image.open(out).size[0] > 2 * 224
+
+
+def test_attention_overlay_peaks_where_the_weights_do() -> None:
+    import numpy as np
+
+    from signnav.viz.attention import attention_overlay
+
+    rgb = np.full((32, 32, 3), 128, np.uint8)
+    weights = np.zeros((4, 4))
+    weights[0, 3] = 1.0  # top right
+    picture = attention_overlay(rgb, weights).astype(int)
+    assert picture[10, -10].sum() > picture[-10, 10].sum()
