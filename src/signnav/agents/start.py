@@ -31,7 +31,8 @@ class StartAgent:
     def __init__(self, checkpoint: str | os.PathLike[str] | None = None, threads: int | None = None) -> None:
         import torch
 
-        from signnav.models import START_ACTION, load_checkpoint
+        from signnav.models import load_checkpoint
+        from signnav.models.policy import StartPolicy
 
         path = Path(checkpoint) if checkpoint is not None else DEFAULT_CHECKPOINT
         if not path.is_file():
@@ -39,11 +40,8 @@ class StartAgent:
         if threads is not None:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
-        self.model.eval()
         self.checkpoint = str(path)
-        self._start_action = START_ACTION
-        self._previous = START_ACTION
-        self._state: Any = None
+        self._policy = StartPolicy(self.model)
 
     @property
     def image_width(self) -> int:
@@ -54,35 +52,10 @@ class StartAgent:
         return int(self.model.config.image_height)
 
     def reset(self, destination: str, seed: int | None = None) -> None:
-        self._state = self.model.new_state(1)
-        self._previous = self._start_action
+        self._policy.reset(destination, seed)
 
     def act(self, observation: dict[str, Any]) -> int:
-        import torch
-
-        from signnav.models import batch_from_observations
-
-        if self._state is None:
-            raise SignnavError("StartAgent.act before reset")
-        shape = tuple(observation["rgb"].shape[:2])
-        if shape != (self.image_height, self.image_width):
-            raise SignnavError(
-                f"the observation is {shape[0]} x {shape[1]} but the model takes "
-                f"{self.image_height} x {self.image_width}; render at its size (signnav eval --width)"
-            )
-        size = int(self.model.config.hint_size)
-        if observation["hint"].shape[0] != size:  # a crop cut finer than the model reads: scale it down
-            observation = {**observation, "hint": _resized(observation["hint"], size)}
-        inputs = batch_from_observations(observation, self._previous)
-        with torch.inference_mode():
-            logits, self._state = self.model.step(self._state, inputs)
-        action = int(logits[0].argmax())
-        self._previous = action
-        return action
-
-
-def _resized(crop: Any, size: int) -> Any:
-    import numpy as np
-    from PIL import Image
-
-    return np.asarray(Image.fromarray(np.asarray(crop)).resize((size, size), Image.BOX))
+        try:
+            return self._policy.act(observation)
+        except (RuntimeError, ValueError) as error:
+            raise SignnavError(f"START agent: {error}") from None

@@ -1,0 +1,88 @@
+"""START run as a policy, one step at a time, its history kept between steps: for one robot
+(:class:`StartPolicy`: ``reset(destination)`` / ``act(observation)``, the agent protocol) and for n agents
+stepping together (:class:`BatchStartPolicy`: what DAgger's collection runs).
+
+Each frame is encoded once and the last k states kept (:meth:`~signnav.models.StartModel.step`). Actions are
+the most likely ones (greedy), as the paper evaluates. A hint crop larger than the model's is scaled down to
+its size; the image must be the model's size.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import torch
+
+from signnav.models.inputs import START_ACTION, batch_from_observations
+from signnav.models.modeling_start import StartModel
+
+
+def fit_hint(observations: dict[str, Any], size: int) -> dict[str, Any]:
+    """``observations`` (one or a batch) with the hint crop scaled down to ``size`` if it is larger."""
+    hint = np.asarray(observations["hint"])
+    if hint.shape[-2] == size:
+        return observations
+    from PIL import Image
+
+    def scale(crop: np.ndarray) -> np.ndarray:
+        return np.asarray(Image.fromarray(crop).resize((size, size), Image.BOX))
+
+    scaled = scale(hint) if hint.ndim == 3 else np.stack([scale(c) for c in hint])
+    return {**observations, "hint": scaled}
+
+
+def check_image(observations: dict[str, Any], model: StartModel) -> None:
+    shape = tuple(np.shape(observations["rgb"])[-3:-1])
+    wanted = (model.config.image_height, model.config.image_width)
+    if shape != wanted:
+        raise ValueError(
+            f"the observation is {shape[0]} x {shape[1]} but the model takes {wanted[0]} x {wanted[1]}; "
+            "render at its size"
+        )
+
+
+class StartPolicy:
+    """One robot's START policy (the agent protocol of :mod:`signnav.observation`)."""
+
+    def __init__(self, model: StartModel) -> None:
+        self.model = model.eval()
+        self._state = None
+        self._previous = START_ACTION
+
+    def reset(self, destination: str, seed: int | None = None) -> None:
+        self._state = self.model.new_state(1)
+        self._previous = START_ACTION
+
+    def act(self, observation: dict[str, Any]) -> int:
+        if self._state is None:
+            raise RuntimeError("act() before reset()")
+        check_image(observation, self.model)
+        observation = fit_hint(observation, self.model.config.hint_size)
+        with torch.inference_mode():
+            logits, self._state = self.model.step(
+                self._state, batch_from_observations(observation, self._previous)
+            )
+        self._previous = int(logits[0].argmax())
+        return self._previous
+
+
+class BatchStartPolicy:
+    """n agents' START policy, stepped together: ``reset(n)`` then ``act(batch, previous_actions)``."""
+
+    def __init__(self, model: StartModel) -> None:
+        self.model = model.eval()
+        self._state = None
+
+    def reset(self, n_envs: int) -> None:
+        self._state = self.model.new_state(n_envs)
+
+    def act(self, observations: dict[str, Any], previous_actions: np.ndarray) -> np.ndarray:
+        if self._state is None:
+            raise RuntimeError("act() before reset()")
+        check_image(observations, self.model)
+        observations = fit_hint(observations, self.model.config.hint_size)
+        inputs = batch_from_observations(observations, np.asarray(previous_actions, dtype=np.int64))
+        with torch.inference_mode():
+            logits, self._state = self.model.step(self._state, inputs)
+        return logits.argmax(dim=-1).numpy().astype(np.int64)
