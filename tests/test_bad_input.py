@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import json
 import shutil
+import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+from PIL import Image
 
 from signnav.cli import main
 from signnav.env.signnav_env import SignNavEnv
@@ -248,3 +251,124 @@ def test_import_map_messages_speak_of_the_robot_and_the_places_file(capsys, tmp_
         expected="names 1 usable place(s)",
     )
     assert not (tmp_path / "o").exists()
+
+
+def _map_server_map(folder: Path, pixels: np.ndarray, image: str, **keys: object) -> Path:
+    """``pixels`` saved as ``image`` in ``folder``, with a map.yaml naming it; ``keys`` replace the YAML's."""
+    folder.mkdir(parents=True, exist_ok=True)
+    Image.fromarray(pixels).save(folder / image)
+    doc = {"image": image, "resolution": 0.05, "origin": "[0.0, 0.0, 0.0]", "negate": 0}
+    doc |= {"occupied_thresh": 0.65, "free_thresh": 0.196, **keys}
+    yaml = folder / "map.yaml"
+    yaml.write_text("".join(f"{key}: {value}\n" for key, value in doc.items()))
+    return yaml
+
+
+def _import_fails(capsys, tmp_path: Path, yaml: Path, *flags: str, expected: str) -> None:
+    """One line, exit 2, within a few seconds, and no output: not a new folder, nothing of the user's gone."""
+    mine = tmp_path / "mine"
+    mine.mkdir(exist_ok=True)
+    (mine / "notes.txt").write_text("mine")
+    started = time.perf_counter()
+    for out in (tmp_path / "new", mine):
+        fails(capsys, "scenes", "import-map", str(yaml), "--out", str(out), *flags, expected=expected)
+    assert time.perf_counter() - started < 20.0
+    assert not (tmp_path / "new").exists() and sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+
+
+def _rooms(folder: Path) -> np.ndarray:
+    """The 300 x 200 pixels of ``write_map``: two rooms and a corridor, 15 x 10 m at 5 cm."""
+    with Image.open(_map(folder).with_suffix(".pgm")) as image:
+        return np.asarray(image)
+
+
+@pytest.mark.parametrize(
+    ("resolution", "expected"),
+    [
+        ("5", "resolution must be between 0.005 and 1 m per pixel (real maps use 0.025 to 0.1), got 5"),
+        ("1000", "resolution must be between 0.005 and 1 m per pixel (real maps use 0.025 to 0.1), got 1000"),
+    ],
+)
+def test_import_map_with_a_resolution_off_by_orders_of_magnitude(
+    capsys, tmp_path, resolution, expected
+) -> None:
+    # 160 x 120 pixels: at 5 m a pixel, 800 x 600 m to resample at 5 cm (9 GB and more); at 1000 m, 4 TiB.
+    pixels = np.zeros((120, 160), dtype=np.uint8)
+    pixels[10:110, 10:150] = 254
+    yaml = _map_server_map(tmp_path / "map", pixels, "map.pgm", resolution=resolution)
+    _import_fails(capsys, tmp_path, yaml, expected=expected)
+
+
+def test_import_map_with_an_origin_out_of_this_world(capsys, tmp_path) -> None:
+    pixels = _rooms(tmp_path / "rooms")
+    yaml = _map_server_map(tmp_path / "map", pixels, "map.pgm", origin="[1.0e+300, 1.0e+300, 0]")
+    _import_fails(capsys, tmp_path, yaml, expected="origin x and y must be within 100000 m of 0")
+
+
+def test_import_map_whose_free_space_is_larger_than_the_area_bound(capsys, tmp_path) -> None:
+    # 600 x 500 pixels at 1 m: 300,000 m2, over the default 250,000 m2.
+    pixels = np.zeros((500, 600), dtype=np.uint8)
+    pixels[1:-1, 1:-1] = 254
+    yaml = _map_server_map(tmp_path / "map", pixels, "map.png", resolution=1.0)
+    _import_fails(
+        capsys,
+        tmp_path,
+        yaml,
+        expected="the map's free space spans 598 x 498 m (297,804 m2), more than the 250,000 m2 allowed; "
+        "check its resolution (1 m per pixel) or raise the bound with --max-map-area-m2",
+    )
+
+
+@pytest.fixture(scope="module")
+def huge_png_map(tmp_path_factory) -> Path:
+    """A 12000 x 12000 PNG of 170 KB: unknown grey, and the rooms of ``write_map`` (15 x 10 m) in the middle."""
+    folder = tmp_path_factory.mktemp("huge")
+    pixels = np.full((12000, 12000), 205, dtype=np.uint8)
+    pixels[5000:5200, 5000:5300] = _rooms(folder / "rooms")
+    return _map_server_map(folder / "map", pixels, "map.png")
+
+
+def test_import_map_of_a_huge_image_is_refused_from_its_header(capsys, tmp_path, huge_png_map) -> None:
+    assert (huge_png_map.parent / "map.png").stat().st_size < 200_000
+    _import_fails(
+        capsys,
+        tmp_path,
+        huge_png_map,
+        expected="the map image map.png is 12000 x 12000 pixels (144 Mpx), more than the 100000000 (100 Mpx) "
+        "allowed; raise it with --max-map-pixels",
+    )
+
+
+def test_import_map_of_a_huge_image_with_the_bound_raised_costs_its_free_area(capsys, tmp_path, huge_png_map):
+    started = time.perf_counter()
+    code = main(
+        [
+            "scenes",
+            "import-map",
+            str(huge_png_map),
+            "--out",
+            str(tmp_path / "s"),
+            "--max-map-pixels",
+            "150000000",
+        ]
+    )
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    # 8 s here, of which 3 s go to the image: the rooms alone take 5 s.
+    assert time.perf_counter() - started < 60.0
+    summary = json.loads(out)
+    assert summary["places"] == 2 and 40.0 < summary["floor_area_m2"] < 55.0
+    scene = json.loads((tmp_path / "s" / "map.json").read_text())
+    assert scene["plan"]["metadata"]["image_shape"] == [12000, 12000]
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "expected"),
+    [
+        ("--max-map-pixels", "0", "max_map_pixels must be at least 1, got 0"),
+        ("--max-map-area-m2", "-5", "max_map_area_m2 must be positive, got -5"),
+        ("--max-map-area-m2", "nan", "max_map_area_m2 must be a finite number, got nan"),
+    ],
+)
+def test_import_map_bounds_must_be_positive(capsys, tmp_path, flag, value, expected) -> None:
+    _import_fails(capsys, tmp_path, _map(tmp_path / "map"), flag, value, expected=expected)

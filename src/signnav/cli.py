@@ -93,6 +93,19 @@ def _parser() -> argparse.ArgumentParser:
     imp.add_argument("--seed", type=int, default=0)
     imp.add_argument("--free-thresh", type=float, default=None, help="override the map's free_thresh")
     imp.add_argument("--occupied-thresh", type=float, default=None, help="override the map's occupied_thresh")
+    imp.add_argument(
+        "--max-map-pixels",
+        type=int,
+        default=None,
+        help="largest map image, pixels (default 100000000: 10000 x 10000)",
+    )
+    imp.add_argument(
+        "--max-map-area-m2",
+        type=float,
+        default=None,
+        help="largest box round the map's free space, m2 (default 250000: 500 x 500 m; about 50 KB of memory "
+        "per m2)",
+    )
     imp.add_argument("--out", required=True, type=Path)
     imp.set_defaults(run=_scenes_import)
     show = scenes.add_parser("show", help="draw a saved scene from above (PNG)")
@@ -232,6 +245,8 @@ def _scenes_import(args: argparse.Namespace) -> int:
         args.seed,
         args.free_thresh,
         args.occupied_thresh,
+        args.max_map_pixels,
+        args.max_map_area_m2,
     )
     print(json.dumps(summary, indent=1))
     return 0

@@ -6,6 +6,7 @@ import itertools
 import json
 import math
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -286,11 +287,27 @@ def _yaml_with(tmp_path: Path, **changes: object) -> Path:
     [
         ({"resolution": 0}, "resolution must be positive"),
         ({"resolution": "fine"}, "resolution must be a number"),
+        ({"resolution": 5}, r"resolution must be between 0.005 and 1 m per pixel .*, got 5$"),
+        ({"resolution": 1000}, "resolution must be between 0.005 and 1 m per pixel"),
+        ({"resolution": 0.001}, "resolution must be between 0.005 and 1 m per pixel"),
+        ({"resolution": float("inf")}, "resolution must be a number, got inf"),
+        ({"origin": [1.0e300, 1.0e300, 0]}, r"origin x and y must be within 100000 m of 0 .*1e\+300"),
+        ({"origin": [0.0, -2.0e5, 0.0]}, "origin x and y must be within 100000 m of 0"),
+        (
+            {"origin": [0.0, 0.0, 90.0]},
+            r"origin yaw is in radians and must be within \[-2 pi, 2 pi\], got 90",
+        ),
+        ({"origin": [float("nan"), 0.0, 0.0]}, r"origin must be three numbers \[x, y, yaw\]"),
+        ({"origin": "0 0 0"}, r"origin must be three numbers \[x, y, yaw\]"),
+        ({"free_thresh": -0.1}, r"free_thresh must be in \[0, 1\]"),
+        ({"occupied_thresh": float("nan")}, "occupied_thresh must be a number, got nan"),
+        ({"negate": 0.5}, "negate must be 0 or 1"),
+        ({"mode": ["trinary"]}, "mode must be one of trinary, scale"),
         ({"free_thresh": None, "origin": None}, "missing key.*origin, free_thresh"),
         ({"occupied_thresh": 1.5}, r"occupied_thresh must be in \[0, 1\]"),
         ({"free_thresh": 0.7}, "free_thresh .* must be below occupied_thresh"),
         ({"negate": 2}, "negate must be 0 or 1"),
-        ({"origin": [0, 0]}, r"origin must be \[x, y, yaw\]"),
+        ({"origin": [0, 0]}, r"origin must be three numbers \[x, y, yaw\]"),
         ({"mode": "raw"}, "mode 'raw' is not supported"),
         ({"mode": "fancy"}, "mode must be one of"),
         ({"image": "nowhere.pgm"}, "tiny.yaml: map image .*nowhere.pgm not found"),
@@ -300,6 +317,41 @@ def test_bad_yaml_is_named(tmp_path: Path, changes: dict, problem: str) -> None:
     with pytest.raises(SignnavError, match=problem) as error:
         load_occupancy_map(_yaml_with(tmp_path, **changes))
     assert "tiny" in str(error.value) and "\n" not in str(error.value)
+
+
+def test_numbers_yaml_1_1_reads_as_text_are_read_as_map_server_reads_them(tmp_path: Path) -> None:
+    path = _tiny_map(tmp_path)
+    path.write_text(path.read_text().replace("resolution: 0.1", "resolution: 1e-1"))
+    path.write_text(path.read_text().replace("- 0.0\n", "- 2.5e+1\n", 1))
+    occ = load_occupancy_map(path)
+    assert occ.resolution == 0.1 and occ.origin == (25.0, 0.0, 0.0)
+
+
+def test_an_image_over_the_pixel_bound_is_refused_from_its_header(tmp_path: Path) -> None:
+    path = _tiny_map(tmp_path)  # 60 x 50 pixels
+    assert load_occupancy_map(path, max_pixels=3000).occupancy.shape == (50, 60)
+    with pytest.raises(SignnavError, match=r"tiny.pgm is 60 x 50 pixels \(0.003 Mpx\), more than the 2999 "):
+        load_occupancy_map(path, max_pixels=2999)
+    with pytest.raises(SignnavError, match="raise it with --max-map-pixels"):
+        import_map(path, MapImportConfig(max_map_pixels=100))
+
+
+def test_pillows_own_bomb_guard_neither_warns_nor_refuses_and_is_restored(
+    tmp_path: Path, monkeypatch
+) -> None:
+    monkeypatch.setattr(Image, "MAX_IMAGE_PIXELS", 1000)  # 3000 pixels: Pillow would refuse the tiny map
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert load_occupancy_map(_tiny_map(tmp_path)).occupancy.shape == (50, 60)
+    assert Image.MAX_IMAGE_PIXELS == 1000
+
+
+def test_an_image_format_that_runs_a_program_is_refused(tmp_path: Path) -> None:
+    path = _tiny_map(tmp_path)
+    Image.fromarray(np.full((50, 60), FREE_PX, dtype=np.uint8)).save(tmp_path / "tiny.eps")
+    path.write_text(path.read_text().replace("tiny.pgm", "tiny.eps"))
+    with pytest.raises(SignnavError, match="tiny.eps: not an image in a format map_server reads"):
+        load_occupancy_map(path)
 
 
 def test_unparsable_or_missing_yaml(tmp_path: Path) -> None:
@@ -332,7 +384,16 @@ def test_no_free_space(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    "field", ["agent_radius", "min_passage_m", "wall_height", "simplify_m", "place_spacing_m"]
+    "field",
+    [
+        "agent_radius",
+        "min_passage_m",
+        "wall_height",
+        "simplify_m",
+        "place_spacing_m",
+        "max_map_pixels",
+        "max_map_area_m2",
+    ],
 )
 def test_config_names_a_bad_field(field: str) -> None:
     with pytest.raises(ValueError, match=f"MapImportConfig.{field}"):
@@ -349,6 +410,56 @@ def test_occupancy_map_pixel_world_round_trip() -> None:
     occ = OccupancyMap(np.zeros((7, 9), np.int8), 0.25, (3.0, -2.0, 0.4))
     xy = occ.pixel_to_world([2.0], [5.0])[0]
     assert occ.world_to_pixel(*xy) == pytest.approx((2.0, 5.0))
+
+
+def test_a_window_keeps_every_pixel_where_the_whole_map_has_it() -> None:
+    occ = OccupancyMap(np.arange(63, dtype=np.int8).reshape(7, 9), 0.25, (3.0, -2.0, 0.4))
+    window = occ.window(slice(2, 6), slice(3, 8))
+    assert window.offset == (2, 3) and window.image_shape == (7, 9)
+    assert window.occupancy[0, 0] == occ.occupancy[2, 3]
+    assert window.pixel_to_world([1.0], [2.0]).tolist() == occ.pixel_to_world([3.0], [5.0]).tolist()
+    assert window.world_to_pixel(*occ.pixel_to_world([3.0], [5.0])[0]) == pytest.approx((1.0, 2.0))
+    assert window.window(slice(1, 2), slice(0, 1)).offset == (3, 3)
+    with pytest.raises(ValueError, match="not inside the image"):
+        OccupancyMap(np.zeros((7, 9), np.int8), 0.25, (0.0, 0.0, 0.0), offset=(1, 0))
+
+
+def test_unknown_round_the_building_costs_nothing_and_changes_nothing(tmp_path: Path, building) -> None:
+    pad = 1500  # 3300 x 3440 pixels, 11 Mpx, of unknown round the building's 300 x 440
+    image = np.pad(_draw_building(), pad, constant_values=UNKNOWN_PX)
+    path = _write_map(tmp_path, image, origin=[-pad * RES, -pad * RES, 0.0])
+    started = time.perf_counter()
+    padded = import_map(path, MapImportConfig())
+    assert time.perf_counter() - started < 5.0  # 0.3 s here; the whole image takes 18 s
+    assert padded.metadata["image_shape"] == [3300, 3440]
+    assert padded.metadata["free_pixels_before"] == building.metadata["free_pixels_before"]
+    assert padded.free_space.equals_exact(building.free_space, 1e-9)
+    for ours, theirs in zip(padded.obstacles, building.obstacles, strict=True):
+        assert ours.polygon.equals_exact(theirs.polygon, 1e-9)
+    for ours, theirs in zip(padded.regions, building.regions, strict=True):
+        assert (ours.name, ours.kind) == (theirs.name, theirs.kind)
+        assert ours.polygon.symmetric_difference(theirs.polygon).area < 1e-9
+    # A room's centre may move along the ridge of equal clearance: scipy's maximum_position breaks ties by an
+    # unstable sort, which an image of another size orders otherwise.
+    walls = building.walkable().boundary
+    for ours, theirs in zip(padded.places, building.places, strict=True):
+        assert (ours.name, ours.category, ours.region) == (theirs.name, theirs.category, theirs.region)
+        assert math.dist(ours.position, theirs.position) < 1.0
+        assert walls.distance(Point(ours.position)) == pytest.approx(
+            walls.distance(Point(theirs.position)), abs=0.1
+        )
+
+
+def test_free_space_over_the_area_bound_is_refused_before_cleaning(building_yaml: Path) -> None:
+    # The free pixels span x 2..43.9 m (the streaks and the island count: it is before cleaning), y 1..28 m.
+    with pytest.raises(
+        SignnavError,
+        match=r"building.yaml: the map's free space spans 42 x 27 m \(1,13\d m2\), more "
+        r"than the 1,000 m2 allowed; check its resolution \(0.1 m per pixel\) or raise the bound with "
+        "--max-map-area-m2",
+    ):
+        import_map(building_yaml, MapImportConfig(max_map_area_m2=1000.0))
+    assert import_map(building_yaml, MapImportConfig(max_map_area_m2=1200.0)).floor_area_m2 > 0
 
 
 @pytest.mark.integration

@@ -37,9 +37,15 @@ def import_map_scene(
     seed: int = 0,
     free_thresh: float | None = None,
     occupied_thresh: float | None = None,
+    max_map_pixels: int | None = None,
+    max_map_area_m2: float | None = None,
 ) -> dict[str, Any]:
     """Import a ROS map_server map as a signed scene; write it into ``out`` and report its signage coverage
-    (measured over 200 sampled reference paths; on an imported map it is reported, not forced)."""
+    (measured over 200 sampled reference paths; on an imported map it is reported, not forced).
+
+    ``max_map_pixels`` and ``max_map_area_m2`` bound the image and the box round its free space (None:
+    :class:`~signnav.scenes.mapimport.MapImportConfig`'s defaults); a map over either is refused before
+    anything is written."""
     from signnav.scenes.mapimport import MapImportConfig, import_map
 
     check_seed(seed)
@@ -49,11 +55,13 @@ def import_map_scene(
         # Passages narrower than the robot are no use to it: the smallest kept is the larger of 0.6 m and
         # its diameter.
         passage = max(MapImportConfig.min_passage_m, 2.0 * agent_radius)
+        bounds = {"max_map_pixels": max_map_pixels, "max_map_area_m2": max_map_area_m2}
         config = MapImportConfig(
             agent_radius=agent_radius,
             min_passage_m=passage,
             goal_clearance_m=max(MapImportConfig.goal_clearance_m, agent_radius),
             name=name,
+            **{key: value for key, value in bounds.items() if value is not None},
         )
     except ValueError as exc:
         raise SignnavError(str(exc)) from None

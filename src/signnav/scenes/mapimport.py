@@ -3,7 +3,10 @@
 The map is read as ``map_server`` reads it (:func:`signnav.scenes.occupancy.load_occupancy_map`). Then :func:`occupancy_to_floor_plan`
 cleans it the way a laser map needs and polygonises what is left:
 
-1. free pixels are those with occupancy 0; unknown (-1) and occupied (100) count as not free;
+1. free pixels are those with occupancy 0; unknown (-1) and occupied (100) count as not free; the map is cut
+   down to the box around them, ``CROP_MARGIN_M`` wider on each side, so that the cost follows the free area,
+   not the image's (a large image of unknown grey round a small building), and a box larger than
+   ``max_map_area_m2`` is refused before anything big is computed;
 2. enclosed specks (occupied or unknown blobs smaller than ``min_obstacle_area_m2`` with free space all round)
    become free: they are sensor noise, not furniture;
 3. the free mask is opened by a disk about ``min_passage_m`` across, which removes laser streaks into the
@@ -36,7 +39,7 @@ from signnav.errors import SignnavError
 from signnav.scenes import placefinding
 from signnav.scenes.floorplan import FloorPlan, Obstacle, Place, Region, Style, largest_component
 from signnav.scenes.mapimport_places import Goal, found_goals, given_goals, load_places_file
-from signnav.scenes.occupancy import FREE, OccupancyMap, load_occupancy_map
+from signnav.scenes.occupancy import DEFAULT_MAX_MAP_PIXELS, FREE, OccupancyMap, load_occupancy_map
 
 __all__ = [
     "MapImportConfig",
@@ -48,6 +51,12 @@ __all__ = [
     "mask_to_polygon",
     "occupancy_to_floor_plan",
 ]
+
+# Unknown kept round the free space when a map is cut down to it. The hall centres of placefinding come from
+# skimage's peak_local_max, which leaves out maxima nearer the array's edge than its min_distance (the place
+# spacing, 3 m and up): with 10 m kept, a centre (2 m or more inside the free space) is found as in the whole
+# image unless the spacing grows past 12 m.
+CROP_MARGIN_M = 10.0
 
 
 @dataclass(frozen=True)
@@ -67,6 +76,10 @@ class MapImportConfig:
         place_spacing_m: least distance between two automatic places.
         wall_margin_m: a given place closer than this to a wall is moved to the nearest point this clear.
         name: the floor plan's name; default the YAML file's stem.
+        max_map_pixels: the largest map image, in pixels; a larger one is refused before it is decoded.
+        max_map_area_m2: the largest box round the map's free pixels, m2. The scene's grids cover it at 5 cm:
+            building one takes about 50 KB and 10 ms of a CPU core per m2, so the default (500 m x 500 m)
+            asks about 13 GB.
     """
 
     agent_radius: float = 0.2
@@ -80,9 +93,18 @@ class MapImportConfig:
     place_spacing_m: float = 3.0
     wall_margin_m: float = 0.5
     name: str = ""
+    max_map_pixels: int = DEFAULT_MAX_MAP_PIXELS
+    max_map_area_m2: float = 250_000.0
 
     def __post_init__(self) -> None:
-        positive = ("agent_radius", "min_passage_m", "clutter_height", "wall_height", "goal_clearance_m")
+        positive = (
+            "agent_radius",
+            "min_passage_m",
+            "clutter_height",
+            "wall_height",
+            "goal_clearance_m",
+            "max_map_area_m2",
+        )
         non_negative = (
             "min_obstacle_area_m2",
             "max_clutter_area_m2",
@@ -107,6 +129,12 @@ class MapImportConfig:
             raise ValueError("MapImportConfig.goal_clearance_m must be at least agent_radius")
         if self.max_clutter_area_m2 < self.min_obstacle_area_m2:
             raise ValueError("MapImportConfig.max_clutter_area_m2 must be at least min_obstacle_area_m2")
+        if not isinstance(self.max_map_pixels, int) or isinstance(self.max_map_pixels, bool):
+            raise ValueError(
+                f"MapImportConfig.max_map_pixels must be a whole number, got {self.max_map_pixels!r}"
+            )
+        if self.max_map_pixels < 1:
+            raise ValueError(f"MapImportConfig.max_map_pixels must be at least 1, got {self.max_map_pixels}")
 
 
 def occupancy_to_floor_plan(
@@ -120,7 +148,8 @@ def occupancy_to_floor_plan(
         places: named goal points (name, x, y) in world metres; None finds places automatically.
 
     Raises:
-        SignnavError: no free space (before or after cleaning), or a given place outside the free space.
+        SignnavError: no free space (before or after cleaning), free space over more than
+            ``config.max_map_area_m2``, or a given place outside the free space.
 
     Warns:
         UserWarning: when the free space runs along the image border (unknown grey read as free, likely).
@@ -130,13 +159,15 @@ def occupancy_to_floor_plan(
     free_before = occ.occupancy == FREE
     if not free_before.any():
         raise SignnavError(f"{where}: the map has no free pixels (check negate and the thresholds)")
+    occ = _around_free(occ, free_before, config.max_map_area_m2, where)
+    free_before = occ.occupancy == FREE
     free = clean_free_mask(free_before, occ.resolution, config)
     if not free.any():
         raise SignnavError(
             f"{where}: no free space is left after cleaning: every free area is narrower than "
             f"min_passage_m={config.min_passage_m} m"
         )
-    _warn_if_free_reaches_border(free, where)
+    _warn_if_free_reaches_border(free, occ, where)
     free_space, clutter = _free_space_and_clutter(free, occ, config)
     walkable = (
         free_space.difference(shapely.union_all([o.polygon for o in clutter])) if clutter else free_space
@@ -170,7 +201,7 @@ def _metadata(occ: OccupancyMap, free_before: np.ndarray, free: np.ndarray, auto
         "source": Path(occ.source).name if occ.source else "",
         "resolution": occ.resolution,
         "origin": list(occ.origin),
-        "image_shape": list(occ.occupancy.shape),
+        "image_shape": list(occ.image_shape),
         "free_pixels_before": int(free_before.sum()),
         "free_pixels_after": int(free.sum()),
         "free_area_m2_before": round(float(free_before.sum()) * pixel_m2, 2),
@@ -209,8 +240,34 @@ def import_map(
     ``free_thresh`` / ``occupied_thresh`` override the YAML's thresholds when given.
     """
     places = load_places_file(places_path) if places_path is not None else None
-    occ = load_occupancy_map(yaml_path, free_thresh=free_thresh, occupied_thresh=occupied_thresh)
-    return occupancy_to_floor_plan(occ, config, places)
+    # Not bound to a name here, so that the whole image is freed once it is cut down to the free space.
+    return occupancy_to_floor_plan(
+        load_occupancy_map(yaml_path, free_thresh, occupied_thresh, config.max_map_pixels), config, places
+    )
+
+
+def _around_free(occ: OccupancyMap, free: np.ndarray, max_area_m2: float, where: str) -> OccupancyMap:
+    """The window of ``occ`` round its free pixels, ``CROP_MARGIN_M`` wider on each side within the image.
+
+    Raises:
+        SignnavError: the box round the free pixels is larger than ``max_area_m2``.
+    """
+    rows = np.flatnonzero(free.any(axis=1))
+    cols = np.flatnonzero(free[rows[0] : rows[-1] + 1].any(axis=0))
+    height_m = (rows[-1] + 1 - rows[0]) * occ.resolution
+    width_m = (cols[-1] + 1 - cols[0]) * occ.resolution
+    if width_m * height_m > max_area_m2:
+        raise SignnavError(
+            f"{where}: the map's free space spans {width_m:.0f} x {height_m:.0f} m ({width_m * height_m:,.0f} m2), "
+            f"more than the {max_area_m2:,.0f} m2 allowed; check its resolution ({occ.resolution:g} m per pixel) "
+            "or raise the bound with --max-map-area-m2"
+        )
+    margin = math.ceil(CROP_MARGIN_M / occ.resolution)
+    height, width = occ.occupancy.shape
+    return occ.window(
+        slice(max(0, rows[0] - margin), min(height, rows[-1] + 1 + margin)),
+        slice(max(0, cols[0] - margin), min(width, cols[-1] + 1 + margin)),
+    )
 
 
 def clean_free_mask(free: np.ndarray, resolution: float, config: MapImportConfig) -> np.ndarray:
@@ -320,9 +377,10 @@ def _regions(
 
 def _region_polygon(mask: np.ndarray, box: tuple[slice, slice], occ: OccupancyMap) -> Polygon:
     """Trace a crop of the label image: a map whose lower-left corner is the crop's, in the same frame."""
-    r0, c0 = box[0].start, box[1].start
+    # The crop's corner in whole-image pixels, so that a window of a map traces what the whole map does.
+    r0, c0 = box[0].start + occ.offset[0], box[1].start + occ.offset[1]
     ox, oy, yaw = occ.origin
-    dx, dy = c0 * occ.resolution, (occ.occupancy.shape[0] - r0 - mask.shape[0]) * occ.resolution
+    dx, dy = c0 * occ.resolution, (occ.image_shape[0] - r0 - mask.shape[0]) * occ.resolution
     cos, sin = math.cos(yaw), math.sin(yaw)
     crop_origin = (ox + cos * dx - sin * dy, oy + sin * dx + cos * dy, yaw)
     crop = OccupancyMap(np.zeros(mask.shape, np.int8), occ.resolution, crop_origin)
@@ -337,13 +395,21 @@ def _label_at(labels: np.ndarray, occ: OccupancyMap, xy: tuple[float, float]) ->
     return 0
 
 
-def _warn_if_free_reaches_border(free: np.ndarray, where: str) -> None:
+def _warn_if_free_reaches_border(free: np.ndarray, occ: OccupancyMap, where: str) -> None:
     # A SLAM map has unknown all round; free space along the image edge usually means the unknown grey was read
-    # as free (a grey of 206 is free under free_thresh 0.196, for example).
-    edge = np.concatenate([free[0], free[-1], free[:, 0], free[:, -1]])
-    if edge.mean() > 0.1:
+    # as free (a grey of 206 is free under free_thresh 0.196, for example). ``free`` covers ``occ``, a window:
+    # its sides count where they are the image's (the image's top row, bottom row, left and right columns).
+    (top, left), (height, width) = occ.offset, occ.image_shape
+    sides = (
+        (top == 0, free[0]),
+        (top + free.shape[0] == height, free[-1]),
+        (left == 0, free[:, 0]),
+        (left + free.shape[1] == width, free[:, -1]),
+    )
+    share = sum(int(side.sum()) for on_edge, side in sides if on_edge) / (2 * (height + width))
+    if share > 0.1:
         warnings.warn(
-            f"{where}: the free space runs along {edge.mean():.0%} of the image border; if unknown grey was read "
+            f"{where}: the free space runs along {share:.0%} of the image border; if unknown grey was read "
             "as free, lower free_thresh",
             stacklevel=3,
         )
