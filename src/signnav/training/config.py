@@ -1,0 +1,148 @@
+"""``TrainConfig``: a START training run (teacher forcing with inflection weighting, then DAgger), validated
+once, saved in the run folder and in every checkpoint."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Any, Literal
+
+from signnav.errors import SignnavError
+
+Stage = Literal["all", "teacher", "dagger"]
+STAGES: tuple[str, ...] = ("all", "teacher", "dagger")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How START is trained.
+
+    Attributes:
+        data: the dataset folder (its train split is learnt from, val_seen chooses the model).
+        out: the run folder (resumed when it holds this same run).
+        model: the START preset ("small" trains on a CPU, "paper" is the paper's size).
+        model_overrides: fields of the preset changed (e.g. ``{"history_length": 12}``).
+        stage: "all" (teacher forcing, then DAgger), "teacher" or "dagger" (from the run's teacher stage).
+        train_episodes: train episodes used, spread over the split (None: all of them).
+        teacher_epochs: passes over the expert's episodes.
+        dagger_iterations: DAgger iterations (the paper: 10).
+        dagger_p: iteration i executes the expert's action with probability ``dagger_p ** i`` (VLN-CE: 0.75).
+        dagger_episodes: train episodes run by the policy-and-expert mixture per iteration.
+        dagger_epochs: passes over the aggregated data per iteration.
+        lr: AdamW's peak learning rate (teacher forcing; DAgger uses ``dagger_lr_scale`` times it).
+        dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
+        weight_decay: AdamW's decoupled weight decay.
+        warmup_updates: linear warm-up of the learning rate.
+        grad_clip: gradients are clipped to this global norm.
+        batch_frames: steps in a batch (whole episodes, padded).
+        max_len: an episode longer than this is cut into pieces (each later piece with k - 1 steps of context).
+        inflection_coefficient: the weight of a step whose expert action differs from the previous step's;
+            None: the inverse frequency of such steps in the training data (Wijmans et al. 2019).
+        bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
+        seed: the same seed gives the same run.
+        workers: processes that render the episodes (collection, evaluation).
+        threads: torch's threads in the training process.
+        val_episodes: val_seen episodes, spread over the split, that choose the model after each epoch.
+        checkpoint_every: updates between checkpoints.
+        max_updates: stop after this many updates in this process (one piece of a long run), None: run to
+            the end. A run that is stopped, or killed, resumes from its last checkpoint to the same result.
+        progress: show progress bars.
+    """
+
+    data: str
+    out: str
+    model: str = "small"
+    model_overrides: dict[str, Any] = field(default_factory=dict)
+    stage: Stage = "all"
+    train_episodes: int | None = None
+    teacher_epochs: int = 6
+    dagger_iterations: int = 10
+    dagger_p: float = 0.75
+    dagger_episodes: int = 800
+    dagger_epochs: int = 1
+    lr: float = 5e-4
+    dagger_lr_scale: float = 0.3
+    weight_decay: float = 0.05
+    warmup_updates: int = 100
+    grad_clip: float = 1.0
+    batch_frames: int = 1024
+    max_len: int = 96
+    inflection_coefficient: float | None = None
+    bf16: bool = True
+    seed: int = 0
+    workers: int = 2
+    threads: int = 2
+    val_episodes: int = 100
+    checkpoint_every: int = 50
+    max_updates: int | None = None
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        from signnav.models import PRESETS
+
+        object.__setattr__(self, "data", str(Path(self.data)))
+        object.__setattr__(self, "out", str(Path(self.out)))
+        if self.model not in PRESETS:
+            raise SignnavError(f"unknown START preset {self.model!r}; presets are {', '.join(PRESETS)}")
+        if not isinstance(self.model_overrides, dict):
+            raise SignnavError("model_overrides must be a dict of StartConfig fields")
+        if self.stage not in STAGES:
+            raise SignnavError(f"stage must be one of {', '.join(STAGES)}, got {self.stage!r}")
+        for name in (
+            "teacher_epochs",
+            "dagger_iterations",
+            "dagger_epochs",
+            "warmup_updates",
+            "val_episodes",
+        ):
+            _integer(name, getattr(self, name), 0)
+        for name in ("dagger_episodes", "batch_frames", "max_len", "workers", "threads", "checkpoint_every"):
+            _integer(name, getattr(self, name), 1)
+        for name in ("train_episodes", "max_updates"):
+            if getattr(self, name) is not None:
+                _integer(name, getattr(self, name), 1)
+        for name, low, high in (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0)):
+            if not low <= getattr(self, name) <= high:
+                raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
+        if self.weight_decay < 0 or self.grad_clip <= 0:
+            raise SignnavError("weight_decay must be >= 0 and grad_clip > 0")
+        if self.inflection_coefficient is not None and not 1.0 <= self.inflection_coefficient <= 100.0:
+            raise SignnavError(
+                f"inflection_coefficient must be in [1, 100], got {self.inflection_coefficient}"
+            )
+        from signnav.datasets.build import check_seed
+
+        check_seed(self.seed)
+        self.model_config()  # an unknown or out-of-range model field fails here
+
+    def model_config(self):
+        """The START config of this run."""
+        from signnav.models import start_config
+
+        try:
+            return start_config(self.model, **self.model_overrides)
+        except (TypeError, ValueError) as error:
+            raise SignnavError(f"model_overrides: {error}") from None
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise SignnavError(f"unknown training config field(s): {', '.join(unknown)}")
+        return cls(**data)
+
+    def run_key(self) -> dict[str, Any]:
+        """What must match for a run to resume an earlier one (all but how it is run)."""
+        data = self.to_dict()
+        for name in ("workers", "max_updates", "progress", "out", "threads", "stage"):
+            data.pop(name)
+        return data
+
+
+def _integer(name: str, value: Any, least: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise SignnavError(f"{name} must be an integer >= {least}, got {value!r}")

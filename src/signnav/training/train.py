@@ -1,0 +1,333 @@
+"""``signnav train``: START by teacher forcing with inflection weighting, then DAgger (the paper's section V).
+
+The run is a list of phases: ``teacher_epochs`` epochs over the expert's episodes, then, for DAgger iteration
+i = 1..n, a collection of ``dagger_episodes`` train episodes whose executed action is the expert's with
+probability ``dagger_p ** i`` and the policy's otherwise (the expert's action recorded at every visited
+state), added to everything collected before, and ``dagger_epochs`` epochs over the aggregate. After every
+phase the policy runs ``val_episodes`` val_seen episodes; the best checkpoint by SR (then SPL) is kept as
+``best.safetensors`` (val_unseen is never looked at). The best of the teacher-forcing phases is also kept as
+``teacher.safetensors``, so that both can be compared (the paper's Table IV).
+
+Run folder::
+
+    RUN/config.json              the TrainConfig and the model's config
+    RUN/frames/                  the collected episodes (a FrameStore: collected once, reused when resumed)
+    RUN/progress.json            where the run is; last-*.safetensors, optimizer-*.safetensors: its state
+    RUN/best.safetensors         the model chosen on val_seen; teacher.safetensors: the best before DAgger
+    RUN/history.jsonl            each phase's val_seen scores and losses
+    RUN/tensorboard/             loss, learning rate, val_seen scores (``tensorboard --logdir RUN``)
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from signnav.errors import SignnavError
+from signnav.fileio import make_folder, read_json_object, write_json
+from signnav.training import checkpoints
+from signnav.training.config import TrainConfig
+from signnav.training.selection import score_policy
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One step of the run's plan: an epoch of teacher forcing, or an epoch of DAgger iteration ``iteration``."""
+
+    kind: str  # "teacher" or "dagger"
+    iteration: int  # 0 for teacher forcing
+    epoch: int
+
+    @property
+    def name(self) -> str:
+        return (
+            f"teacher-e{self.epoch}" if self.kind == "teacher" else f"dagger-{self.iteration}-e{self.epoch}"
+        )
+
+
+def plan(config: TrainConfig) -> list[Phase]:
+    """The phases of a run, in order."""
+    phases = (
+        [Phase("teacher", 0, e) for e in range(config.teacher_epochs)] if config.stage != "dagger" else []
+    )
+    if config.stage != "teacher":
+        phases += [
+            Phase("dagger", i, e)
+            for i in range(1, config.dagger_iterations + 1)
+            for e in range(config.dagger_epochs)
+        ]
+    return phases
+
+
+def learning_rate(update: int, phase: Phase, config: TrainConfig, updates_in_stage: int) -> float:
+    """Linear warm-up to ``lr``, then cosine decay to a tenth over teacher forcing; DAgger at a constant
+    ``dagger_lr_scale * lr``."""
+    if phase.kind == "dagger":
+        return config.lr * config.dagger_lr_scale
+    if update < config.warmup_updates:
+        return config.lr * (update + 1) / config.warmup_updates
+    progress = min(1.0, (update - config.warmup_updates) / max(1, updates_in_stage - config.warmup_updates))
+    return config.lr * (0.1 + 0.9 * 0.5 * (1.0 + math.cos(math.pi * progress)))
+
+
+def train(config: TrainConfig) -> dict[str, Any]:
+    """Run (or resume) the training of ``config``; returns the run's summary (see the module).
+
+    ``stage="teacher"`` stops after the teacher-forcing phases; ``"dagger"`` goes on from there (the run
+    folder must have finished them); ``"all"`` runs both."""
+    import numba
+    from signnav.training.store import FrameStore
+
+    torch.set_num_threads(config.threads)
+    numba.set_num_threads(1)
+    out = make_folder(config.out, "run folder")
+    _check_run_folder(out, config)
+    phases = plan(config)
+    store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
+    train_ids = _train_ids(config)
+    resumed = checkpoints.load_run(out, lambda m: _optimizer(m, config))
+    if resumed is None:
+        torch.manual_seed(config.seed)
+        from signnav.models import StartModel
+
+        model = StartModel(config.model_config())
+        optimizer = _optimizer(model, config)
+        progress: dict[str, Any] = {
+            "phase": 0,
+            "updates": 0,
+            "stage_updates": 0,
+            "batches": None,
+            "best": None,
+        }
+    else:
+        model, optimizer, progress = resumed
+    teacher_phases = sum(p.kind == "teacher" for p in phases)
+    if config.stage == "dagger" and progress["phase"] < teacher_phases:
+        raise SignnavError(f"{out}: teacher forcing is not finished; run --stage teacher (or all) first")
+    end = teacher_phases if config.stage == "teacher" else len(phases)
+    writer = _tensorboard(out)
+    done_updates = 0
+    while progress["phase"] < end:
+        phase = phases[progress["phase"]]
+        _collect(store, config, phase, train_ids, out, model)
+        batches = _batches(store, config, phase, progress)
+        for batch in _bar(batches, phase, config.progress):
+            lr = learning_rate(progress["stage_updates"], phase, config, _stage_updates(store, config, phase))
+            loss = _update(model, optimizer, batch, lr, config)
+            progress["updates"] += 1
+            progress["stage_updates"] += 1
+            progress["batches"] = batches.state_dict()
+            done_updates += 1
+            if writer is not None:
+                writer.add_scalar("train/loss", loss, progress["updates"])
+                writer.add_scalar("train/lr", lr, progress["updates"])
+            if progress["updates"] % config.checkpoint_every == 0:
+                checkpoints.save_run(out, model, optimizer, progress)
+            if config.max_updates is not None and done_updates >= config.max_updates:
+                checkpoints.save_run(out, model, optimizer, progress)
+                return {"finished": False, "updates": progress["updates"], "phase": phase.name}
+        _finish_phase(out, config, phase, model, progress, writer)
+        progress["phase"] += 1
+        progress["batches"] = None
+        if phases[min(progress["phase"], len(phases) - 1)].kind != phase.kind:
+            progress["stage_updates"] = 0
+        checkpoints.save_run(out, model, optimizer, progress)
+    finished = progress["phase"] >= len(phases)
+    return {"finished": finished, "updates": progress["updates"], "best": progress["best"]}
+
+
+def _bar(batches, phase: Phase, show: bool):
+    if not show:
+        return batches
+    from tqdm import tqdm
+
+    total = batches.batches_in_epoch(batches.epoch)
+    return tqdm(
+        batches, total=total, initial=batches.index, desc=phase.name, unit="batch", dynamic_ncols=True
+    )
+
+
+def _check_run_folder(out: Path, config: TrainConfig) -> None:
+    path = out / "config.json"
+    if path.exists():
+        earlier = read_json_object(path, "run config")
+        if earlier.get("key") != json.loads(json.dumps(config.run_key())):
+            raise SignnavError(f"{out}: holds another training run; use another folder")
+    elif any(out.iterdir()):
+        raise SignnavError(f"{out}: holds files that are not a training run; use another folder")
+    write_json(
+        path, {"key": config.run_key(), "config": config.to_dict(), "model": config.model_config().to_dict()}
+    )
+
+
+def _sim(config: TrainConfig):
+    from signnav.env.config import sim_config
+
+    model = config.model_config()
+    return sim_config(width=model.image_width, height=model.image_height, crop_size=model.hint_size)
+
+
+def _train_ids(config: TrainConfig) -> list[int]:
+    from signnav.env.data import Dataset
+
+    episodes = Dataset(config.data).episodes("train")
+    if config.train_episodes is not None and config.train_episodes < len(episodes):
+        episodes = [
+            episodes[(i * len(episodes)) // config.train_episodes] for i in range(config.train_episodes)
+        ]
+    return [e.episode_id for e in episodes]
+
+
+def _optimizer(model: torch.nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
+    decay = [p for n, p in model.named_parameters() if p.ndim >= 2 and "embedding" not in n]
+    rest = [p for n, p in model.named_parameters() if not (p.ndim >= 2 and "embedding" not in n)]
+    groups = [{"params": decay, "weight_decay": config.weight_decay}, {"params": rest, "weight_decay": 0.0}]
+    return torch.optim.AdamW(groups, lr=config.lr, betas=(0.9, 0.98))
+
+
+def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out: Path, model) -> None:
+    """Collect what the phase trains on, if the store lacks it (so a resumed run does not collect again)."""
+    from signnav.training.dagger import beta
+
+    if phase.kind == "teacher":
+        tag, ids, mixing = "expert", train_ids, 1.0
+    elif phase.epoch > 0:
+        return
+    else:
+        tag, mixing = f"dagger-{phase.iteration}", beta(phase.iteration, config.dagger_p)
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, 17, phase.iteration]))
+        ids = sorted(
+            rng.choice(train_ids, size=min(config.dagger_episodes, len(train_ids)), replace=False).tolist()
+        )
+    have = store.episode_ids(tag)
+    todo = [i for i in ids if i not in have]
+    if not todo:
+        return
+    from signnav.training.data import iter_sequences
+
+    factory = None
+    if mixing < 1.0:
+        from signnav.models import save_checkpoint
+
+        policy_path = out / f"policy-{tag}.safetensors"
+        if not policy_path.exists():  # the policy of this iteration: the weights as it starts
+            save_checkpoint(policy_path, model)
+        factory = CheckpointPolicy(str(policy_path))
+    stream = iter_sequences(
+        config.data,
+        "train",
+        todo,
+        store.sim,
+        workers=config.workers,
+        seed=config.seed + phase.iteration,
+        beta=mixing,
+        policy_factory=factory,
+    )
+    store.add(stream, tag=tag)
+
+
+@dataclass(frozen=True)
+class CheckpointPolicy:
+    """Makes, in a worker, the batched START policy of a checkpoint (picklable)."""
+
+    path: str
+
+    def __call__(self):
+        from signnav.models import load_checkpoint
+        from signnav.models.policy import BatchStartPolicy
+
+        return BatchStartPolicy(load_checkpoint(self.path)[0])
+
+
+def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any]):
+    from signnav.training.batches import EpisodeBatches
+
+    if progress.get("batches") is not None:
+        return EpisodeBatches.from_state(store, progress["batches"])
+    context = config.model_config().history_length - 1
+    seed = int(np.random.SeedSequence([config.seed, 23, phase.iteration, phase.epoch]).generate_state(1)[0])
+    return EpisodeBatches(
+        store, config.batch_frames, config.max_len, seed, context, config.inflection_coefficient, epochs=1
+    )
+
+
+def _stage_updates(store, config: TrainConfig, phase: Phase) -> int:
+    from signnav.training.batches import EpisodeBatches
+
+    if phase.kind != "teacher":
+        return 1
+    context = config.model_config().history_length - 1
+    batches = EpisodeBatches(store, config.batch_frames, config.max_len, 0, context, 1.0, epochs=1)
+    return batches.batches_in_epoch(0) * config.teacher_epochs
+
+
+def _update(model, optimizer, batch: dict[str, torch.Tensor], lr: float, config: TrainConfig) -> float:
+    """One optimiser step on ``batch``; the loss."""
+    from signnav.models import StartInputs, action_loss
+
+    model.train()
+    inputs = StartInputs(
+        **{k: batch[k] for k in ("rgb", "depth", "hint", "hint_box", "hint_visible", "prev_action", "mask")}
+    )
+    for group in optimizer.param_groups:
+        group["lr"] = lr
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+        logits = model(inputs)
+    loss = action_loss(logits.float(), batch["actions"], batch["weights"], batch["loss_mask"])
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
+    optimizer.step()
+    return float(loss.detach())
+
+
+def _finish_phase(
+    out: Path, config: TrainConfig, phase: Phase, model, progress: dict[str, Any], writer
+) -> None:
+    """Score the policy on val_seen; keep it if it is the best so far (and the best of teacher forcing)."""
+    from signnav.models import save_checkpoint
+
+    started = time.perf_counter()
+    scores = score_policy(model, config.data, "val_seen", config.val_episodes, _sim(config), config.seed)
+    record = {
+        "phase": phase.name,
+        "updates": progress["updates"],
+        **scores,
+        "seconds": round(time.perf_counter() - started, 1),
+    }
+    with open(out / "history.jsonl", "a", encoding="utf-8") as log:
+        log.write(json.dumps(record) + "\n")
+    if writer is not None:
+        for key in ("sr", "spl"):
+            writer.add_scalar(f"val_seen/{key}", scores[key], progress["updates"])
+    key = (scores["sr"], scores["spl"])
+    extra = {
+        "phase": phase.name,
+        "updates": progress["updates"],
+        "val_seen": scores,
+        "train": config.to_dict(),
+    }
+    best = progress.get("best")
+    if best is None or key > (best["sr"], best["spl"]):
+        progress["best"] = {"phase": phase.name, **scores}
+        save_checkpoint(out / "best.safetensors", model, extra)
+    if phase.kind == "teacher":
+        teacher = progress.get("best_teacher")
+        if teacher is None or key > (teacher["sr"], teacher["spl"]):
+            progress["best_teacher"] = {"phase": phase.name, **scores}
+            save_checkpoint(out / "teacher.safetensors", model, extra)
+
+
+def _tensorboard(out: Path):
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        return None
+    return SummaryWriter(str(out / "tensorboard"))
