@@ -73,7 +73,9 @@ def one_thread_per_worker() -> None:
         sys.modules["torch"].set_num_threads(1)
 
 
-def _map_ray(fn: Callable[[Any], list[Any]], jobs: Sequence[Any], workers: int, address: str) -> Iterator[Any]:
+def _map_ray(
+    fn: Callable[[Any], list[Any]], jobs: Sequence[Any], workers: int, address: str
+) -> Iterator[Any]:
     try:
         import ray
     except ImportError:

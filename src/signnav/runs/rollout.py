@@ -98,10 +98,11 @@ def run_episode(
     if on_step is not None:
         on_step(observation, info)
     while True:
-        if privileged:
-            action = int(agent.act_with_info(observation, info))  # type: ignore[union-attr]
-        else:
-            action = int(agent.act(observation))  # type: ignore[union-attr]
+        action = int(
+            agent.act_with_info(observation, info)  # type: ignore[union-attr]
+            if privileged
+            else agent.act(observation)  # type: ignore[union-attr]
+        )
         observation, _, terminated, truncated, info = env.step(action)
         actions.append(action)
         positions.append(np.asarray(info["position"], dtype=np.float64))
