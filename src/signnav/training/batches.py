@@ -1,0 +1,235 @@
+"""Training batches of whole episodes from a frame store, as torch tensors, resumable to the same batch.
+
+A model with a causal temporal window of k steps (START's temporal transformer) trains on whole episodes:
+each batch holds B episode pieces of up to ``max_len`` steps, padded at their end to the batch's longest.
+An episode longer than ``max_len`` is cut into pieces; a piece after the first starts with the ``context``
+steps before it (k - 1 for a window of k), which the model sees but whose loss is masked out, so that every
+step is trained once and with its whole window. Pieces of about the same length are grouped so that a
+batch holds about ``batch_frames`` steps, padding included.
+
+The order is a pure function of a seed (drawn once from the ``rng`` given) and the epoch, so the iterator's
+position (:meth:`EpisodeBatches.state_dict`) restores to the same next batch in a new process
+(:meth:`EpisodeBatches.from_state`). The store's sequences are taken in the order of (tag, episode id),
+not the order in which they were added (which parallel collection leaves to chance).
+
+A batch (``T`` the longest piece's steps; the first seven keys are those of the model's ``StartInputs``):
+
+==================  ===================  =======  ==========================================================
+key                 shape                dtype    what
+==================  ===================  =======  ==========================================================
+``rgb``             (B, T, 3, H, W)      uint8    colour frames, channels first
+``depth``           (B, T, 1, H, W)      float32  metres
+``hint``            (B, T, 3, c, c)      uint8    the hint crop
+``hint_box``        (B, T, 5)            float32  the box feature
+``hint_visible``    (B, T)               bool
+``prev_action``     (B, T)               int64    the action executed before each step (4 at an episode's start)
+``mask``            (B, T)               bool     real steps (context included); False on padding
+``actions``         (B, T)               int64    the oracle's actions: the targets (0 on padding)
+``loss_mask``       (B, T)               bool     the steps whose loss counts (``mask`` without the context)
+``weights``         (B, T)               float32  inflection weights on ``loss_mask``, 0 elsewhere
+``episode_id``      (B,)                 int64
+``first_step``      (B,)                 int64    the episode step of column 0
+==================  ===================  =======  ==========================================================
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from signnav.errors import SignnavError
+from signnav.training.store import FrameStore
+from signnav.training.weighting import inflection_coefficient, inflection_weights
+
+POOL_BATCHES = 16  # pieces are sorted by length within pools of about this many batches
+CHANNELS_FIRST = (0, 3, 1, 2)  # (T, H, W, C) -> (T, C, H, W)
+
+
+@dataclass(frozen=True)
+class Piece:
+    """Steps ``[start, end)`` of stored sequence ``entry``; the loss counts from ``loss_start``."""
+
+    entry: int
+    start: int
+    loss_start: int
+    end: int
+
+    @property
+    def length(self) -> int:
+        return self.end - self.start
+
+
+def cut_episode(entry: int, length: int, max_len: int, context: int = 0) -> list[Piece]:
+    """The pieces of an episode of ``length`` steps: the first ``max_len`` steps, then pieces of up to
+    ``max_len - context`` new steps, each after the ``context`` steps before it."""
+    if not 0 <= context < max_len:
+        raise ValueError(f"context must be in [0, max_len), got context {context}, max_len {max_len}")
+    pieces = [Piece(entry, 0, 0, min(length, max_len))]
+    while pieces[-1].end < length:
+        begin = pieces[-1].end
+        pieces.append(Piece(entry, begin - context, begin, min(length, begin + max_len - context)))
+    return pieces
+
+
+def epoch_plan(lengths: np.ndarray, batch_frames: int, seed: int, epoch: int) -> list[list[int]]:
+    """The batches of one epoch, as lists of piece indices: pieces shuffled, sorted by length within pools
+    of about ``POOL_BATCHES`` batches, cut into batches of at most ``batch_frames`` padded steps (or one
+    piece), and the batches shuffled. A function of its arguments alone."""
+    rng = np.random.default_rng([seed, epoch])
+    order = rng.permutation(len(lengths))
+    batches: list[list[int]] = []
+    begin = 0
+    while begin < len(order):
+        end, frames = begin, 0
+        while end < len(order) and frames < POOL_BATCHES * batch_frames:
+            frames += int(lengths[order[end]])
+            end += 1
+        pool = order[begin:end]
+        pool = pool[np.argsort(-lengths[pool], kind="stable")]
+        current: list[int] = []
+        for piece in pool:  # longest first, so the first piece of a batch sets its padded length
+            if current and (len(current) + 1) * int(lengths[current[0]]) > batch_frames:
+                batches.append(current)
+                current = []
+            current.append(int(piece))
+        batches.append(current)
+        begin = end
+    return [batches[i] for i in rng.permutation(len(batches))]
+
+
+class EpisodeBatches:
+    """Batches of episode pieces from a store, epoch after epoch (see the module); use
+    :func:`episode_batches` or :meth:`from_state`.
+
+    Attributes:
+        epoch, index: the position: the next batch is batch ``index`` of epoch ``epoch``.
+        coefficient: the inflection coefficient used.
+    """
+
+    def __init__(
+        self,
+        store: FrameStore,
+        batch_frames: int,
+        max_len: int,
+        seed: int,
+        context: int = 0,
+        coefficient: float | None = None,
+        epochs: int | None = None,
+        epoch: int = 0,
+        index: int = 0,
+    ) -> None:
+        if batch_frames < 1:
+            raise ValueError(f"batch_frames must be >= 1, got {batch_frames}")
+        if len(store) == 0:
+            raise SignnavError(f"{store.folder}: the frame store is empty")
+        self.store, self.batch_frames, self.max_len, self.context = store, batch_frames, max_len, context
+        self.seed, self.epochs, self.epoch, self.index = int(seed), epochs, epoch, index
+        self.coefficient = float(coefficient) if coefficient is not None else store_coefficient(store)
+        entries = sorted(store.entries, key=lambda e: (e.tag, e.episode_id))
+        self.pieces = [p for e in entries for p in cut_episode(e.index, e.length, max_len, context)]
+        self._lengths = np.array([p.length for p in self.pieces])
+        self._plan: tuple[int, list[list[int]]] | None = None
+
+    @classmethod
+    def from_state(cls, store: FrameStore, state: dict[str, Any]) -> EpisodeBatches:
+        """The iterator at the position ``state`` (:meth:`state_dict`) left off, over the same store."""
+        if state.get("sequences") != len(store):
+            raise SignnavError(
+                f"the batch state is of a store of {state.get('sequences')} sequences, this one has {len(store)}"
+            )
+        keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
+        return cls(store, **{key: state[key] for key in keys})
+
+    def state_dict(self) -> dict[str, Any]:
+        """What restores this iterator to its next batch (JSON-able)."""
+        return {
+            "batch_frames": self.batch_frames,
+            "max_len": self.max_len,
+            "seed": self.seed,
+            "context": self.context,
+            "coefficient": self.coefficient,
+            "epochs": self.epochs,
+            "epoch": self.epoch,
+            "index": self.index,
+            "sequences": len(self.store),
+        }
+
+    def batches_in_epoch(self, epoch: int) -> int:
+        return len(self._epoch(epoch))
+
+    def __iter__(self) -> EpisodeBatches:
+        return self
+
+    def __next__(self) -> dict[str, torch.Tensor]:
+        while self.epochs is None or self.epoch < self.epochs:
+            plan = self._epoch(self.epoch)
+            if self.index < len(plan):
+                batch = self.load([self.pieces[i] for i in plan[self.index]])
+                self.index += 1
+                return batch
+            self.epoch, self.index = self.epoch + 1, 0
+        raise StopIteration
+
+    def _epoch(self, epoch: int) -> list[list[int]]:
+        if self._plan is None or self._plan[0] != epoch:
+            self._plan = (epoch, epoch_plan(self._lengths, self.batch_frames, self.seed, epoch))
+        return self._plan[1]
+
+    def load(self, pieces: list[Piece]) -> dict[str, torch.Tensor]:
+        """The batch of ``pieces`` (the module's table)."""
+        sim = self.store.sim
+        h, w, c = sim.camera.height, sim.camera.width, sim.hints.crop_size
+        b, t = len(pieces), max(p.length for p in pieces)
+        out = {
+            "rgb": np.zeros((b, t, 3, h, w), np.uint8),
+            "depth": np.zeros((b, t, 1, h, w), np.float32),
+            "hint": np.zeros((b, t, 3, c, c), np.uint8),
+            "hint_box": np.zeros((b, t, 5), np.float32),
+            "hint_visible": np.zeros((b, t), bool),
+            "prev_action": np.zeros((b, t), np.int64),
+            "mask": np.zeros((b, t), bool),
+            "actions": np.zeros((b, t), np.int64),
+            "loss_mask": np.zeros((b, t), bool),
+            "weights": np.zeros((b, t), np.float32),
+            "episode_id": np.zeros(b, np.int64),
+            "first_step": np.zeros(b, np.int64),
+        }
+        for i, piece in enumerate(pieces):
+            sequence = self.store[piece.entry]
+            steps, n = slice(piece.start, piece.end), piece.length
+            for key in ("rgb", "depth", "hint"):
+                out[key][i, :n] = getattr(sequence, key)[steps].transpose(CHANNELS_FIRST)
+            out["hint_box"][i, :n] = sequence.hint_box[steps]
+            out["hint_visible"][i, :n] = sequence.hint_visible[steps] > 0
+            out["prev_action"][i, :n] = sequence.previous_actions[steps]
+            out["mask"][i, :n] = True
+            out["actions"][i, :n] = sequence.oracle_actions[steps]
+            out["loss_mask"][i, piece.loss_start - piece.start : n] = True
+            weights = inflection_weights(sequence.oracle_actions, self.coefficient)[steps]
+            out["weights"][i, :n] = np.where(out["loss_mask"][i, :n], weights, 0.0)
+            out["episode_id"][i], out["first_step"][i] = sequence.episode_id, piece.start
+        return {key: torch.from_numpy(value) for key, value in out.items()}
+
+
+def store_coefficient(store: FrameStore) -> float:
+    """The inflection coefficient of everything in ``store`` (reads only the oracle's actions)."""
+    return inflection_coefficient(store.oracle_actions(i) for i in range(len(store)))
+
+
+def episode_batches(
+    store: FrameStore,
+    batch_frames: int,
+    rng: np.random.Generator,
+    max_len: int,
+    context: int = 0,
+    coefficient: float | None = None,
+    epochs: int | None = None,
+) -> EpisodeBatches:
+    """Batches of whole episodes (pieces of at most ``max_len`` steps, ``context`` steps of context before
+    each later piece) of about ``batch_frames`` steps, epoch after epoch (``epochs`` of them, or for ever),
+    in an order drawn from ``rng``; ``coefficient`` None computes the inflection coefficient of the store."""
+    seed = int(rng.integers(2**63))
+    return EpisodeBatches(store, batch_frames, max_len, seed, context, coefficient, epochs)

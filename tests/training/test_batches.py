@@ -1,0 +1,132 @@
+"""Batches of whole episodes: cut with context, every loss step once an epoch, resumable to the same batch."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from signnav.errors import SignnavError
+from signnav.training.batches import EpisodeBatches, Piece, cut_episode, episode_batches
+from signnav.training.data import START_ACTION
+from signnav.training.store import FrameStore
+from signnav.training.weighting import inflection_coefficient, inflection_weights
+
+LENGTHS = (3, 7, 12, 5, 9, 30, 4, 16, 2, 11)
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory, tiny_dataset, synthetic_sim, make_sequence) -> FrameStore:
+    store = FrameStore(tmp_path_factory.mktemp("frames"), data=tiny_dataset, split="train", sim=synthetic_sim)
+    store.add([make_sequence(i, n) for i, n in enumerate(LENGTHS)], tag="expert")
+    return store
+
+
+def test_a_long_episode_is_cut_with_its_context() -> None:
+    assert cut_episode(0, 3, max_len=4, context=2) == [Piece(0, 0, 0, 3)]
+    assert cut_episode(5, 10, max_len=4, context=2) == [
+        Piece(5, 0, 0, 4),
+        Piece(5, 2, 4, 6),
+        Piece(5, 4, 6, 8),
+        Piece(5, 6, 8, 10),
+    ]
+    assert cut_episode(1, 9, max_len=4) == [Piece(1, 0, 0, 4), Piece(1, 4, 4, 8), Piece(1, 8, 8, 9)]
+    with pytest.raises(ValueError, match="context"):
+        cut_episode(0, 9, max_len=4, context=4)
+
+
+def test_an_epoch_trains_every_step_once(store) -> None:
+    batches = episode_batches(
+        store, batch_frames=24, rng=np.random.default_rng(0), max_len=8, context=3, epochs=1
+    )
+    trained: list[tuple[int, int]] = []
+    for batch in batches:
+        b, t = batch["mask"].shape
+        assert b * t <= 24 or b == 1
+        assert batch["rgb"].shape == (b, t, 3, 8, 8) and batch["rgb"].dtype == torch.uint8
+        assert batch["depth"].shape == (b, t, 1, 8, 8) and batch["depth"].dtype == torch.float32
+        assert batch["hint"].shape == (b, t, 3, 8, 8) and batch["hint_visible"].dtype == torch.bool
+        assert batch["prev_action"].dtype == torch.int64 and batch["actions"].dtype == torch.int64
+        assert bool((batch["loss_mask"] <= batch["mask"]).all()) and bool(
+            (batch["weights"][~batch["loss_mask"]] == 0).all()
+        )
+        for i in range(b):
+            steps = batch["first_step"][i].item() + torch.nonzero(batch["loss_mask"][i])[:, 0]
+            trained += [(batch["episode_id"][i].item(), int(s)) for s in steps]
+    assert sorted(trained) == [(e, s) for e, n in enumerate(LENGTHS) for s in range(n)]
+
+
+def test_a_batch_holds_the_stored_steps_with_their_weights(store) -> None:
+    coefficient = inflection_coefficient(store)
+    batches = episode_batches(
+        store, batch_frames=64, rng=np.random.default_rng(1), max_len=8, context=3, epochs=1
+    )
+    assert batches.coefficient == pytest.approx(coefficient)
+    for batch in batches:
+        for i in range(len(batch["mask"])):
+            sequence = store[batch["episode_id"][i].item()]
+            start, n = batch["first_step"][i].item(), int(batch["mask"][i].sum())
+            steps = slice(start, start + n)
+            assert np.array_equal(batch["rgb"][i, :n].numpy(), sequence.rgb[steps].transpose(0, 3, 1, 2))
+            assert np.array_equal(
+                batch["depth"][i, :n, 0].numpy(), sequence.depth[steps, ..., 0].astype(np.float32)
+            )
+            assert np.array_equal(batch["actions"][i, :n].numpy(), sequence.oracle_actions[steps])
+            assert np.array_equal(batch["prev_action"][i, :n].numpy(), sequence.previous_actions[steps])
+            context = 0 if start == 0 else 3
+            assert batch["loss_mask"][i].tolist() == [False] * context + [True] * (n - context) + [False] * (
+                len(batch["mask"][i]) - n
+            )
+            weights = inflection_weights(sequence.oracle_actions, coefficient)[steps]
+            assert np.allclose(batch["weights"][i, context:n].numpy(), weights[context:])
+            if start == 0:
+                assert batch["prev_action"][i, 0].item() == START_ACTION
+            assert not bool(batch["mask"][i, n:].any()) and not bool(batch["rgb"][i, n:].any())
+
+
+def test_a_restored_iterator_gives_the_batches_an_uninterrupted_one_gives(store) -> None:
+    def batches_of(iterator: EpisodeBatches, count: int) -> list[dict[str, torch.Tensor]]:
+        return [next(iterator) for _ in range(count)]
+
+    uninterrupted = episode_batches(
+        store, batch_frames=20, rng=np.random.default_rng(7), max_len=8, context=2
+    )
+    per_epoch = uninterrupted.batches_in_epoch(0)
+    expected = batches_of(uninterrupted, per_epoch + 4)  # into the second epoch
+    first = episode_batches(store, batch_frames=20, rng=np.random.default_rng(7), max_len=8, context=2)
+    seen = batches_of(first, 3)
+    state = json.loads(json.dumps(first.state_dict()))  # as a checkpoint would keep it
+    assert (state["epoch"], state["index"]) == (0, 3)
+    resumed = EpisodeBatches.from_state(store, state)
+    rest = batches_of(resumed, per_epoch + 1)
+    assert resumed.epoch == 1
+    for got, want in zip(seen + rest, expected, strict=True):
+        assert got.keys() == want.keys()
+        assert all(torch.equal(got[key], want[key]) for key in got)
+
+
+def test_the_order_depends_on_the_seed_not_on_the_order_of_adding(
+    tmp_path, tiny_dataset, synthetic_sim, make_sequence, store
+) -> None:
+    backwards = FrameStore(tmp_path, data=tiny_dataset, split="train", sim=synthetic_sim, shard_episodes=3)
+    backwards.add([make_sequence(i, n) for i, n in reversed(list(enumerate(LENGTHS)))], tag="expert")
+    ours = episode_batches(store, batch_frames=20, rng=np.random.default_rng(3), max_len=8, epochs=1)
+    theirs = episode_batches(backwards, batch_frames=20, rng=np.random.default_rng(3), max_len=8, epochs=1)
+    for a, b in zip(ours, theirs, strict=True):
+        assert all(torch.equal(a[key], b[key]) for key in a)
+    other = episode_batches(store, batch_frames=20, rng=np.random.default_rng(4), max_len=8, epochs=1)
+    assert [b["episode_id"].tolist() for b in other] != [
+        b["episode_id"].tolist() for b in episode_batches(store, 20, np.random.default_rng(3), 8, epochs=1)
+    ]
+
+
+def test_a_state_of_another_store_is_refused(
+    store, tmp_path, tiny_dataset, synthetic_sim, make_sequence
+) -> None:
+    state = episode_batches(store, batch_frames=20, rng=np.random.default_rng(0), max_len=8).state_dict()
+    smaller = FrameStore(tmp_path, data=tiny_dataset, split="train", sim=synthetic_sim)
+    smaller.add([make_sequence(0, 3)])
+    with pytest.raises(SignnavError, match="store of 10 sequences, this one has 1"):
+        EpisodeBatches.from_state(smaller, state)
