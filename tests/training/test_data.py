@@ -102,7 +102,9 @@ def test_collection_does_not_load_torch() -> None:
     import subprocess
     import sys
 
-    modules = "signnav.training.data, signnav.training.store, signnav.training.dagger, signnav.training.weighting"
+    modules = (
+        "signnav.training.data, signnav.training.store, signnav.training.dagger, signnav.training.weighting"
+    )
     code = f"import sys, {modules}; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"  # a collection worker loads torch only if its policy does
