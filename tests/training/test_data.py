@@ -108,3 +108,12 @@ def test_collection_does_not_load_torch() -> None:
     code = f"import sys, {modules}; print('torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "False"  # a collection worker loads torch only if its policy does
+
+
+def test_collected_sequences_come_back_from_a_store(tmp_path, tiny_dataset, expert) -> None:
+    from signnav.training.store import FrameStore
+
+    store = FrameStore(tmp_path, data=tiny_dataset, split="train", sim=SIM, shard_episodes=4)
+    store.add(iter(expert), tag="expert")
+    assert len(store) == len(expert) and store.frames == sum(len(s) for s in expert)
+    assert all(a.same_as(b) for a, b in zip(store, expert, strict=True))
