@@ -161,6 +161,39 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=_eval)
 
+    tr = commands.add_parser(
+        "train", help="train START: teacher forcing, then DAgger (resumes when run again)"
+    )
+    tr.add_argument("--config", default="small", help="the START preset: small (trains on a CPU) or paper")
+    tr.add_argument(
+        "--data", required=True, type=Path, help="a dataset folder (train learns, val_seen chooses)"
+    )
+    tr.add_argument("--out", required=True, type=Path, help="the run folder (resumed if it holds this run)")
+    tr.add_argument("--stage", choices=["all", "teacher", "dagger"], default="all")
+    tr.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a TrainConfig field, e.g. --set teacher_epochs=4 (JSON values); repeatable",
+    )
+    tr.add_argument(
+        "--model-set",
+        action="append",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a StartConfig field of the preset, e.g. --model-set history_length=12; repeatable",
+    )
+    tr.add_argument(
+        "--hint-weights", type=Path, default=None, help="ImageNet ResNet-50 weights (paper config)"
+    )
+    tr.add_argument("--max-updates", type=int, default=None, help="stop after this many updates (a piece)")
+    tr.add_argument("--workers", type=int, default=2, help="processes that render episodes")
+    tr.add_argument("--threads", type=int, default=2, help="torch threads for the updates")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--quiet", action="store_true", help="no progress bars")
+    tr.set_defaults(run=_train)
+
     viz = commands.add_parser("viz", help="figures of learned policies").add_subparsers(title="viz commands")
     attention = viz.add_parser(
         "attention", help="where START's hint token looks, over the frames of an episode"
@@ -342,6 +375,55 @@ def _bench_sim(args: argparse.Namespace) -> int:
         atomic_write_bytes(args.out, (text + "\n").encode())
     print(text)
     return 0
+
+
+def _train(args: argparse.Namespace) -> int:
+    from signnav.errors import SignnavError
+
+    try:
+        from signnav.training.config import TrainConfig
+        from signnav.training.train import train
+    except ImportError:
+        raise SignnavError("train needs torch: pip install 'signnav[learn]'") from None
+    fields = _assignments(args.set, "--set")
+    model = _assignments(args.model_set, "--model-set")
+    if args.hint_weights is not None:
+        model["hint_weights"] = str(args.hint_weights)
+    config = TrainConfig.from_dict(
+        {
+            "data": str(args.data),
+            "out": str(args.out),
+            "model": args.config,
+            "stage": args.stage,
+            "max_updates": args.max_updates,
+            "workers": args.workers,
+            "threads": args.threads,
+            "seed": args.seed,
+            "progress": not args.quiet,
+            **fields,
+            "model_overrides": {**fields.get("model_overrides", {}), **model},
+        }
+    )
+    summary = train(config)
+    print(json.dumps(summary, indent=1))
+    if not summary["finished"] and args.stage != "teacher":
+        print("signnav: the run stopped part way; run the same command again to go on", file=sys.stderr)
+    return 0
+
+
+def _assignments(items: list[str], flag: str) -> dict:
+    from signnav.errors import SignnavError
+
+    values = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise SignnavError(f"{flag} takes FIELD=VALUE, got {item!r}")
+        try:
+            values[name] = json.loads(text)
+        except ValueError:
+            values[name] = text  # a bare word is a string
+    return values
 
 
 def _viz_attention(args: argparse.Namespace) -> int:

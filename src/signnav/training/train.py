@@ -83,6 +83,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
     ``stage="teacher"`` stops after the teacher-forcing phases; ``"dagger"`` goes on from there (the run
     folder must have finished them); ``"all"`` runs both."""
     import numba
+
     from signnav.training.store import FrameStore
 
     torch.set_num_threads(config.threads)

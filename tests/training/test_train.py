@@ -1,0 +1,127 @@
+"""``signnav train`` on the tiny dataset with a tiny START: the whole plan, choosing on val_seen, and a run
+killed part way that resumes from its last checkpoint to the same weights as one that was not."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+torch = pytest.importorskip("torch")  # the learning stage's extra
+
+from signnav.cli import main  # noqa: E402
+from signnav.errors import SignnavError  # noqa: E402
+from signnav.models import load_checkpoint  # noqa: E402
+from signnav.training import train as training  # noqa: E402
+from signnav.training.config import TrainConfig  # noqa: E402
+from signnav.training.dagger import beta  # noqa: E402
+
+TINY = {
+    "image_height": 32,
+    "image_width": 32,
+    "cnn_channels": [8, 16],
+    "patch_cells": 2,
+    "hidden_size": 32,
+    "spatial_depth": 1,
+    "spatial_heads": 2,
+    "temporal_depth": 1,
+    "temporal_heads": 2,
+    "history_length": 3,
+    "hint_channels": [8, 16],
+    "hint_size": 16,
+}
+
+
+def _config(data: Path, out: Path, **changes) -> TrainConfig:
+    base = dict(
+        data=str(data),
+        out=str(out),
+        model_overrides=TINY,
+        train_episodes=6,
+        teacher_epochs=1,
+        dagger_iterations=1,
+        dagger_episodes=3,
+        batch_frames=96,
+        max_len=24,
+        val_episodes=2,
+        checkpoint_every=2,
+        workers=1,
+        threads=1,
+        progress=False,
+        bf16=False,
+    )
+    return TrainConfig(**{**base, **changes})
+
+
+def _weights(path: Path) -> dict[str, torch.Tensor]:
+    return load_checkpoint(path)[0].state_dict()
+
+
+def test_the_whole_plan_runs_and_keeps_the_models_chosen_on_val_seen(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    out = tmp_path / "run"
+    summary = training.train(_config(tiny_dataset, out))
+    assert summary["finished"] and summary["updates"] > 2
+    history = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
+    assert [h["phase"] for h in history] == ["teacher-e0", "dagger-1-e0"]
+    assert all(h["episodes"] == 2 and 0.0 <= h["sr"] <= 1.0 for h in history)
+    for name in ("best.safetensors", "teacher.safetensors"):
+        model, extra = load_checkpoint(out / name)
+        assert extra["val_seen"]["episodes"] == 2 and model.config.hidden_size == 32
+    from signnav.training.store import FrameStore
+
+    store = FrameStore(out / "frames")
+    assert sorted(store.tags) == ["dagger-1", "expert"] and len(store.episode_ids("expert")) == 6
+    assert len(store.episode_ids("dagger-1")) == 3
+    assert (out / "tensorboard").is_dir()
+    # Run again: it is finished, nothing more happens.
+    assert training.train(_config(tiny_dataset, out))["updates"] == summary["updates"]
+
+
+def test_a_killed_run_resumes_to_the_same_result(tiny_dataset: Path, tmp_path: Path, monkeypatch) -> None:
+    whole = tmp_path / "whole"
+    training.train(_config(tiny_dataset, whole, dagger_iterations=0, teacher_epochs=2))
+    real, calls = training._update, []
+
+    def killed_after_five(*args, **kwargs):
+        if len(calls) == 5:  # as if the process were killed here: nothing after the last checkpoint is kept
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    pieces = tmp_path / "pieces"
+    monkeypatch.setattr(training, "_update", killed_after_five)
+    with pytest.raises(KeyboardInterrupt):
+        training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2))
+    assert 4 <= json.loads((pieces / "progress.json").read_text())["updates"] <= 5  # the last checkpoint
+    monkeypatch.setattr(training, "_update", real)
+    training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2, max_updates=1))
+    summary = training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2))
+    assert summary["finished"]
+    a, b = _weights(whole / "best.safetensors"), _weights(pieces / "best.safetensors")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+
+
+def test_dagger_mixes_by_p_to_the_i() -> None:
+    assert [beta(i, 0.75) for i in range(3)] == [1.0, 0.75, 0.5625]
+
+
+def test_another_run_in_the_folder_and_bad_fields_are_one_line(
+    tiny_dataset: Path, tmp_path: Path, capsys
+) -> None:
+    out = tmp_path / "run"
+    training.train(_config(tiny_dataset, out, teacher_epochs=0, dagger_iterations=0))
+    with pytest.raises(SignnavError, match="another training run"):
+        training.train(_config(tiny_dataset, out, teacher_epochs=0, dagger_iterations=0, lr=1e-3))
+    for argv, expected in [
+        (["--set", "nonsense=1"], "unknown training config field"),
+        (["--set", "teacher_epochs=-1"], "teacher_epochs must be an integer >= 0"),
+        (["--model-set", "hidden_size=7"], "model_overrides"),
+        (["--config", "huge"], "unknown START preset"),
+    ]:
+        code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), *argv, "--quiet"])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and expected in err and "\n" not in err, err
+    assert not (tmp_path / "x").exists()
