@@ -81,17 +81,21 @@ def train(config: TrainConfig) -> dict[str, Any]:
     """Run (or resume) the training of ``config``; returns the run's summary (see the module).
 
     ``stage="teacher"`` stops after the teacher-forcing phases; ``"dagger"`` goes on from there (the run
-    folder must have finished them); ``"all"`` runs both."""
+    folder must have finished them); ``"all"`` runs both. Under ``torchrun`` (``WORLD_SIZE`` > 1) every
+    process trains a replica on its share of each round of batches (DDP, gloo on CPUs, NCCL on GPUs), and
+    the first alone collects, chooses on val_seen and writes checkpoints."""
     import numba
 
     from signnav.training.store import FrameStore
 
     torch.set_num_threads(config.threads)
     numba.set_num_threads(1)
+    group = Replicas.start()
     out = make_folder(config.out, "run folder")
-    _check_run_folder(out, config)
+    if group.first:
+        _check_run_folder(out, config)
+    group.barrier()
     phases = plan(config)
-    store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
     train_ids = _train_ids(config)
     resumed = checkpoints.load_run(out, lambda m: _optimizer(m, config))
     if resumed is None:
@@ -113,15 +117,27 @@ def train(config: TrainConfig) -> dict[str, Any]:
     if config.stage == "dagger" and progress["phase"] < teacher_phases:
         raise SignnavError(f"{out}: teacher forcing is not finished; run --stage teacher (or all) first")
     end = teacher_phases if config.stage == "teacher" else len(phases)
-    writer = _tensorboard(out)
+    trained = group.wrap(model)
+    writer = _tensorboard(out) if group.first else None
     done_updates = 0
     while progress["phase"] < end:
         phase = phases[progress["phase"]]
-        _collect(store, config, phase, train_ids, out, model)
+        if group.first:
+            _collect(
+                FrameStore(out / "frames", config.data, "train", _sim(config)),
+                config,
+                phase,
+                train_ids,
+                out,
+                model,
+            )
+        group.barrier()
+        store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
         batches = _batches(store, config, phase, progress)
-        for batch in _bar(batches, phase, config.progress):
-            lr = learning_rate(progress["stage_updates"], phase, config, _stage_updates(store, config, phase))
-            loss = _update(model, optimizer, batch, lr, config)
+        stage_total = _stage_updates(store, config, phase)
+        for batch in _bar(group.rounds(batches), batches, phase, config.progress and group.first):
+            lr = learning_rate(progress["stage_updates"], phase, config, stage_total)
+            loss = _update(trained, optimizer, batch, lr, config)
             progress["updates"] += 1
             progress["stage_updates"] += 1
             progress["batches"] = batches.state_dict()
@@ -129,30 +145,100 @@ def train(config: TrainConfig) -> dict[str, Any]:
             if writer is not None:
                 writer.add_scalar("train/loss", loss, progress["updates"])
                 writer.add_scalar("train/lr", lr, progress["updates"])
-            if progress["updates"] % config.checkpoint_every == 0:
+            if progress["updates"] % config.checkpoint_every == 0 and group.first:
                 checkpoints.save_run(out, model, optimizer, progress)
             if config.max_updates is not None and done_updates >= config.max_updates:
-                checkpoints.save_run(out, model, optimizer, progress)
+                if group.first:
+                    checkpoints.save_run(out, model, optimizer, progress)
+                group.finish(out, model)
                 return {"finished": False, "updates": progress["updates"], "phase": phase.name}
-        _finish_phase(out, config, phase, model, progress, writer)
+        if group.first:
+            _finish_phase(out, config, phase, model, progress, writer)
         progress["phase"] += 1
         progress["batches"] = None
         if phases[min(progress["phase"], len(phases) - 1)].kind != phase.kind:
             progress["stage_updates"] = 0
-        checkpoints.save_run(out, model, optimizer, progress)
+        if group.first:
+            checkpoints.save_run(out, model, optimizer, progress)
+        group.barrier()
+    group.finish(out, model)
     finished = progress["phase"] >= len(phases)
-    return {"finished": finished, "updates": progress["updates"], "best": progress["best"]}
+    return {"finished": finished, "updates": progress["updates"], "best": progress.get("best")}
 
 
-def _bar(batches, phase: Phase, show: bool):
+class Replicas:
+    """The processes of a DDP run (one when not under ``torchrun``): which is first, a barrier, each one's
+    share of the batches, and, at the end, a digest of each replica's weights (``RUN/replicas/``)."""
+
+    def __init__(self, rank: int, world: int) -> None:
+        self.rank, self.world = rank, world
+
+    @classmethod
+    def start(cls) -> Replicas:
+        import os
+
+        world = int(os.environ.get("WORLD_SIZE", "1"))
+        if world <= 1:
+            return cls(0, 1)
+        import torch.distributed as dist
+
+        if not dist.is_initialized():
+            dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
+        return cls(dist.get_rank(), world)
+
+    @property
+    def first(self) -> bool:
+        return self.rank == 0
+
+    def barrier(self) -> None:
+        if self.world > 1:
+            import torch.distributed as dist
+
+            dist.barrier()
+
+    def wrap(self, model: torch.nn.Module) -> torch.nn.Module:
+        if self.world == 1:
+            return model
+        from torch.nn.parallel import DistributedDataParallel
+
+        # A batch without any (or with only) visible hints leaves the hint CNN or the no-hint vector unused.
+        return DistributedDataParallel(model, find_unused_parameters=True)
+
+    def rounds(self, batches):
+        """This process's batch of each whole round of ``world`` batches (a last, partial round is left out,
+        so that every replica makes the same number of updates)."""
+        if self.world == 1:
+            yield from batches
+            return
+        round_: list = []
+        for batch in batches:
+            round_.append(batch)
+            if len(round_) == self.world:
+                yield round_[self.rank]
+                round_ = []
+
+    def finish(self, out: Path, model: torch.nn.Module) -> None:
+        if self.world == 1:
+            return
+        import hashlib
+
+        digest = hashlib.sha256()
+        for name, tensor in sorted(model.state_dict().items()):
+            digest.update(name.encode())
+            digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+        write_json(
+            out / "replicas" / f"rank-{self.rank}.json", {"rank": self.rank, "sha256": digest.hexdigest()}
+        )
+        self.barrier()
+
+
+def _bar(rounds, batches, phase: Phase, show: bool):
     if not show:
-        return batches
+        return rounds
     from tqdm import tqdm
 
     total = batches.batches_in_epoch(batches.epoch)
-    return tqdm(
-        batches, total=total, initial=batches.index, desc=phase.name, unit="batch", dynamic_ncols=True
-    )
+    return tqdm(rounds, total=total, initial=batches.index, desc=phase.name, unit="batch", dynamic_ncols=True)
 
 
 def _check_run_folder(out: Path, config: TrainConfig) -> None:
