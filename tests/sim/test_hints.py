@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from PIL import Image
 from shapely.geometry import box
 
 from signnav.datasets import read_manifest
@@ -22,6 +23,7 @@ from signnav.scenes.semantics import ARROW_CLASSES, Scene, SignFace, SignRow
 from signnav.scenes.textures import arrow_glyph
 from signnav.signage.world import load_world
 from signnav.sim.camera import CameraConfig
+from signnav.sim.crops import resize
 from signnav.sim.hints import Hint, HintConfig, HintFinder
 from signnav.sim.render_fast import FastRenderer
 from signnav.sim.render_mesh import MeshRenderer
@@ -309,5 +311,106 @@ def test_reading_the_wrong_row_gives_that_rows_box_and_crop(
     [("crop_size", 4), ("reading_distance", 0.0), ("miss_rate", 1.5), ("max_view_angle_deg", 120.0)],
 )
 def test_a_bad_hint_config_names_its_field(field: str, value: float) -> None:
+    with pytest.raises(ValueError, match=field):
+        HintConfig(**{field: value})
+
+
+# -- the sensor the crop is cut from ---------------------------------------------------------------------------
+
+
+class _Recording:
+    """A renderer that notes the sizes it is asked to render windows at."""
+
+    def __init__(self, renderer: FastRenderer) -> None:
+        self.renderer, self.camera, self.sizes = renderer, renderer.camera, []
+
+    def render(self, pose, window=None, size=None):
+        if window is not None:
+            self.sizes.append(size)
+        return self.renderer.render(pose, window, size)
+
+
+def _detail_lost(crop: np.ndarray, pixels: int) -> float:
+    """Mean change (levels of 255) of a crop shrunk to ``pixels`` across and grown back: what it holds beyond
+    that many pixels."""
+    back = resize(resize(crop, pixels), crop.shape[0])
+    return float(np.abs(back.astype(np.int16) - crop.astype(np.int16)).mean())
+
+
+def test_a_far_sign_from_a_coarse_sensor_gives_a_blurred_crop() -> None:
+    scene = _lone_sign_scene()
+    pose = np.array([5.5, 2.0, 0.0])  # 4.5 m from the glyph: about 3.5 px of the 128 px image
+    sharp = Setup(scene).find(pose, "Goal")
+    coarse = Setup(scene, HintConfig(sensor_width_px=128, min_sensor_pixels=3.0)).find(pose, "Goal")
+    assert sharp.visible and coarse.visible
+    assert np.array_equal(sharp.box, coarse.box)  # the box is in the agent's image either way
+    side = round(1.2 * (sharp.box[2] - sharp.box[0]))  # the crop's window on the 128 px sensor
+    assert _detail_lost(coarse.crop, side) < 5.0  # no more than the coarse sensor's pixels hold
+    assert _detail_lost(sharp.crop, side) > 3 * _detail_lost(coarse.crop, side)
+    assert _reads_as(sharp.crop) == "left"
+
+
+def test_the_window_is_rendered_at_the_sensors_pixel_count() -> None:
+    scene = _lone_sign_scene()
+    setup = Setup(scene)
+    recording = _Recording(setup.renderer)
+    far, near = np.array([5.5, 2.0, 0.0]), np.array([8.5, 2.0, 0.0])
+    for pose in (far, near):
+        _, depth = setup.renderer.render(pose)
+        hint = setup.finder.find(pose, "Goal", depth, recording)
+        assert hint.visible and hint.crop.shape == (64, 64, 3)
+    width = (1.2 * (setup.find(far, "Goal").box[2] - setup.find(far, "Goal").box[0])) * 1280 / 128
+    assert recording.sizes[0][0] == round(width) < 64  # far: the sensor's own pixels, upsampled afterwards
+    assert recording.sizes[1] == (64, 64)  # near: more sensor pixels than the crop holds
+
+
+def test_which_glyphs_are_read_follows_the_sensor_not_the_agents_image() -> None:
+    scene = _lone_sign_scene()
+    readable, too_small = np.array([5.5, 2.0, 0.0]), np.array([4.5, 2.0, 0.0])  # 35 and 29 sensor px tall
+    for width in (128, 256):
+        camera = CameraConfig(width=width, height=width)
+        renderer = FastRenderer(scene, camera)
+        for config, seen in ((HintConfig(), (True, False)), (HintConfig(min_sensor_pixels=24), (True, True))):
+            finder = HintFinder(scene, camera, config)
+            for pose, expected in zip((readable, too_small), seen, strict=True):
+                _, depth = renderer.render(pose)
+                assert finder.find(pose, "Goal", depth, renderer).visible is expected, (width, config, pose)
+
+
+def test_an_observation_crop_is_the_box_region_of_the_agents_image() -> None:
+    setup = Setup(_lone_sign_scene(), HintConfig(crop_from="observation"))
+    pose = np.array([7.0, 2.0, 0.1])
+    rgb, depth = setup.renderer.render(pose)
+    hint = setup.finder.find(pose, "Goal", depth, setup.renderer, rgb=rgb)
+    assert hint.visible
+    x0, y0, x1, y1 = hint.box
+    margin = 0.1 * (x1 - x0), 0.1 * (y1 - y0)
+    window = (x0 - margin[0], y0 - margin[1], x1 + margin[0], y1 + margin[1])
+    expected = Image.fromarray(rgb).resize((64, 64), Image.Resampling.BILINEAR, box=window)
+    assert np.array_equal(hint.crop, np.asarray(expected))
+    with pytest.raises(ValueError, match="rgb"):
+        setup.finder.find(pose, "Goal", depth, setup.renderer)
+
+
+def _arrival_scene() -> Scene:
+    """The lone sign's hall with an arrival mark for 'Goal' on the east wall instead."""
+    scene = _lone_sign_scene()
+    mark = SignFace(
+        0, None, None, "wall", (11.9, 2.0, 1.6), math.pi, 0.3, 0.3, (SignRow("arrival", ("Goal",)),)
+    )
+    return Scene(scene.plan, sign_faces=(mark,))
+
+
+def test_without_the_arrival_hint_the_arrival_mark_is_never_the_hint() -> None:
+    pose = np.array([9.0, 2.0, 0.0])
+    assert Setup(_arrival_scene()).find(pose, "Goal").visible
+    _assert_no_hint(Setup(_arrival_scene(), HintConfig(arrival_hint=False)).find(pose, "Goal"))
+
+
+@pytest.mark.parametrize(
+    "field,value",
+    [("sensor_width_px", 4), ("sensor_width_px", 1280.0), ("crop_from", "camera"), ("min_sensor_pixels", -1)],
+)
+def test_a_bad_sensor_config_names_its_field(field: str, value) -> None:
     with pytest.raises(ValueError, match=field):
         HintConfig(**{field: value})

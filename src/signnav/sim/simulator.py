@@ -255,7 +255,8 @@ class Simulator:
         """Take ``rgb`` and ``depth`` rendered elsewhere (a batch) at the current pose; find the hint, add noise."""
         assert self.assets is not None and self.episode is not None
         pose = self.pose_array()
-        hint = self.assets.hints.find(pose, self.episode.goal.place, depth, self.assets.renderer, self._rng)
+        place = self.episode.goal.place
+        hint = self.assets.hints.find(pose, place, depth, self.assets.renderer, self._rng, rgb=rgb)
         if self.config.depth_noise:
             noise = self._rng.normal(1.0, self.config.depth_noise, depth.shape).astype(np.float32)
             depth = np.clip(depth * noise, 0.0, self.config.camera.max_depth)
