@@ -11,11 +11,13 @@ from signnav.episodes.format import SPLITS
 from signnav.errors import SignnavError
 from signnav.sim.camera import CameraConfig
 from signnav.sim.hints import HintConfig
+from signnav.sim.noise import with_noise
 from signnav.sim.simulator import SimConfig
 
 Split = Literal["train", "val_seen", "val_unseen"]
 EpisodeOrder = Literal["sequential", "random"]
 EPISODE_ORDERS: tuple[str, ...] = get_args(EpisodeOrder)
+_PROFILE_KNOBS = {"miss_rate", "box_jitter", "wrong_row_rate"}  # HintConfig fields a noise profile sets
 
 
 @dataclass(frozen=True)
@@ -27,7 +29,8 @@ class EnvConfig:
         split: "train", "val_seen" or "val_unseen".
         episode_order: "sequential" (the split's order, round and round) or "random" (seeded by reset).
         max_scenes: scenes kept in memory at once (each load takes a second or so).
-        sim: the simulated robot: camera, motion, hints, renderer, step limit, noise.
+        sim: the simulated robot: camera, motion, hints, renderer, step limit, noise
+            (:func:`sim_config` makes one from the common knobs and a noise profile's name).
     """
 
     data: str
@@ -78,16 +81,23 @@ def sim_config(
     max_depth: float = 10.0,
     renderer: str = "fast",
     max_steps: int | None = None,
+    noise: str | None = None,
     **hints: Any,
 ) -> SimConfig:
-    """A SimConfig from the common knobs (the camera, the renderer, the step limit and any ``HintConfig``
-    field); SignnavError naming a bad value or an unknown keyword. ``max_steps`` None gives each episode
-    its own limit (500, or three times the oracle's action count where that is more); a number is the
-    limit of every episode."""
+    """A SimConfig from the common knobs (the camera, the renderer, the step limit, a noise profile and any
+    ``HintConfig`` field); SignnavError naming a bad value or an unknown keyword. ``max_steps`` None gives each
+    episode its own limit (500, or three times the oracle's action count where that is more); a number is the
+    limit of every episode. ``noise`` names a profile of :data:`signnav.sim.noise.NOISE_PROFILES` ("clean",
+    "realistic", "harsh"), which sets the hint, actuation and depth noise together; None leaves them to the
+    ``HintConfig`` keywords (no noise by default)."""
+    if noise is not None and set(hints) & _PROFILE_KNOBS:
+        given = ", ".join(sorted(set(hints) & _PROFILE_KNOBS))
+        raise SignnavError(f"give either noise={noise!r} or its numbers ({given}), not both")
     try:
         camera = CameraConfig(width=width, height=height or width, hfov_deg=hfov_deg, max_depth=max_depth)
         limits = {} if max_steps is None else {"max_steps": max_steps, "step_limit_factor": 0.0}
-        return SimConfig(camera=camera, hints=HintConfig(**hints), renderer=renderer, **limits)
+        config = SimConfig(camera=camera, hints=HintConfig(**hints), renderer=renderer, **limits)
+        return config if noise is None else with_noise(config, noise)
     except TypeError as error:
         raise SignnavError(f"unknown environment option: {error}") from None
     except ValueError as error:

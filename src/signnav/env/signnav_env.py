@@ -84,8 +84,9 @@ class SignNavEnv(gym.Env):
     Args:
         config: an :class:`~signnav.env.config.EnvConfig`, or the dataset folder; keywords build the config
             as :meth:`EnvConfig.from_kwargs` does (``split``, ``episode_order``, ``max_scenes``, ``sim``, or the
-            simulator's knobs ``width``, ``height``, ``hfov_deg``, ``max_depth``, ``renderer``, ``max_steps``
-            and any ``HintConfig`` field).
+            simulator's knobs ``width``, ``height``, ``hfov_deg``, ``max_depth``, ``renderer``, ``max_steps``,
+            ``noise`` (a profile's name: "clean", "realistic", "harsh"; :mod:`signnav.sim.noise`) and any
+            ``HintConfig`` field, e.g. ``crop_from``, ``sensor_width_px``, ``arrival_hint``).
         render_mode: "rgb_array" to get the camera's RGB from ``render()``.
     """
 
