@@ -47,6 +47,8 @@ def test_render_episode_bad_input_is_one_line(tiny_dataset: Path, tmp_path: Path
     assert "no episode with id 9999" in capsys.readouterr().err
     assert main([*base, "--episode", "0", "--agent", "nobody", "--out", str(tmp_path / "x.gif")]) == 2
     assert "unknown agent" in capsys.readouterr().err
+    assert main([*base, "--episode", "0", "--noise", "bogus", "--out", str(tmp_path / "x.gif")]) == 2
+    assert "unknown noise profile 'bogus'" in capsys.readouterr().err
     assert not (tmp_path / "x.gif").exists()
 
 

@@ -109,6 +109,7 @@ def _parser() -> argparse.ArgumentParser:
     video.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
     video.add_argument("--max-steps", type=int, default=None, help="default: the episode's own step limit")
     video.add_argument("--fps", type=int, default=8)
+    _noise_and_hint_arguments(video)
     video.set_defaults(run=_render_episode)
 
     ev = commands.add_parser(
@@ -135,6 +136,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--width", type=int, default=128)
     ev.add_argument("--renderer", choices=["fast", "mesh"], default="fast")
+    _noise_and_hint_arguments(ev)
     ev.add_argument("--pictures", type=int, default=8, help="top-down pictures of this many episodes")
     ev.add_argument("--overwrite", action="store_true", help="discard an earlier run in --out")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -153,6 +155,21 @@ def _parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", type=Path, default=None, help="also write the JSON here")
     sim.set_defaults(run=_bench_sim)
     return parser
+
+
+def _noise_and_hint_arguments(parser: argparse.ArgumentParser) -> None:
+    # Checked by the library, not by argparse choices, so that a bad name is a one-line error.
+    parser.add_argument(
+        "--noise", default="clean", help="noise profile: clean, realistic or harsh (hint, actuation, depth)"
+    )
+    parser.add_argument(
+        "--crop-from",
+        default="sensor",
+        help="cut the hint crop from the 1280 px 'sensor' (default) or the agent's own 'observation'",
+    )
+    parser.add_argument(
+        "--no-arrival-hint", action="store_true", help="never give a place's arrival mark as the hint"
+    )
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
@@ -244,6 +261,9 @@ def _render_episode(args: argparse.Namespace) -> int:
         args.renderer,
         args.max_steps,
         args.fps,
+        noise=args.noise,
+        crop_from=args.crop_from,
+        arrival_hint=not args.no_arrival_hint,
     )
     print(json.dumps(summary, indent=1))
     return 0
@@ -265,6 +285,9 @@ def _eval(args: argparse.Namespace) -> int:
         max_steps=args.max_steps,
         width=args.width,
         renderer=args.renderer,
+        noise=args.noise,
+        crop_from=args.crop_from,
+        arrival_hint=not args.no_arrival_hint,
         pictures=args.pictures,
         progress=not args.quiet,
         overwrite=args.overwrite,

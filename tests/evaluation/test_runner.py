@@ -187,3 +187,30 @@ def test_a_local_ray_cluster_gives_the_same_results(tiny_dataset: Path, tmp_path
     strip = lambda rows: [{k: v for k, v in r.items() if k != "seconds"} for r in rows]  # noqa: E731
     assert strip(_lines(tmp_path / "local")) == strip(_lines(tmp_path / "ray"))
     assert ray_run["workers"] == "ray:local" and ray_run["sr"] == local["sr"]
+
+
+def test_cli_eval_refuses_an_unknown_noise_profile_in_one_line(
+    tiny_dataset: Path, tmp_path: Path, capsys
+) -> None:
+    argv = ["eval", "--agent", "oracle", "--data", str(tiny_dataset), "--split", "val_seen"]
+    code = main([*argv, "--out", str(tmp_path / "x"), "--noise", "bogus"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert "unknown noise profile 'bogus'; profiles are clean, realistic, harsh" in err
+    code = main([*argv, "--out", str(tmp_path / "y"), "--crop-from", "camera"])
+    assert code == 2 and "crop_from must be one of sensor, observation" in capsys.readouterr().err
+
+
+def test_the_noise_profile_is_recorded_keyed_and_seeded(tiny_dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "realistic"
+    summary = evaluate(_options(tiny_dataset, out, episodes=3, noise="realistic", pictures=0))
+    assert summary["noise"] == "realistic" and summary["crop_from"] == "sensor" and summary["arrival_hint"]
+    assert json.loads((out / "summary.json").read_text())["noise"] == "realistic"
+    assert "Noise profile: `realistic`" in (out / "report.md").read_text()
+    again = evaluate(_options(tiny_dataset, tmp_path / "again", episodes=3, noise="realistic", pictures=0))
+    assert [r["path"] for r in _lines(out)] == [r["path"] for r in _lines(tmp_path / "again")]
+    clean = evaluate(_options(tiny_dataset, tmp_path / "clean", episodes=3, pictures=0))
+    assert clean["noise"] == "clean" and again["sr"] == summary["sr"]
+    assert [r["path"] for r in _lines(out)] != [r["path"] for r in _lines(tmp_path / "clean")]
+    with pytest.raises(SignnavError, match="another evaluation"):  # the profile is part of the run's key
+        evaluate(_options(tiny_dataset, out, episodes=3, pictures=0))

@@ -9,6 +9,8 @@ from typing import Any, Literal
 
 from signnav.episodes.format import SPLITS
 from signnav.errors import SignnavError
+from signnav.sim.hints import CROP_SOURCES, CropSource
+from signnav.sim.noise import NOISE_NAMES, NoiseName
 from signnav.sim.simulator import RENDERERS
 
 Renderer = Literal["fast", "mesh"]
@@ -33,6 +35,11 @@ class EvalConfig:
             action count for an episode that needs more (:func:`signnav.sim.simulator.episode_step_limit`).
         width: the camera image's side, pixels.
         renderer: "fast" or "mesh".
+        noise: the simulated robot's noise profile, "clean", "realistic" or "harsh"
+            (:data:`signnav.sim.noise.NOISE_PROFILES`).
+        crop_from: where the hint crop is cut from: "sensor" (the 1280 px camera a real robot's detector
+            reads) or "observation" (the agent's own RGB image); see :class:`signnav.sim.hints.HintConfig`.
+        arrival_hint: give a place's arrival mark as the hint (signnav's addition to the paper's task).
         pictures: top-down pictures of this many episodes.
         progress: show a progress bar.
         overwrite: discard an earlier evaluation in ``out``, or write into a folder that is not one.
@@ -50,6 +57,9 @@ class EvalConfig:
     max_steps: int | None = None
     width: int = 128
     renderer: Renderer = "fast"
+    noise: NoiseName = "clean"
+    crop_from: CropSource = "sensor"
+    arrival_hint: bool = True
     pictures: int = 8
     progress: bool = True
     overwrite: bool = False
@@ -75,10 +85,28 @@ class EvalConfig:
             raise SignnavError(f"width must be an integer in [8, 2048] pixels, got {self.width!r}")
         if self.renderer not in RENDERERS:
             raise SignnavError(f"renderer must be one of {', '.join(RENDERERS)}, got {self.renderer!r}")
+        if self.noise not in NOISE_NAMES:
+            raise SignnavError(f"unknown noise profile {self.noise!r}; profiles are {', '.join(NOISE_NAMES)}")
+        if self.crop_from not in CROP_SOURCES:
+            raise SignnavError(f"crop_from must be one of {', '.join(CROP_SOURCES)}, got {self.crop_from!r}")
+        if not isinstance(self.arrival_hint, bool):
+            raise SignnavError(f"arrival_hint must be True or False, got {self.arrival_hint!r}")
 
     def run_key(self) -> dict[str, Any]:
         """What must match for a run to resume an earlier one in the same folder."""
-        keep = ("agent", "data", "split", "checkpoint", "seed", "max_steps", "width", "renderer")
+        keep = (
+            "agent",
+            "data",
+            "split",
+            "checkpoint",
+            "seed",
+            "max_steps",
+            "width",
+            "renderer",
+            "noise",
+            "crop_from",
+            "arrival_hint",
+        )
         return {k: getattr(self, k) for k in keep}
 
     def to_dict(self) -> dict[str, Any]:

@@ -58,6 +58,9 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
         data=config.data,
         checkpoint=config.checkpoint,
         seed=config.seed,
+        noise=config.noise,
+        crop_from=config.crop_from,
+        arrival_hint=config.arrival_hint,
         seconds=round(seconds, 2),
         episodes_per_minute=round(60.0 * len(todo) / max(run_seconds, 1e-9), 2) if todo else None,
         workers=config.workers if config.ray is None else f"ray:{config.ray}",
@@ -113,9 +116,17 @@ def run_chunk(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
     from signnav.runs.rollout import run_episode
 
     config, ids = job
-    key = (config.data, config.split, config.max_steps, config.width, config.renderer)
+    key = (config.data, config.split, config.max_steps, config.width, config.renderer, config.noise)
+    key += (config.crop_from, config.arrival_hint)
     if _WORKER.get("key") != key:
-        sim = sim_config(width=config.width, renderer=config.renderer, max_steps=config.max_steps)
+        sim = sim_config(
+            width=config.width,
+            renderer=config.renderer,
+            max_steps=config.max_steps,
+            noise=config.noise,
+            crop_from=config.crop_from,
+            arrival_hint=config.arrival_hint,
+        )
         _WORKER["env"] = SignNavEnv(EnvConfig(config.data, config.split, max_scenes=2, sim=sim))
         _WORKER["key"] = key
     env = _WORKER["env"]

@@ -24,6 +24,10 @@ def report_markdown(summary: dict[str, Any]) -> str:
         f"Data: `{summary.get('data')}`; {summary['episodes']} episodes, {summary['steps']} steps, "
         f"{summary.get('seconds')} s ({summary.get('episodes_per_minute')} episodes/min).",
         "",
+        f"Noise profile: `{summary.get('noise', 'clean')}`; hint crop from the "
+        f"{summary.get('crop_from', 'sensor')}; arrival mark as a hint: "
+        f"{'yes' if summary.get('arrival_hint', True) else 'no'}.",
+        "",
         "| " + " | ".join(_HEADERS) + " |",
         "| " + " | ".join("---" for _ in _HEADERS) + " |",
         "| " + " | ".join(_fmt(summary.get(k)) for k in SUMMARY_KEYS) + " |",

@@ -33,14 +33,27 @@ def render_episode_video(
     max_steps: int | None = None,
     fps: int = 8,
     seed: int = 0,
+    noise: str = "clean",
+    crop_from: str = "sensor",
+    arrival_hint: bool = True,
 ) -> dict[str, Any]:
-    """Run ``agent_name`` through episode ``episode_id`` and write the video to ``out`` (.mp4 or .gif)."""
+    """Run ``agent_name`` through episode ``episode_id`` and write the video to ``out`` (.mp4 or .gif), under
+    the noise profile ``noise``, with the hint crop cut from ``crop_from`` and the arrival mark as a hint or
+    not (see :class:`signnav.evaluation.config.EvalConfig`)."""
     out = Path(out)
     if out.suffix.lower() not in VIDEO_SUFFIXES:
         raise SignnavError(f"{out}: the video must end in .mp4 or .gif")
     if out.is_dir():
         raise SignnavError(f"{out} is a folder; give the video's file name")
-    config = EnvConfig(str(data), split, sim=sim_config(width=width, renderer=renderer, max_steps=max_steps))  # type: ignore[arg-type]
+    sim = sim_config(
+        width=width,
+        renderer=renderer,
+        max_steps=max_steps,
+        noise=noise,
+        crop_from=crop_from,
+        arrival_hint=arrival_hint,
+    )
+    config = EnvConfig(str(data), split, sim=sim)  # type: ignore[arg-type]
     env = SignNavEnv(config)
     agent = make_agent(agent_name)
     frames: list[np.ndarray] = []
