@@ -128,7 +128,7 @@ def test_a_noise_profile_moves_and_sees_as_it_says_and_a_seed_repeats_it(
     assert seen != clean_seen or any(
         not np.array_equal(a["hint_box"], b["hint_box"]) for a, b in zip(obs, clean_obs, strict=True)
     )
-    assert all(((0 <= o["hint_box"]) & (o["hint_box"] <= 1)).all() for o in obs)
+    assert all(((o["hint_box"] >= 0) & (o["hint_box"] <= 1)).all() for o in obs)
 
 
 def test_a_profile_and_its_numbers_together_are_refused() -> None:

@@ -49,8 +49,8 @@ class HintConfig:
 
     **Distance and angle.** Faces are vertical and the camera level, so a glyph of side ``g`` metres at depth
     ``d`` is ``g * f / d`` sensor pixels tall, ``f = sensor_width_px / (2 tan(hfov / 2))`` (640 for the
-    defaults at 90 degrees). ``min_sensor_pixels`` thus sets a reading distance per glyph size: the default 32
-    reads the LSI signs' 0.25 m glyphs to 5.0 m and their smallest (0.16 m) to 3.2 m; ``reading_distance``
+    defaults at 90 degrees). ``min_sensor_pixels`` thus sets a reading distance per glyph size: the default 30
+    reads the LSI signs' 0.25 m glyphs to 5.3 m and their smallest (0.16 m) to 3.4 m; ``reading_distance``
     is an outer bound that binds only for larger glyphs or sharper sensors (0.25 m glyphs on a 3840 px sensor
     reach 15 m). Turning a face away by an angle shortens the glyph's width by its cosine, not its height, so
     the height rule does not depend on the facing angle; ``max_view_angle_deg`` is what stops a glyph being
@@ -67,10 +67,11 @@ class HintConfig:
             RGB image, resized to ``crop_size``).
         reading_distance: farthest a glyph can be read from, metres.
         max_view_angle_deg: largest angle between a face's normal and the direction to the camera.
-        min_sensor_pixels: least height of the glyph in the sensor's image, pixels. The default, 32 (COCO's
-            bound of a "small" object, below which detectors' recall falls), replaced 3 pixels of the 128 px
-            image (30 sensor pixels): following the oracle over 100 lsi val_seen episodes it reads 1 % fewer
-            distinct glyphs and gives a hint in 6 % fewer frames (``benchmarks/hint_reading.py``).
+        min_sensor_pixels: least height of the glyph in the sensor's image, pixels. The default 30 is the rule
+            it replaced (3 pixels of the 128 px image) carried to the sensor, and near the 32 x 32 pixels under
+            which COCO counts an object as small and detectors' recall falls. Following the oracle over 100
+            lsi val_seen episodes (``benchmarks/hint_reading.py``), 28 gives a hint in 5 % more frames and 32
+            in 6 % fewer (1 % fewer distinct glyphs); with 32 the rule agent's SR there was 0.67, not 0.70.
         crop_margin: the crop shows this fraction of the box's size beyond each side of it (within the image).
         arrival_hint: whether a place's arrival mark is given as the hint (signnav's addition, see above).
         miss_rate: probability that a visible hint is missed (noise; 0: none).
@@ -83,7 +84,7 @@ class HintConfig:
     crop_from: CropSource = "sensor"
     reading_distance: float = 10.0
     max_view_angle_deg: float = 70.0
-    min_sensor_pixels: float = 32.0
+    min_sensor_pixels: float = 30.0
     crop_margin: float = 0.1
     arrival_hint: bool = True
     miss_rate: float = 0.0
