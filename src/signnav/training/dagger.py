@@ -49,7 +49,9 @@ def collect_dagger(
     given. Each sequence's ``oracle_actions`` are the expert's at every visited state, ``actions`` what was
     executed. The draws come from a generator per episode (seeded by ``seed`` and the episode, as
     :func:`signnav.runs.rollout.episode_seed`), so the same inputs give the same sequences whatever the
-    workers. An episode ends at STOP or at its step limit (``info["max_steps"]``)."""
+    workers. An episode ends at STOP or at its step limit (``info["max_steps"]``). With ``workers == 1`` the
+    policy runs in this process beside the renderer: set torch's and numba's thread counts first (left to
+    their defaults, the two pools fight over the cores)."""
     if not callable(policy_factory):
         raise SignnavError(f"policy_factory must be callable, got {type(policy_factory).__name__}")
     stream = iter_sequences(

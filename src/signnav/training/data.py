@@ -126,7 +126,8 @@ class CollectJob:
         seed: the run's seed; with each episode it seeds the episode's noise and draws
             (:func:`signnav.runs.rollout.episode_seed`).
         beta: the probability that a step executes the oracle's action rather than the policy's.
-        policy_factory: makes the policy in the worker; None runs the oracle alone (beta must be 1).
+        policy_factory: makes the policy in the worker, once per chunk (not at all when beta is 1); None
+            runs the oracle alone (beta must be 1).
     """
 
     data: str
