@@ -1,4 +1,5 @@
-"""Which glyphs are read at each minimum glyph height on the sensor (``HintConfig.min_sensor_pixels``), as JSON.
+"""Which glyphs are read at each minimum glyph height on the sensor (``HintConfig.min_sensor_pixels``), as
+JSON.
 
 Usage: python benchmarks/hint_reading.py --data /work/ref/lsi --split val_seen --episodes 100
 
@@ -26,8 +27,8 @@ THRESHOLDS = (20.0, 24.0, 28.0, 30.0, 32.0, 36.0, 40.0, 48.0)
 def tallest_reads(
     data: str, split: str, episodes: int, sensor_width_px: int
 ) -> list[tuple[int, int, int, float]]:
-    """(episode id, face, row, glyph height in sensor pixels) of the hint at every frame that has one, with the
-    oracle driving."""
+    """(episode id, face, row, glyph height in sensor pixels) of the hint at every frame that has one, with
+    the oracle driving."""
     env = SignNavEnv(data, split=split, min_sensor_pixels=0.0, sensor_width_px=sensor_width_px)
     ids = [e.episode_id for e in env.episode_list]
     picked = [ids[(i * len(ids)) // episodes] for i in range(min(episodes, len(ids)))]

@@ -2,8 +2,9 @@
 
 The datasets' reference paths are resampled evenly at about 0.25 m (``geometry.resample_polyline`` adjusts the
 step so that it divides the length); the agent's steps are exactly 0.25 m, so its positions drift out of phase
-with the reference's points. This runs the oracle on every ``--every``-th episode of a split twice, against the
-stored path and against the same path resampled at exactly 0.25 m (a shorter last step), and prints SR and NDTW.
+with the reference's points. This runs the oracle on every ``--every``-th episode of a split twice, against
+the stored path and against the same path resampled at exactly 0.25 m (a shorter last step), and prints SR and
+NDTW.
 
     .venv/bin/python benchmarks/oracle_reference_spacing.py --data runs/lsi --split val_unseen --every 8
 """
@@ -51,7 +52,8 @@ def main() -> None:
             results[name].append((sim.succeeded(), metrics.ndtw(path, reference[:, :2])))
     for name, rows in results.items():
         print(
-            f"{name}: {len(rows)} episodes, SR {np.mean([r[0] for r in rows]):.3f}, NDTW {np.mean([r[1] for r in rows]):.4f}"
+            f"{name}: {len(rows)} episodes, SR {np.mean([r[0] for r in rows]):.3f}, "
+            f"NDTW {np.mean([r[1] for r in rows]):.4f}"
         )
 
 

@@ -1,4 +1,5 @@
-"""The rule agent under each noise profile, and with the hint crop cut from its own image, as a Markdown table.
+"""The rule agent under each noise profile, and with the hint crop cut from its own image, as a Markdown
+table.
 
 Usage: python benchmarks/rule_robustness.py --data runs/lsi --split val_seen --episodes 100 --workers 2
 
@@ -62,8 +63,9 @@ def main() -> None:
         print(json.dumps({k: summary.get(k) for k in keep}), file=sys.stderr)
         speed = summary.get("episodes_per_minute")
         lines.append(
-            f"| {noise} | {crop_from} | {summary['sr']:.3f} | {summary['ndtw']:.3f} | {summary['ndtw_3m']:.3f} "
-            f"| {summary['spl']:.3f} | {'-' if speed is None else f'{speed:.0f}'} |"
+            f"| {noise} | {crop_from} | {summary['sr']:.3f} | {summary['ndtw']:.3f} "
+            f"| {summary['ndtw_3m']:.3f} | {summary['spl']:.3f} "
+            f"| {'-' if speed is None else f'{speed:.0f}'} |"
         )
     print("\n".join(lines))
 

@@ -321,7 +321,8 @@ def test_import_map_whose_free_space_is_larger_than_the_area_bound(capsys, tmp_p
 
 @pytest.fixture(scope="module")
 def huge_png_map(tmp_path_factory) -> Path:
-    """A 12000 x 12000 PNG of 170 KB: unknown grey, and the rooms of ``write_map`` (15 x 10 m) in the middle."""
+    """A 12000 x 12000 PNG of 170 KB: unknown grey, and the rooms of ``write_map`` (15 x 10 m) in the
+    middle."""
     folder = tmp_path_factory.mktemp("huge")
     pixels = np.full((12000, 12000), 205, dtype=np.uint8)
     pixels[5000:5200, 5000:5300] = _rooms(folder / "rooms")

@@ -153,7 +153,8 @@ def test_console_script_prints_no_traceback(tmp_path: Path) -> None:
 
 
 def test_import_map_threshold_override(capsys, tmp_path: Path) -> None:
-    # Unknown grey (205) around the rooms: p = 50/255 = 0.196, unknown under free_thresh 0.196, free under 0.25.
+    # Unknown grey (205) around the rooms: p = 50/255 = 0.196, unknown under free_thresh 0.196, free
+    # under 0.25.
     folder = tmp_path / "map"
     yaml = write_map(folder)
     pixels = np.asarray(Image.open(folder / "map.pgm")).copy()

@@ -151,7 +151,8 @@ def _parser() -> argparse.ArgumentParser:
         "--max-steps",
         type=int,
         default=None,
-        help="the step limit of every episode (default: 500, or 3 times the oracle's action count where that is more)",
+        help="the step limit of every episode (default: 500, or 3 times the oracle's action count "
+        "where that is more)",
     )
     ev.add_argument(
         "--width", type=int, default=None, help="image side, pixels (default: the agent's, or 128)"

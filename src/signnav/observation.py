@@ -7,7 +7,8 @@ key                shape                 dtype      what
 =================  ====================  =========  ==========================================================
 ``rgb``            (H, W, 3)             uint8      the colour image, rows top to bottom
 ``depth``          (H, W, 1)             float32    distance along the optical axis, metres, clipped to max
-``hint``           (c, c, 3)             uint8      the crop of the arrow glyph the agent reads (blank if none)
+``hint``           (c, c, 3)             uint8      the crop of the arrow glyph the agent reads
+                                                    (blank if none)
 ``hint_box``       (5,)                  float32    the paper's box feature: x_min, y_min, x_max, y_max (as
                                                     fractions of the image) and the box's share of the image
 ``hint_visible``   ()                    int64      1 when a hint is read, else 0 (box zeros, crop blank)

@@ -1,4 +1,5 @@
-"""The dataset build and check, end to end on the tiny preset: what a user of ``signnav dataset`` relies on."""
+"""The dataset build and check, end to end on the tiny preset: what a user of ``signnav dataset`` relies
+on."""
 
 from __future__ import annotations
 

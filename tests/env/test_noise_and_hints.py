@@ -1,5 +1,5 @@
-"""The environment's hint options and noise profiles, on the session's tiny dataset: what a user who turns them
-sees in the observations and the motion."""
+"""The environment's hint options and noise profiles, on the session's tiny dataset: what a user who turns
+them sees in the observations and the motion."""
 
 from __future__ import annotations
 
@@ -80,8 +80,8 @@ def _run(env: SignNavEnv, seed: int, index: int, actions: list[int]) -> tuple[li
 
 
 def _signed_start(data: Path, count: int) -> tuple[int, list[int]]:
-    """(index, the oracle's first ``count`` actions, STOP turned to TURN_LEFT) of the first episode whose clean
-    run shows a hint in at least five of them."""
+    """(index, the oracle's first ``count`` actions, STOP turned to TURN_LEFT) of the first episode whose
+    clean run shows a hint in at least five of them."""
     env = SignNavEnv(data, split=SPLIT)
     for index in range(len(env.episode_list)):
         obs, info = env.reset(options={"episode_index": index})

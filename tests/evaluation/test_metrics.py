@@ -134,7 +134,8 @@ def test_ndtw_of_a_parallel_path_by_hand() -> None:
 
 
 def test_ndtw_of_paths_of_different_lengths_by_hand() -> None:
-    # A path with half the points (0, 2, 4): reference points 1 and 3 each align 1 m from the nearest path point.
+    # A path with half the points (0, 2, 4): reference points 1 and 3 each align 1 m from the nearest path
+    # point.
     sparse = REFERENCE[::2]
     assert dtw(sparse, REFERENCE) == pytest.approx(2.0)
     assert ndtw(sparse, REFERENCE) == pytest.approx(math.exp(-2.0 / 5))
@@ -172,7 +173,8 @@ def test_trajectory_error_of_the_reference_itself_is_zero() -> None:
 
 
 def test_trajectory_error_by_hand() -> None:
-    # Distances to the polyline: 0.3 (above a segment), 0.4 (below a vertex), 0.5 (past the end, 3-4-5 triangle).
+    # Distances to the polyline: 0.3 (above a segment), 0.4 (below a vertex),
+    # 0.5 (past the end, 3-4-5 triangle).
     path = np.array([[1.5, 0.3], [2.0, -0.4], [4.3, 0.4]])
     expected = math.sqrt((0.3**2 + 0.4**2 + 0.5**2) / 3)
     assert trajectory_error(path, REFERENCE) == pytest.approx(expected)

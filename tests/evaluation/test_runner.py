@@ -1,4 +1,5 @@
-"""``signnav eval`` end to end on the tiny dataset: the files it writes, resuming, workers, long-horizon bins."""
+"""``signnav eval`` end to end on the tiny dataset: the files it writes, resuming, workers, long-horizon
+bins."""
 
 from __future__ import annotations
 

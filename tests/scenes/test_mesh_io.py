@@ -21,7 +21,8 @@ WALL_HEIGHT = 3.0
 
 
 def make_scene() -> Scene:
-    """An L-shaped corridor with a pillar and a bench, a room through an open door, a closed door, two signs."""
+    """An L-shaped corridor with a pillar and a bench, a room through an open door, a closed door, two
+    signs."""
     free = unary_union([box(0, 0, 10, 2), box(0, 0, 2, 8), box(2.2, 4, 6, 8), box(2.0, 5.5, 2.2, 6.5)])
     plan = FloorPlan(
         name="test-l",
@@ -165,7 +166,8 @@ def test_sign_quads_face_their_readers_and_their_texture_reads_left_to_right(sce
 
 
 def _atlas_whiteness(signs: trimesh.Trimesh, quad: int, s: np.ndarray, t: np.ndarray) -> np.ndarray:
-    """Whiteness of the sign texture at fractions s (left to right as seen by a reader) and t (bottom to top)."""
+    """Whiteness of the sign texture at fractions s (left to right as seen by a reader) and t (bottom to
+    top)."""
     atlas = np.asarray(signs.visual.material.baseColorTexture.convert("RGB"), dtype=np.float64).mean(axis=2)
     uv = signs.visual.uv.reshape(-1, 4, 2)[quad]
     u = uv[0, 0] + s * (uv[1, 0] - uv[0, 0])

@@ -315,7 +315,7 @@ def test_a_bad_hint_config_names_its_field(field: str, value: float) -> None:
         HintConfig(**{field: value})
 
 
-# -- the sensor the crop is cut from ---------------------------------------------------------------------------
+# -- the sensor the crop is cut from -------------------------------------------------------------------------
 
 
 class _Recording:

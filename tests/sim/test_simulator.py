@@ -65,8 +65,8 @@ def test_the_step_limit_truncates(small_building_world, episode) -> None:
 
 
 def test_the_step_limit_is_per_episode(small_building_world, episode) -> None:
-    # VLN-CE's 500 for an episode the oracle does in fewer than 500 / 3 actions; three times the oracle's count
-    # for a longer one (here made longer by a floor of 10 actions).
+    # VLN-CE's 500 for an episode the oracle does in fewer than 500 / 3 actions; three times the oracle's
+    # count for a longer one (here made longer by a floor of 10 actions).
     needed = oracle_step_count(episode)
     forward = int(np.ceil(episode.reference_length_m / 0.25))
     assert forward < needed <= forward + 30

@@ -16,8 +16,8 @@ RANDOM_ACTION_PROBS = (0.015, 0.605, 0.19, 0.19)
 
 class RandomAgent:
     """Random actions, drawn with the expert's action frequencies (``RANDOM_ACTION_PROBS``), as VLN-CE's
-    random baseline. Seeded per episode from ``seed`` and the seed ``reset`` is given (the runner derives it from
-    its own seed and the episode's id), so results do not depend on the order in which episodes run."""
+    random baseline. Seeded per episode from ``seed`` and the seed ``reset`` is given (the runner derives it
+    from its own seed and the episode's id), so results do not depend on the order in which episodes run."""
 
     privileged = False
 

@@ -1,4 +1,5 @@
-"""Build a dataset: buildings with signs, their episodes, a manifest with checksums (layout: :mod:`.manifest`).
+"""Build a dataset: buildings with signs, their episodes, a manifest with checksums (layout:
+:mod:`.manifest`).
 
 A build keeps its progress in ``DIR/.build/``: one file per finished building. A build that is stopped part
 way resumes from there when run again with the same configuration; the manifest is only written once every

@@ -1,4 +1,5 @@
-"""Verify a dataset: the checksum of every file, and that every episode can be done by the agent it was made for."""
+"""Verify a dataset: the checksum of every file, and that every episode can be done by the agent it was made
+for."""
 
 from __future__ import annotations
 

@@ -36,7 +36,8 @@ class ScenesBuildConfig:
     """A dataset built from saved scenes.
 
     Attributes:
-        scenes: scene files (``.json`` made by ``scenes import-map`` or ``scenes generate``), or folders of them.
+        scenes: scene files (``.json`` made by ``scenes import-map`` or ``scenes generate``), or folders of
+            them.
         out: the dataset folder to write.
         episodes: episodes in all, spread evenly over the scenes (None: 100 a scene).
         split: the split that holds them.

@@ -34,7 +34,8 @@ class DatasetPreset:
         sampling: how start and goal are drawn.
         area_per_place_m2: walkable area per named place (fewer places in big buildings keep builds quick).
         distance_bins: if given, each scene's episodes are spread evenly over these reference lengths (m),
-            each drawn within ``bin_tolerance`` of its bin, and tagged ``info["distance_bin"]`` (long horizons).
+            each drawn within ``bin_tolerance`` of its bin, and tagged ``info["distance_bin"]`` (long
+            horizons).
         bin_tolerance: relative half-width of a distance bin.
         layouts: the procedural layout of each scene ("auto": drawn).
     """
@@ -113,8 +114,9 @@ PRESETS: dict[str, DatasetPreset] = {
         unseen_scenes=1,
         episodes={"train": 20, "val_seen": 20, "val_unseen": 40},
     ),
-    # The paper's long-horizon test (Table II): episodes of about 40, 80, 120, 160 and 200 m of reference path in
-    # two val-seen and two val-unseen buildings large enough for 200 m routes (hospitals of about 10,000 m2).
+    # The paper's long-horizon test (Table II): episodes of about 40, 80, 120, 160 and 200 m of reference path
+    # in two val-seen and two val-unseen buildings large enough for 200 m routes (hospitals of about
+    # 10,000 m2).
     "long-horizon": DatasetPreset(
         name="long-horizon",
         kinds=(_H, _H, _H, _H),

@@ -16,7 +16,8 @@ from signnav.scenes.floorplan import FloorPlan
 def generate_scene(
     kind: str, area_m2: float, seed: int, out: Path, name: str = "", labels: bool = False
 ) -> dict[str, Any]:
-    """Generate one procedural building with signs; write ``{name}.glb``, ``.json`` and ``.png`` into ``out``."""
+    """Generate one procedural building with signs; write ``{name}.glb``, ``.json`` and ``.png`` into
+    ``out``."""
     from signnav.scenes.procedural import ProceduralConfig, generate_floor_plan
 
     rng = np.random.default_rng(np.random.SeedSequence([check_seed(seed), 11]))

@@ -1,11 +1,11 @@
 """``signnav bench sim``: how fast the simulator is, as a JSON object anyone can rerun and compare.
 
-On the largest building of a dataset (by default the ``bench`` preset, two lsi-sized buildings, built once into
-a cache folder), from one process pinned to one core (numba with one thread), it measures RGB-D frames per
-second of the fast and the mesh renderer at 128 x 128 and 224 x 224 over poses along the episodes' reference
-paths, and the environment's steps per second with hints, following the oracle (its goal fields computed
-beforehand, as they are after the first episode to each goal). Then, on two cores, the batched renderer's
-frames per second and the batched environment's steps per second. It also reports how well the two
+On the largest building of a dataset (by default the ``bench`` preset, two lsi-sized buildings, built once
+into a cache folder), from one process pinned to one core (numba with one thread), it measures RGB-D frames
+per second of the fast and the mesh renderer at 128 x 128 and 224 x 224 over poses along the episodes'
+reference paths, and the environment's steps per second with hints, following the oracle (its goal fields
+computed beforehand, as they are after the first episode to each goal). Then, on two cores, the batched
+renderer's frames per second and the batched environment's steps per second. It also reports how well the two
 renderers agree on the poses (the fraction of depth pixels within 1 % of the mesh's depth, and the mean RGB
 difference), and how long one goal's geodesic field takes.
 """

@@ -85,11 +85,11 @@ def sim_config(
     **hints: Any,
 ) -> SimConfig:
     """A SimConfig from the common knobs (the camera, the renderer, the step limit, a noise profile and any
-    ``HintConfig`` field); SignnavError naming a bad value or an unknown keyword. ``max_steps`` None gives each
-    episode its own limit (500, or three times the oracle's action count where that is more); a number is the
-    limit of every episode. ``noise`` names a profile of :data:`signnav.sim.noise.NOISE_PROFILES` ("clean",
-    "realistic", "harsh"), which sets the hint, actuation and depth noise together; None leaves them to the
-    ``HintConfig`` keywords (no noise by default)."""
+    ``HintConfig`` field); SignnavError naming a bad value or an unknown keyword. ``max_steps`` None gives
+    each episode its own limit (500, or three times the oracle's action count where that is more); a number is
+    the limit of every episode. ``noise`` names a profile of :data:`signnav.sim.noise.NOISE_PROFILES`
+    ("clean", "realistic", "harsh"), which sets the hint, actuation and depth noise together; None leaves them
+    to the ``HintConfig`` keywords (no noise by default)."""
     if noise is not None and set(hints) & _PROFILE_KNOBS:
         given = ", ".join(sorted(set(hints) & _PROFILE_KNOBS))
         raise SignnavError(f"give either noise={noise!r} or its numbers ({given}), not both")

@@ -5,12 +5,13 @@
     obs, info = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(info["oracle_action"])
 
-Observation (a ``Dict``): ``rgb`` (H, W, 3) uint8, ``depth`` (H, W, 1) float32 metres, ``hint`` (h, w, 3) uint8,
-``hint_box`` (5,) float32 (the paper's box feature), ``hint_visible`` 0 or 1. Action: ``Discrete(4)``
+Observation (a ``Dict``): ``rgb`` (H, W, 3) uint8, ``depth`` (H, W, 1) float32 metres, ``hint`` (h, w, 3)
+uint8, ``hint_box`` (5,) float32 (the paper's box feature), ``hint_visible`` 0 or 1. Action: ``Discrete(4)``
 (0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT). An episode terminates at STOP and is truncated at its
 step limit: VLN-CE's 500 actions, raised to three times the oracle's action count for an episode whose oracle
-needs more (:func:`signnav.sim.simulator.episode_step_limit`; ``info["max_steps"]``). The reward is the geodesic progress towards the goal in metres, minus 0.01 a step, plus
-2.5 for a STOP within the goal radius (as VLN-CE's RL baselines); the paper trains by imitation and ignores it.
+needs more (:func:`signnav.sim.simulator.episode_step_limit`; ``info["max_steps"]``). The reward is the
+geodesic progress towards the goal in metres, minus 0.01 a step, plus 2.5 for a STOP within the goal radius
+(as VLN-CE's RL baselines); the paper trains by imitation and ignores it.
 
 ``info`` at every step: ``position`` ([x, y, z]), ``heading``, ``goal_position``, ``distance_to_goal``
 (geodesic), ``oracle_action``, ``collided``, ``episode_id``, ``scene_id``, ``steps``, ``max_steps``,
@@ -20,9 +21,9 @@ simulator's knowledge: only the oracle (a privileged agent) may act on it.
 In a process that has not imported signnav (a spawned vector-env worker), name it ``"signnav:SignNav-v0"``:
 gymnasium imports signnav, which registers it.
 
-``reset(seed=..., options={"episode_id": ID})`` runs episode ID; without it, episodes come in the split's order
-(``episode_order="sequential"``) or at random from the environment's seeded generator (``"random"``). A seed
-starts the sequence over, so the same seed gives the same episodes and the same observations.
+``reset(seed=..., options={"episode_id": ID})`` runs episode ID; without it, episodes come in the split's
+order (``episode_order="sequential"``) or at random from the environment's seeded generator (``"random"``). A
+seed starts the sequence over, so the same seed gives the same episodes and the same observations.
 """
 
 from __future__ import annotations
@@ -83,10 +84,11 @@ class SignNavEnv(gym.Env):
 
     Args:
         config: an :class:`~signnav.env.config.EnvConfig`, or the dataset folder; keywords build the config
-            as :meth:`EnvConfig.from_kwargs` does (``split``, ``episode_order``, ``max_scenes``, ``sim``, or the
-            simulator's knobs ``width``, ``height``, ``hfov_deg``, ``max_depth``, ``renderer``, ``max_steps``,
-            ``noise`` (a profile's name: "clean", "realistic", "harsh"; :mod:`signnav.sim.noise`) and any
-            ``HintConfig`` field, e.g. ``crop_from``, ``sensor_width_px``, ``arrival_hint``).
+            as :meth:`EnvConfig.from_kwargs` does (``split``, ``episode_order``, ``max_scenes``, ``sim``, or
+            the simulator's knobs ``width``, ``height``, ``hfov_deg``, ``max_depth``, ``renderer``,
+            ``max_steps``, ``noise`` (a profile's name: "clean", "realistic", "harsh";
+            :mod:`signnav.sim.noise`) and any ``HintConfig`` field, e.g. ``crop_from``, ``sensor_width_px``,
+            ``arrival_hint``).
         render_mode: "rgb_array" to get the camera's RGB from ``render()``.
     """
 

@@ -1,11 +1,11 @@
 """The batched path: many agents in one process, their frames rendered in one call over all cores.
 
-:class:`BatchedSignNavEnv` is a ``gymnasium.vector.VectorEnv`` of ``num_envs`` agents, each running episodes of
-the split as :class:`~signnav.env.signnav_env.SignNavEnv` does (same observations, rewards and ``info``), with
-the agents' frames rendered together by :meth:`~signnav.sim.render_fast.FastRenderer.render_batch` (one call
-per scene the agents are in, spread over numba's threads). Agent ``i`` takes episodes ``i, i + n, i + 2n, ...``
-of the split (or random ones), so that a split is covered once by ``len(split) / n`` episodes per agent.
-Finished agents reset on their next step (gymnasium's "next step" autoreset).
+:class:`BatchedSignNavEnv` is a ``gymnasium.vector.VectorEnv`` of ``num_envs`` agents, each running episodes
+of the split as :class:`~signnav.env.signnav_env.SignNavEnv` does (same observations, rewards and ``info``),
+with the agents' frames rendered together by :meth:`~signnav.sim.render_fast.FastRenderer.render_batch` (one
+call per scene the agents are in, spread over numba's threads). Agent ``i`` takes episodes
+``i, i + n, i + 2n, ...`` of the split (or random ones), so that a split is covered once by ``len(split) / n``
+episodes per agent. Finished agents reset on their next step (gymnasium's "next step" autoreset).
 """
 
 from __future__ import annotations
@@ -145,7 +145,8 @@ class BatchedSignNavEnv(VectorEnv):
         return {"rgb": rgb, "depth": depth, "hint": hint, "hint_box": hint_box, "hint_visible": visible}
 
     def _infos(self, infos: list[dict[str, Any]]) -> dict[str, Any]:
-        """Gymnasium's vector info: a dict of arrays, with ``_key`` masks where only some agents have a key."""
+        """Gymnasium's vector info: a dict of arrays, with ``_key`` masks where only some agents have a
+        key."""
         out: dict[str, Any] = {}
         keys = {k for info in infos for k in info}
         for key in sorted(keys):

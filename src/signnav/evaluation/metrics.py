@@ -35,7 +35,8 @@ __all__ = [
 
 
 def clean_path(positions: np.ndarray, tolerance: float = 1e-9) -> np.ndarray:
-    """The positions less consecutive repeats: a point within ``tolerance`` metres of the one before it is dropped.
+    """The positions less consecutive repeats: a point within ``tolerance`` metres of the one before it is
+    dropped.
 
     Turns and moves blocked by a wall leave the agent where it was; they add no point to the path.
     Returns a new (K, D) array, K >= 1, whose first point is the first position.
@@ -103,8 +104,8 @@ def spl(succeeded: bool, geodesic_distance: float, path_length: float) -> float:
 def dtw(path: np.ndarray, reference: np.ndarray) -> float:
     """Exact dynamic time warping cost between two paths, with the Euclidean distance between points as cost.
 
-    ``D(i, j) = d(p_i, r_j) + min(D(i-1, j), D(i, j-1), D(i-1, j-1))``, ``D(0, 0) = d(p_0, r_0)``; the result is
-    ``D(N-1, M-1)``, metres. Runs in O(N * M) time: one numpy pass per point of the shorter path.
+    ``D(i, j) = d(p_i, r_j) + min(D(i-1, j), D(i, j-1), D(i-1, j-1))``, ``D(0, 0) = d(p_0, r_0)``; the result
+    is ``D(N-1, M-1)``, metres. Runs in O(N * M) time: one numpy pass per point of the shorter path.
     """
     a, b = _points("path", path), _points("reference", reference)
     _same_dims(("path", a), ("reference", b))
@@ -116,7 +117,8 @@ def dtw(path: np.ndarray, reference: np.ndarray) -> float:
     diagonal = np.empty_like(row)
     for c, prefix in zip(cost[1:], prefixes[1:], strict=True):
         # From the row above, D(i-1, j) or D(i-1, j-1): t_j = c_j + min(those). Then the moves along the row,
-        # D(i, j) = min(t_j, c_j + D(i, j-1)), unrolled: D(i, j) = C_j + min_{k <= j}(t_k - C_k), C = cumsum(c).
+        # D(i, j) = min(t_j, c_j + D(i, j-1)), unrolled: D(i, j) = C_j + min_{k <= j}(t_k - C_k),
+        # C = cumsum(c).
         diagonal[0], diagonal[1:] = np.inf, row[:-1]
         above = c + np.minimum(row, diagonal)
         row = prefix + np.minimum.accumulate(above - prefix)
@@ -142,8 +144,9 @@ def sdtw(path: np.ndarray, reference: np.ndarray, succeeded: bool, threshold: fl
 
 
 def trajectory_error(path: np.ndarray, reference: np.ndarray) -> float:
-    """The trajectory RMSE of Table II: root mean square, over the points of ``path``, of each point's distance
-    (m) to the reference path taken as a polyline (point-to-segment distance, minimised over its segments).
+    """The trajectory RMSE of Table II: root mean square, over the points of ``path``, of each point's
+    distance (m) to the reference path taken as a polyline (point-to-segment distance, minimised over its
+    segments).
 
     A single-point reference is a point; every agent point counts once, so clean the path first.
     """

@@ -71,7 +71,8 @@ def _fmt(value: Any) -> str:
 
 
 def write_pictures(out: Path, dataset: Any, records: list[dict[str, Any]], split: str, count: int) -> None:
-    """Top-down pictures of ``count`` episodes spread over the run: the agent's path over the reference path."""
+    """Top-down pictures of ``count`` episodes spread over the run: the agent's path over the reference
+    path."""
     from signnav.sim.simulator import SimConfig
     from signnav.viz.maps import route_picture, topdown_map
 

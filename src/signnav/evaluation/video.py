@@ -67,8 +67,9 @@ def render_episode_video(
         if not state["path"] or np.any(state["path"][-1] != position):
             state["path"].append(position)
         caption = (
-            f"{info['scene_id']}  episode {info['episode_id']}  to {info['destination']}  step {info['steps']}  "
-            f"{info['distance_to_goal']:.1f} m to go  expert: {_ACTION_NAMES[info['oracle_action']]}"
+            f"{info['scene_id']}  episode {info['episode_id']}  to {info['destination']}  "
+            f"step {info['steps']}  {info['distance_to_goal']:.1f} m to go  "
+            f"expert: {_ACTION_NAMES[info['oracle_action']]}"
         )
         visible = bool(observation["hint_visible"])
         frames.append(

@@ -6,8 +6,8 @@ Usage: signnav bench policy [--batch 8] [--length 32] [--iters 5] [--steps 20]
 - training throughput of ``small`` on one thread: frames/s of forward + backward + AdamW over a batch of
   ``batch`` episodes of ``length`` steps, in float32 and under bfloat16 autocast;
 - milliseconds per incremental inference step (``model.step``, one frame, history full) of ``small`` on one
-  thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and without;
-  and of ``paper`` on one thread under bfloat16 autocast.
+  thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and
+  without; and of ``paper`` on one thread under bfloat16 autocast.
 
 Frames are random (the model's cost does not depend on what they show); the best of the timed repeats is
 reported beside their median, as the machine may be shared.

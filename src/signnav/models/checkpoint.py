@@ -89,7 +89,8 @@ def _read_metadata(path: Path, data: bytes) -> dict[str, str]:
     (header_size,) = struct.unpack("<Q", data[:8])
     if header_size > len(data) - 8:
         raise SignnavError(
-            f"{path}: not a START checkpoint, or truncated (header of {header_size} bytes, file of {len(data)})"
+            f"{path}: not a START checkpoint, or truncated (header of {header_size} bytes, "
+            f"file of {len(data)})"
         )
     try:
         header = json.loads(data[8 : 8 + header_size])

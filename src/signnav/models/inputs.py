@@ -2,7 +2,8 @@
 
     batch = batch_from_observations(episodes, actions)        # B episodes of T_i steps -> (B, T) tensors
     batch = batch_from_observations(obs, prev_action)          # one step of one agent -> (1, 1)
-    batch = batch_from_observations(vector_obs, prev_actions)  # one step of the vector env's n agents -> (n, 1)
+    batch = batch_from_observations(vector_obs, prev_actions)  # one step of the vector env's n agents
+                                                               # -> (n, 1)
 
 Episodes shorter than the longest are padded at their end; ``mask`` marks the real steps.
 """

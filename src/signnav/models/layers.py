@@ -45,7 +45,8 @@ class ConvEncoder(nn.Module):
 
 
 class LightHintEncoder(nn.Module):
-    """A small CNN for the hint crop (not the paper's ResNet-50): (N, 3, c, c) in [0, 1] -> (N, channels[-1])."""
+    """A small CNN for the hint crop (not the paper's ResNet-50): (N, 3, c, c) in [0, 1] ->
+    (N, channels[-1])."""
 
     def __init__(self, channels: tuple[int, ...]) -> None:
         super().__init__()
@@ -56,7 +57,8 @@ class LightHintEncoder(nn.Module):
 
 
 class ResNet50HintEncoder(nn.Module):
-    """torchvision's ResNet-50 up to its global pool: (N, 3, c, c) in [0, 1] -> (N, 2048), ImageNet-normalised.
+    """torchvision's ResNet-50 up to its global pool: (N, 3, c, c) in [0, 1] -> (N, 2048),
+    ImageNet-normalised.
 
     ``frozen`` keeps its weights fixed and its batch norms in eval mode, whatever ``train()`` is called with.
     """
@@ -98,8 +100,8 @@ class ResNet50HintEncoder(nn.Module):
         if missing or unexpected:
             names = ", ".join((missing + unexpected)[:3])
             raise SignnavError(
-                f"{path}: not ResNet-50 weights ({len(missing)} tensors missing, {len(unexpected)} unexpected: "
-                f"{names})"
+                f"{path}: not ResNet-50 weights ({len(missing)} tensors missing, "
+                f"{len(unexpected)} unexpected: {names})"
             )
         for name, tensor in state.items():
             if tensor.shape != expected[name].shape:
@@ -198,7 +200,8 @@ class TemporalBlock(nn.Module):
 
 
 class NormedProjection(nn.Sequential):
-    """LayerNorm(x W): (..., in_features) -> (..., D), the form of every term of the hint and state embeddings."""
+    """LayerNorm(x W): (..., in_features) -> (..., D), the form of every term of the hint and state
+    embeddings."""
 
     def __init__(self, in_features: int, dim: int) -> None:
         super().__init__(nn.Linear(in_features, dim), nn.LayerNorm(dim))

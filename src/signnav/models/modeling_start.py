@@ -187,7 +187,8 @@ class StartModel(nn.Module):
     # ----- the temporal transformer and the head ---------------------------------------------------------
 
     def _temporal(self, windows: Tensor, key_valid: Tensor) -> Tensor:
-        """Windows of states (M, k, D), oldest first, and (M, k) bool -> f_s of each window's last token (M, D)."""
+        """Windows of states (M, k, D), oldest first, and (M, k) bool -> f_s of each window's last token
+        (M, D)."""
         x = self.temporal_drop(self.temporal_norm(windows + self.temporal_pos))
         mask = key_valid[:, None, None, :]  # (M, 1, 1, k): keys only, broadcast over heads and queries
         for block in self.temporal_blocks:
@@ -195,7 +196,8 @@ class StartModel(nn.Module):
         return x[:, -1]
 
     def forward(self, inputs: StartInputs) -> Tensor:
-        """A batch of B sequences of T steps -> action logits (B, T, 4); padded steps' logits are meaningless."""
+        """A batch of B sequences of T steps -> action logits (B, T, 4); padded steps' logits are
+        meaningless."""
         self._check(inputs)
         batch, length = inputs.shape
         real = inputs.mask.flatten()  # (B T,)

@@ -262,7 +262,8 @@ def rasterize(
 
     Args:
         geometry: polygon or multipolygon in metres.
-        origin: world (x, y) of the grid's lower-left corner (cell (0, 0) spans origin .. origin + resolution).
+        origin: world (x, y) of the grid's lower-left corner (cell (0, 0) spans
+            origin .. origin + resolution).
         shape_rc: (rows, cols); row r covers y in [origin_y + r*res, origin_y + (r+1)*res) (row 0 is south).
         resolution: cell size in metres.
 
@@ -309,7 +310,8 @@ def _round(values: Any, ndigits: int = 3) -> list[float]:
 
 def _geom_to_json(geometry: shapely.Geometry) -> dict[str, Any]:
     if not geometry.is_empty:
-        # normalize() fixes ring start points and order, so that a saved and reloaded plan saves to the same bytes.
+        # normalize() fixes ring start points and order, so that a saved and reloaded plan saves to the same
+        # bytes.
         geometry = shapely.normalize(shapely.set_precision(geometry, 0.001))
     return mapping(geometry)  # type: ignore[return-value]
 

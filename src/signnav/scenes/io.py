@@ -1,15 +1,16 @@
 """Saving and loading scenes: a ``.glb`` mesh beside a ``.json`` file with the semantics.
 
-``save_scene`` writes ``{scene_id}.glb`` and ``{scene_id}.json`` into a folder, each atomically (a temporary file
-in the same folder, then ``os.replace``), so a reader never sees half a file.
+``save_scene`` writes ``{scene_id}.glb`` and ``{scene_id}.json`` into a folder, each atomically (a temporary
+file in the same folder, then ``os.replace``), so a reader never sees half a file.
 
 The JSON file is ``{"format": "signnav-scene", "version": 1, "mesh": {...}, **scene.to_dict()}`` with sorted
 keys and compact separators, so the same scene always gives the same bytes.
 
 Axes of the ``.glb``: glTF is y-up, our world is z-up (:mod:`signnav.geometry`). The mesh is written in glTF's
-convention, world point (x, y, z) stored as (x, z, -y) (``WORLD_TO_GLTF``), so that Blender, three.js viewers and
-Habitat show the building upright; Blender's importer turns it back into (x, y, z). :func:`load_scene_mesh` undoes
-the rotation, so what it returns is in the world frame again. The JSON's ``mesh`` entry records this.
+convention, world point (x, y, z) stored as (x, z, -y) (``WORLD_TO_GLTF``), so that Blender, three.js viewers
+and Habitat show the building upright; Blender's importer turns it back into (x, y, z).
+:func:`load_scene_mesh` undoes the rotation, so what it returns is in the world frame again. The JSON's
+``mesh`` entry records this.
 """
 
 from __future__ import annotations

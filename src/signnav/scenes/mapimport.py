@@ -1,7 +1,7 @@
 """Import a robot owner's map, a ROS ``map_server`` occupancy map (YAML + PGM/PNG), as a :class:`FloorPlan`.
 
-The map is read as ``map_server`` reads it (:func:`signnav.scenes.occupancy.load_occupancy_map`). Then :func:`occupancy_to_floor_plan`
-cleans it the way a laser map needs and polygonises what is left:
+The map is read as ``map_server`` reads it (:func:`signnav.scenes.occupancy.load_occupancy_map`). Then
+:func:`occupancy_to_floor_plan` cleans it the way a laser map needs and polygonises what is left:
 
 1. free pixels are those with occupancy 0; unknown (-1) and occupied (100) count as not free; the map is cut
    down to the box around them, ``CROP_MARGIN_M`` wider on each side, so that the cost follows the free area,
@@ -13,9 +13,9 @@ cleans it the way a laser map needs and polygonises what is left:
    unknown and any free feature narrower than that, and keeps doors (0.7 m and wider);
 4. only the largest 4-connected free part is kept (the main connected free space);
 5. the mask is traced by marching squares along the pixel edges, in world coordinates, and simplified by
-   ``simplify_m``. Enclosed non-free blobs up to ``max_clutter_area_m2`` (furniture, pillars, a laser's view of
-   chair legs) become :class:`Obstacle` s of kind "clutter", ``clutter_height`` tall; larger ones (courtyards,
-   unmapped blocks) stay holes of the free space, that is walls up to the ceiling.
+   ``simplify_m``. Enclosed non-free blobs up to ``max_clutter_area_m2`` (furniture, pillars, a laser's view
+   of chair legs) become :class:`Obstacle` s of kind "clutter", ``clutter_height`` tall; larger ones
+   (courtyards, unmapped blocks) stay holes of the free space, that is walls up to the ceiling.
 
 Places come from a places file or are found automatically (:mod:`signnav.scenes.mapimport_places`), and the
 room segmentation (:mod:`signnav.scenes.placefinding`) fills ``regions``.
@@ -258,8 +258,9 @@ def _around_free(occ: OccupancyMap, free: np.ndarray, max_area_m2: float, where:
     width_m = (cols[-1] + 1 - cols[0]) * occ.resolution
     if width_m * height_m > max_area_m2:
         raise SignnavError(
-            f"{where}: the map's free space spans {width_m:.0f} x {height_m:.0f} m ({width_m * height_m:,.0f} m2), "
-            f"more than the {max_area_m2:,.0f} m2 allowed; check its resolution ({occ.resolution:g} m per pixel) "
+            f"{where}: the map's free space spans {width_m:.0f} x {height_m:.0f} m "
+            f"({width_m * height_m:,.0f} m2), more than the {max_area_m2:,.0f} m2 allowed; "
+            f"check its resolution ({occ.resolution:g} m per pixel) "
             "or raise the bound with --max-map-area-m2"
         )
     margin = math.ceil(CROP_MARGIN_M / occ.resolution)
@@ -396,9 +397,10 @@ def _label_at(labels: np.ndarray, occ: OccupancyMap, xy: tuple[float, float]) ->
 
 
 def _warn_if_free_reaches_border(free: np.ndarray, occ: OccupancyMap, where: str) -> None:
-    # A SLAM map has unknown all round; free space along the image edge usually means the unknown grey was read
-    # as free (a grey of 206 is free under free_thresh 0.196, for example). ``free`` covers ``occ``, a window:
-    # its sides count where they are the image's (the image's top row, bottom row, left and right columns).
+    # A SLAM map has unknown all round; free space along the image edge usually means the unknown grey was
+    # read as free (a grey of 206 is free under free_thresh 0.196, for example). ``free`` covers ``occ``, a
+    # window: its sides count where they are the image's (the image's top row, bottom row, left and right
+    # columns).
     (top, left), (height, width) = occ.offset, occ.image_shape
     sides = (
         (top == 0, free[0]),

@@ -24,7 +24,8 @@ def load_places_file(path: str | Path) -> list[tuple[str, float, float]]:
     """Read named points, YAML or JSON: ``{"places": [{"name": "Kitchen", "x": 12.3, "y": 4.5}, ...]}``.
 
     Raises:
-        SignnavError: a missing file, bad syntax, a missing field, a non-numeric coordinate or a repeated name.
+        SignnavError: a missing file, bad syntax, a missing field, a non-numeric coordinate or a repeated
+            name.
     """
     path = Path(path)
     doc = read_yaml_mapping(path)  # JSON is YAML
@@ -90,7 +91,8 @@ def found_goals(
         free, clearance, labels, segments, occ.resolution, goal_clearance_m, spacing_m
     )
     named = [(n, cat, tuple(float(v) for v in occ.pixel_to_world([r], [c])[0])) for n, cat, r, c in found]
-    # The polygon is simplified, the mask is not: a goal on the mask's edge of clearance may fall just outside.
+    # The polygon is simplified, the mask is not: a goal on the mask's edge of clearance may fall just
+    # outside.
     return [(n, cat, xy) for n, cat, xy in named if walkable.contains(Point(xy))]
 
 

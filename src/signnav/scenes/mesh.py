@@ -1,22 +1,23 @@
 """The 3-D scene: a textured triangle mesh built from a Scene's floor plan and sign faces.
 
-:func:`build_scene_mesh` returns a ``trimesh.Scene`` in the world frame of :mod:`signnav.geometry` (z up), with
-one geometry per material kind, each named after its part (``MESH_PARTS``):
+:func:`build_scene_mesh` returns a ``trimesh.Scene`` in the world frame of :mod:`signnav.geometry` (z up),
+with one geometry per material kind, each named after its part (``MESH_PARTS``):
 
 - ``walls``: a vertical quad per wall segment, from the floor to ``wall_height``, facing the free space;
 - ``door_frames``: the wall segments inside an open door's opening (its jambs), in the door-frame material;
 - ``floor`` and ``ceiling``: the free space triangulated at z = 0 (facing up) and at ``wall_height`` (down);
 - ``obstacles``: footprints extruded to their heights (sides and a top cap);
 - ``doors``: a door-leaf quad 1 cm in front of the wall for each closed door, on each side with free space;
-- ``signs``: a quad per sign face, textured from one atlas of :func:`~signnav.scenes.textures.sign_face_image`;
+- ``signs``: a quad per sign face, textured from one atlas of
+  :func:`~signnav.scenes.textures.sign_face_image`;
 - ``sign_backs``: a plain panel 1 cm behind each hanging face that has no face back to back with it.
 
 Faces wind counter-clockwise seen from the side they face. Texture coordinates follow trimesh's convention
 (v up, the image's bottom row at v = 0). Walls, floors, ceilings and obstacles have world-scaled coordinates
-(metres over the material's tile size, ``MATERIAL_TILE_M``), so their textures tile; a sign's texture runs left
-to right along ``normal_heading + pi / 2`` and top to bottom along -z, so it reads correctly from the front.
-The same Scene always gives the same mesh. The pieces are :mod:`signnav.scenes.mesh_geometry`'s, the signs
-:mod:`signnav.scenes.mesh_signs`'s.
+(metres over the material's tile size, ``MATERIAL_TILE_M``), so their textures tile; a sign's texture runs
+left to right along ``normal_heading + pi / 2`` and top to bottom along -z, so it reads correctly from the
+front. The same Scene always gives the same mesh. The pieces are :mod:`signnav.scenes.mesh_geometry`'s, the
+signs :mod:`signnav.scenes.mesh_signs`'s.
 """
 
 from __future__ import annotations
@@ -71,9 +72,9 @@ class MeshPart:
         faces: (M, 3) int64, counter-clockwise seen from the front.
         uv: (N, 2) float64, trimesh's convention (v up).
         image: (H, W, 3) uint8 texture.
-        quads: the part's vertical quads as (vertices, faces, uv) of whole quads (four corners each, left-bottom,
-            right-bottom, right-top, left-top seen from the front), for renderers that use the 2.5-D structure;
-            the part's other triangles (obstacle caps) are the rest of ``faces``.
+        quads: the part's vertical quads as (vertices, faces, uv) of whole quads (four corners each,
+            left-bottom, right-bottom, right-top, left-top seen from the front), for renderers that use the
+            2.5-D structure; the part's other triangles (obstacle caps) are the rest of ``faces``.
         caps: for "obstacles", (vertices, faces, uv) of the horizontal caps.
         groups: for "obstacles", the obstacle (polygon) each quad of ``quads`` belongs to.
     """
@@ -216,7 +217,8 @@ def _jamb_mask(segments: np.ndarray, doors: tuple[Door, ...]) -> np.ndarray:
 
 def _obstacles(plan: FloorPlan) -> tuple[Part, Part, np.ndarray]:
     """(sides, caps, groups) of the obstacles: footprints extruded to their heights, a cap on each one lower
-    than the ceiling (a cap under the ceiling would never be seen), and the polygon each side quad belongs to."""
+    than the ceiling (a cap under the ceiling would never be seen), and the polygon each side quad belongs
+    to."""
     tile = material_tile_m("obstacle", plan.style)
     sides, caps, groups = [], [], []
     group = 0

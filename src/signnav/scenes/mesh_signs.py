@@ -1,5 +1,6 @@
 """The signs of a scene's mesh (:mod:`signnav.scenes.mesh`): a quad per sign face, textured from one atlas of
-the faces' images (:func:`~signnav.scenes.textures.sign_face_image`), and a plain panel behind each hanging face.
+the faces' images (:func:`~signnav.scenes.textures.sign_face_image`), and a plain panel behind each hanging
+face.
 
 A sign's texture runs left to right along ``normal_heading + pi / 2`` and top to bottom along -z, so it reads
 correctly from the front.
@@ -55,7 +56,8 @@ def sign_face_corners(faces: tuple[SignFace, ...]) -> np.ndarray:
 
 
 def _pack(images: list[np.ndarray]) -> tuple[np.ndarray, list[tuple[int, int]]]:
-    """Shelf-pack images (tallest first) into a power-of-two atlas; returns it and each image's top-left (x, y)."""
+    """Shelf-pack images (tallest first) into a power-of-two atlas; returns it and each image's top-left
+    (x, y)."""
     pad = _ATLAS_PAD_PX
     sizes = [(im.shape[1] + 2 * pad, im.shape[0] + 2 * pad) for im in images]
     area = sum(w * h for w, h in sizes)

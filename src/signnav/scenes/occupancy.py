@@ -1,9 +1,11 @@
-"""The ROS ``map_server`` map format: a YAML description and the PGM/PNG image it names, read as map_server reads it.
+"""The ROS ``map_server`` map format: a YAML description and the PGM/PNG image it names, read as map_server
+reads it.
 
 Map frame, as ``map_server``: image row 0 is the north edge (the image top); the lower-left corner of the
-lower-left pixel is at ``origin`` (x, y), and the image is rotated by ``origin`` yaw about that corner. The centre
-of pixel (row r, col c) of an H-row map is at ``(ox, oy) + R(yaw) @ ((c + 0.5) * res, (H - r - 0.5) * res)``.
-A window of a map (:meth:`OccupancyMap.window`) keeps that frame: its pixel (r, c) is the image's
+lower-left pixel is at ``origin`` (x, y), and the image is rotated by ``origin`` yaw about that corner. The
+centre of pixel (row r, col c) of an H-row map is at
+``(ox, oy) + R(yaw) @ ((c + 0.5) * res, (H - r - 0.5) * res)``. A window of a map
+(:meth:`OccupancyMap.window`) keeps that frame: its pixel (r, c) is the image's
 (r + row offset, c + column offset), and H stays the whole image's.
 """
 
@@ -132,8 +134,9 @@ def load_occupancy_map(
     ``negate``, ``occupied_thresh``, ``free_thresh``, and optional ``mode`` ("trinary", the default, or
     "scale"; "raw" is refused). Numbers that YAML 1.1 reads as text (``1e-2``) are read as map_server's YAML
     reader reads them. A pixel's value v (channels averaged, alpha left out) gives
-    p = (255 - v) / 255, or v / 255 when ``negate`` is 1; p > occupied_thresh is occupied, p < free_thresh free,
-    anything else unknown (in scale mode: floor(99 * (p - free) / (occupied - free)), unknown where alpha < 255).
+    p = (255 - v) / 255, or v / 255 when ``negate`` is 1; p > occupied_thresh is occupied, p < free_thresh
+    free, anything else unknown (in scale mode: floor(99 * (p - free) / (occupied - free)), unknown where
+    alpha < 255).
 
     Raises:
         SignnavError: a missing or unreadable file, bad YAML, a missing key, an out-of-range value or an image
@@ -149,7 +152,8 @@ def load_occupancy_map(
     missing = [key for key in REQUIRED_YAML_KEYS if key not in doc]
     if missing:
         raise SignnavError(
-            f"{path}: missing key(s) {', '.join(missing)} (a map_server map needs {', '.join(REQUIRED_YAML_KEYS)})"
+            f"{path}: missing key(s) {', '.join(missing)} "
+            f"(a map_server map needs {', '.join(REQUIRED_YAML_KEYS)})"
         )
     resolution = _resolution(doc, path)
     origin = _origin(doc, path)
@@ -199,8 +203,8 @@ def _resolution(doc: dict, path: Path) -> float:
     low, high = RESOLUTION_RANGE_M
     if not low <= resolution <= high:
         raise SignnavError(
-            f"{path}: resolution must be between {low:g} and {high:g} m per pixel (real maps use 0.025 to 0.1), "
-            f"got {resolution:g}"
+            f"{path}: resolution must be between {low:g} and {high:g} m per pixel "
+            f"(real maps use 0.025 to 0.1), got {resolution:g}"
         )
     return resolution
 
@@ -213,8 +217,8 @@ def _origin(doc: dict, path: Path) -> tuple[float, float, float]:
     x, y, yaw = values
     if max(abs(x), abs(y)) > MAX_ORIGIN_M:
         raise SignnavError(
-            f"{path}: origin x and y must be within {MAX_ORIGIN_M:.0f} m of 0 (farther out the scene's 32-bit "
-            f"mesh coordinates lose centimetres; shift the origin), got {origin!r}"
+            f"{path}: origin x and y must be within {MAX_ORIGIN_M:.0f} m of 0 (farther out the scene's "
+            f"32-bit mesh coordinates lose centimetres; shift the origin), got {origin!r}"
         )
     if abs(yaw) > math.tau + 1e-3:  # the tolerance lets a rounded full turn (6.2832) through
         raise SignnavError(f"{path}: origin yaw is in radians and must be within [-2 pi, 2 pi], got {yaw:g}")
@@ -234,7 +238,8 @@ def _pillow_guard_off() -> Iterator[None]:
 
 
 def _read_image(path: Path, yaml_path: Path, max_pixels: int) -> tuple[np.ndarray, np.ndarray | None]:
-    """(H, W) uint8 channel average (rounded down as map_server) and the (H, W) uint8 alpha channel or None."""
+    """(H, W) uint8 channel average (rounded down as map_server) and the (H, W) uint8 alpha channel or
+    None."""
     if not path.is_file():
         raise SignnavError(f"{yaml_path}: map image {path} not found")
     Image.init()  # registers every format, so that the ones this Pillow lacks can be left out
@@ -246,8 +251,9 @@ def _read_image(path: Path, yaml_path: Path, max_pixels: int) -> tuple[np.ndarra
             size = f"{width} x {height} pixels"
             if width * height > max_pixels:
                 raise SignnavError(
-                    f"{yaml_path}: the map image {path.name} is {size} ({_mpx(width * height)} Mpx), more than "
-                    f"the {max_pixels} ({_mpx(max_pixels)} Mpx) allowed; raise it with --max-map-pixels"
+                    f"{yaml_path}: the map image {path.name} is {size} ({_mpx(width * height)} Mpx), "
+                    f"more than the {max_pixels} ({_mpx(max_pixels)} Mpx) allowed; "
+                    "raise it with --max-map-pixels"
                 )
             image.load()
             if image.mode in ("I;16", "I;16B", "I;16L", "I", "F"):
@@ -324,7 +330,8 @@ def _number(doc: dict, key: str, path: Path) -> float:
 
 
 def _as_number(value: object) -> float | None:
-    """A finite number, or text that YAML 1.1 leaves unread but map_server reads as one (``5e-2``); else None."""
+    """A finite number, or text that YAML 1.1 leaves unread but map_server reads as one (``5e-2``); else
+    None."""
     if isinstance(value, str) and _NUMBER.fullmatch(value.strip()):
         value = float(value)
     return float(value) if is_number(value) else None

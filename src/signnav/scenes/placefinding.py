@@ -5,10 +5,11 @@ caller turns pixels into world coordinates. Used by :mod:`signnav.scenes.mapimpo
 
 Segmentation: a watershed of the clearance field (distance to the nearest wall) from its maxima splits the
 free space at its narrow passages. Two neighbouring basins are one space when the clearance at the passage
-between them is at least ``MERGE_RATIO`` of the larger basin's peak (a corridor cut by noise into pieces, a room
-cut by a desk), or when the passage is wider than any corridor and nearly as wide as the smaller basin (a
+between them is at least ``MERGE_RATIO`` of the larger basin's peak (a corridor cut by noise into pieces, a
+room cut by a desk), or when the passage is wider than any corridor and nearly as wide as the smaller basin (a
 hall's corner behind a pillar); tiny basins join their widest neighbour. A door, a fraction of both rooms'
-widths, keeps them apart, and so does a corridor's end opening into a hall. Each segment is then a hall (wide and large), a corridor (long and narrow) or a room.
+widths, keeps them apart, and so does a corridor's end opening into a hall. Each segment is then a hall (wide
+and large), a corridor (long and narrow) or a room.
 
 Places: one at the clearance maximum of each sizeable room and hall, and one at each dead end (the tip of a
 long skeleton branch of a corridor), kept greedily (halls, then rooms by area, then dead ends) at least
@@ -65,7 +66,8 @@ class Segment:
 
 
 def clearance_field(free: np.ndarray, resolution: float) -> np.ndarray:
-    """(H, W) distance in metres from each free pixel's centre to the nearest non-free pixel's edge; 0 outside."""
+    """(H, W) distance in metres from each free pixel's centre to the nearest non-free pixel's edge; 0
+    outside."""
     distance_px = ndimage.distance_transform_edt(np.pad(free, 1))[1:-1, 1:-1]
     return np.where(free, (distance_px - 0.5) * resolution, 0.0)
 
@@ -73,7 +75,8 @@ def clearance_field(free: np.ndarray, resolution: float) -> np.ndarray:
 def segment_free_space(
     free: np.ndarray, clearance: np.ndarray, resolution: float
 ) -> tuple[np.ndarray, list[Segment]]:
-    """Split the free space at narrow passages. Returns the (H, W) int label image (0 outside) and segments."""
+    """Split the free space at narrow passages. Returns the (H, W) int label image (0 outside) and
+    segments."""
     if not free.any():
         return np.zeros(free.shape, dtype=np.int32), []
     # Whole centimetres make the maxima of a plateau one marker instead of many float near-ties.
@@ -171,8 +174,8 @@ def find_places(
     goal_clearance_m: float = 0.6,
     spacing_m: float = 3.0,
 ) -> list[tuple[str, str, float, float]]:
-    """Destinations: (name, category, row, col), named "Room 1", "Hall 1", "Dead end 1" per category from north
-    to south, then west to east (image rows, then columns)."""
+    """Destinations: (name, category, row, col), named "Room 1", "Hall 1", "Dead end 1" per category from
+    north to south, then west to east (image rows, then columns)."""
     candidates = []  # (priority, category, row, col)
     for seg in segments:
         if (
@@ -286,7 +289,8 @@ def nearest_clear_pixel(
 
 
 def _nearest_free(free: np.ndarray, rc: tuple[float, float]) -> tuple[int, int]:
-    """The free pixel nearest to fractional (row, col): the point's own pixel unless rounding put it on a wall."""
+    """The free pixel nearest to fractional (row, col): the point's own pixel unless rounding put it on a
+    wall."""
     r, c = int(round(rc[0])), int(round(rc[1]))
     r0, c0 = max(0, r - 2), max(0, c - 2)
     near = np.argwhere(free[r0 : r + 3, c0 : c + 3]) + (r0, c0)

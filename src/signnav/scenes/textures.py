@@ -1,4 +1,5 @@
-"""Textures of a scene: tileable material images made from a floor plan's Style, and the pictures of sign faces.
+"""Textures of a scene: tileable material images made from a floor plan's Style, and the pictures of sign
+faces.
 
 Material textures are small RGB images (``(H, W, 3)`` uint8, row 0 at the top) that tile seamlessly and span
 a known size in metres, ``MATERIAL_TILE_M[name] = (width_m, height_m)``. A wall texture is tall (its bottom
@@ -68,12 +69,13 @@ _ARROW_ANGLE_DEG = {
 }
 
 
-# ---------------------------------------------------------------------------------------------------------------
+# ------------------------------------------------------------------------------------------------------------
 # Material textures
 
 
 def material_tile_m(name: str, style: Style) -> tuple[float, float]:
-    """Metres (width, height) spanned by :func:`material_texture` ``(name, style)``; "floor" is the style's pattern."""
+    """Metres (width, height) spanned by :func:`material_texture` ``(name, style)``; "floor" is the style's
+    pattern."""
     return MATERIAL_TILE_M[_resolve(name, style)]
 
 
@@ -237,7 +239,7 @@ _MAKERS = {
 }
 
 
-# ---------------------------------------------------------------------------------------------------------------
+# ------------------------------------------------------------------------------------------------------------
 # Sign glyphs and faces
 
 

@@ -63,7 +63,8 @@ class CameraConfig:
         return (centres - self.width / 2.0) / self.focal_px
 
     def row_slopes(self, y0: float = 0.0, y1: float | None = None, count: int | None = None) -> np.ndarray:
-        """Slopes ``y`` of ``count`` evenly spaced rows covering pixels [y0, y1) of the image, top row first."""
+        """Slopes ``y`` of ``count`` evenly spaced rows covering pixels [y0, y1) of the image, top row
+        first."""
         y1 = self.height if y1 is None else y1
         count = self.height if count is None else count
         centres = y0 + (np.arange(count) + 0.5) * ((y1 - y0) / count)

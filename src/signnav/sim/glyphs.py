@@ -40,7 +40,8 @@ def best_visible(
     depth,
     box,
 ) -> int:
-    """Index of the visible glyph that looks tallest (its box into ``box``), or -1. See :mod:`signnav.sim.hints` for the rules."""
+    """Index of the visible glyph that looks tallest (its box into ``box``), or -1. See
+    :mod:`signnav.sim.hints` for the rules."""
     fx = math.cos(heading)
     fy = math.sin(heading)
     rx = math.sin(heading)

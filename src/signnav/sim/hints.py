@@ -1,13 +1,14 @@
 """The hint: the arrow the agent reads, on a sign it can see, for the episode's destination.
 
 Among the rows that serve the destination (on the decision points' faces, and the arrival mark at its goal), a
-row's glyph is *visible* when its face is in front of the camera and turned to it within ``max_view_angle_deg``,
-its centre is within ``reading_distance`` and inside the image, it is at least ``min_sensor_pixels`` tall in the
-image of the sensor the crop is cut from (:class:`HintConfig`), and the depth image shows nothing in front of it
-(most of five points across the glyph must be seen). The hint is the visible glyph that looks largest. Its box
-is the glyph's bounding box in the agent's RGB image's pixels (clipped to the image); its feature is the
-paper's ``[x_min / W, y_min / H, x_max / W, y_max / H, w * h / (W * H)]``; its crop is the box (with a margin)
-cut from the sensor's image, or from the agent's own image, and resampled to ``crop_size``
+row's glyph is *visible* when its face is in front of the camera and turned to it within
+``max_view_angle_deg``, its centre is within ``reading_distance`` and inside the image, it is at least
+``min_sensor_pixels`` tall in the image of the sensor the crop is cut from (:class:`HintConfig`), and the
+depth image shows nothing in front of it (most of five points across the glyph must be seen). The hint is the
+visible glyph that looks largest. Its box is the glyph's bounding box in the agent's RGB image's pixels
+(clipped to the image); its feature is the paper's
+``[x_min / W, y_min / H, x_max / W, y_max / H, w * h / (W * H)]``; its crop is the box (with a margin) cut
+from the sensor's image, or from the agent's own image, and resampled to ``crop_size``
 (:mod:`signnav.sim.crops`). With no hint, the box and feature are zeros and the crop is black.
 
 Optional noise (off by default; see :mod:`signnav.sim.noise` for named profiles) stands for a real detector:
@@ -40,13 +41,13 @@ class HintConfig:
     """When a sign's arrow counts as seen, and how the hint is given.
 
     **The sensor.** A real robot runs its sign detector on the full image of a colour camera and gives its
-    policy a smaller copy; the hint's crop is cut from the full image. That camera is the *sensor*: the agent's
-    camera with ``sensor_width_px`` pixels across the same field of view (by default 1280, a common colour
-    camera's width, e.g. an Intel RealSense D435's colour stream at 1280 x 720). The crop holds no more detail
-    than the sensor saw (a glyph covering fewer sensor pixels than ``crop_size`` is upsampled, so blurred), and
-    whether a glyph is read depends on its size on the sensor, not in the agent's image, so the agent's image
-    size changes what the agent sees, not which signs it is told about. The box stays in the agent's image
-    pixels (the paper's box feature is relative to that image).
+    policy a smaller copy; the hint's crop is cut from the full image. That camera is the *sensor*: the
+    agent's camera with ``sensor_width_px`` pixels across the same field of view (by default 1280, a common
+    colour camera's width, e.g. an Intel RealSense D435's colour stream at 1280 x 720). The crop holds no more
+    detail than the sensor saw (a glyph covering fewer sensor pixels than ``crop_size`` is upsampled, so
+    blurred), and whether a glyph is read depends on its size on the sensor, not in the agent's image, so the
+    agent's image size changes what the agent sees, not which signs it is told about. The box stays in the
+    agent's image pixels (the paper's box feature is relative to that image).
 
     **Distance and angle.** Faces are vertical and the camera level, so a glyph of side ``g`` metres at depth
     ``d`` is ``g * f / d`` sensor pixels tall, ``f = sensor_width_px / (2 tan(hfov / 2))`` (640 for the
@@ -57,22 +58,23 @@ class HintConfig:
     the height rule does not depend on the facing angle; ``max_view_angle_deg`` is what stops a glyph being
     read edge on (at 70 degrees it is a third as wide as it is tall).
 
-    **The arrival mark** (a ring on a sign at each place's goal, the hint when the agent is there) is signnav's
-    addition: the paper's robot asks a vision-language model whether it has arrived. ``arrival_hint=False``
-    never gives it as the hint, so an agent must decide STOP from what it sees.
+    **The arrival mark** (a ring on a sign at each place's goal, the hint when the agent is there) is
+    signnav's addition: the paper's robot asks a vision-language model whether it has arrived.
+    ``arrival_hint=False`` never gives it as the hint, so an agent must decide STOP from what it sees.
 
     Attributes:
         crop_size: the crop's width and height, pixels.
-        sensor_width_px: width in pixels of the sensor the crop is cut from, at the agent camera's field of view.
+        sensor_width_px: width in pixels of the sensor the crop is cut from, at the agent camera's field of
+            view.
         crop_from: "sensor" (cut from the sensor's image) or "observation" (the box region of the agent's own
             RGB image, resized to ``crop_size``).
         reading_distance: farthest a glyph can be read from, metres.
         max_view_angle_deg: largest angle between a face's normal and the direction to the camera.
         min_sensor_pixels: least height of the glyph in the sensor's image, pixels. The default 30 is the rule
-            it replaced (3 pixels of the 128 px image) carried to the sensor, and near the 32 x 32 pixels under
-            which COCO counts an object as small and detectors' recall falls. Following the oracle over 100
-            lsi val_seen episodes (``benchmarks/hint_reading.py``), 28 gives a hint in 5 % more frames and 32
-            in 6 % fewer (1 % fewer distinct glyphs); with 32 the rule agent's SR there was 0.67, not 0.70.
+            it replaced (3 pixels of the 128 px image) carried to the sensor, and near the 32 x 32 pixels
+            under which COCO counts an object as small and detectors' recall falls. Following the oracle over
+            100 lsi val_seen episodes (``benchmarks/hint_reading.py``), 28 gives a hint in 5 % more frames and
+            32 in 6 % fewer (1 % fewer distinct glyphs); with 32 the rule agent's SR there was 0.67, not 0.70.
         crop_margin: the crop shows this fraction of the box's size beyond each side of it (within the image).
         arrival_hint: whether a place's arrival mark is given as the hint (signnav's addition, see above).
         miss_rate: probability that a visible hint is missed (noise; 0: none).
@@ -167,8 +169,8 @@ class HintFinder:
         self._place_arrays: dict[str, tuple[np.ndarray, ...]] = {}
 
     def candidates(self, place: str) -> list[tuple[int, int]]:
-        """(face, row) of every row in the scene that serves ``place`` and may be the hint (an arrival mark only
-        with ``arrival_hint``)."""
+        """(face, row) of every row in the scene that serves ``place`` and may be the hint (an arrival mark
+        only with ``arrival_hint``)."""
         if place not in self._rows_for:
             self._rows_for[place] = [
                 (f.index, r)
@@ -231,8 +233,8 @@ class HintFinder:
         rng: np.random.Generator | None = None,
         rgb: np.ndarray | None = None,
     ) -> Hint:
-        """The hint for ``place`` seen from ``pose`` (x, y, heading), given the depth image rendered there (and
-        the RGB image, which ``crop_from="observation"`` cuts the crop from)."""
+        """The hint for ``place`` seen from ``pose`` (x, y, heading), given the depth image rendered there
+        (and the RGB image, which ``crop_from="observation"`` cuts the crop from)."""
         config = self.config
         if config.crop_from == "observation" and rgb is None:
             raise ValueError('HintConfig.crop_from="observation" needs the RGB image: find(..., rgb=...)')

@@ -1,14 +1,16 @@
 """Named noise profiles: how far the simulated robot's perception and motion are from perfect.
 
-A profile sets five kinds of noise at once, each drawn from the episode's seeded generator (the same seed gives
-the same noise):
+A profile sets five kinds of noise at once, each drawn from the episode's seeded generator (the same seed
+gives the same noise):
 
 - hint misses (``HintConfig.miss_rate``): a visible sign the detector does not report;
-- box jitter (``HintConfig.box_jitter``): each box edge moves by a Gaussian of this fraction of the box's size;
+- box jitter (``HintConfig.box_jitter``): each box edge moves by a Gaussian of this fraction of the box's
+  size;
 - a wrong row (``HintConfig.wrong_row_rate``): the detector reads another row of the same face;
 - actuation (``MotionConfig.forward_noise``, ``turn_noise``): a move's length and a turn's angle are off by a
   Gaussian of this fraction of the commanded step;
-- depth (``SimConfig.depth_noise``): each depth pixel is multiplied by a Gaussian of mean 1 and this deviation.
+- depth (``SimConfig.depth_noise``): each depth pixel is multiplied by a Gaussian of mean 1 and this
+  deviation.
 
 | profile | misses | box jitter | wrong row | forward | turn | depth |
 | --- | --- | --- | --- | --- | --- | --- |

@@ -83,7 +83,8 @@ class FastRenderer:
         window: tuple[float, float, float, float] | None = None,
         size: tuple[int, int] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """RGB (H, W, 3) uint8 and depth (H, W) float32 (metres along the optical axis, clipped) from ``pose``.
+        """RGB (H, W, 3) uint8 and depth (H, W) float32 (metres along the optical axis, clipped) from
+        ``pose``.
 
         Args:
             pose: (x, y, heading) of the agent; the camera stands ``camera.height_m`` above (x, y).

@@ -184,7 +184,8 @@ def trace_column(segments, ox, oy, dx, dy, hits, cam_h, y_top, y_bottom) -> int:
         c = cy * gnx + cx
         for k in range(segments.cell_start[c], segments.cell_start[c + 1]):
             n = _add_hit(seg, segments.cell_items[k], ox, oy, dx, dy, t_enter, t_exit, hits, n)
-        # Only this cell's hits (and one before, for a tie at the cell edge) can block: an earlier one ended the walk.
+        # Only this cell's hits (and one before, for a tie at the cell edge) can block: an earlier one ended
+        # the walk.
         for j in range(max(first - 1, 0), n):
             i = hits.segment[j]
             t = hits.t[j]

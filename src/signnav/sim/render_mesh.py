@@ -178,7 +178,8 @@ class MeshRenderer:
     def from_glb(
         cls, path: str | os.PathLike[str], camera: CameraConfig | None = None, y_up: bool = True
     ) -> MeshRenderer:
-        """The renderer of a ``.glb`` / ``.gltf`` / ``.obj`` / ``.ply`` file; glTF files are y up (``y_up``)."""
+        """The renderer of a ``.glb`` / ``.gltf`` / ``.obj`` / ``.ply`` file; glTF files are y up
+        (``y_up``)."""
         path = Path(path)
         if not path.is_file():
             raise SignnavError(f"{path}: no such mesh file")
@@ -196,7 +197,8 @@ class MeshRenderer:
         window: tuple[float, float, float, float] | None = None,
         size: tuple[int, int] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """RGB (H, W, 3) uint8 and depth (H, W) float32 from ``pose`` (x, y, heading); see FastRenderer.render."""
+        """RGB (H, W, 3) uint8 and depth (H, W) float32 from ``pose`` (x, y, heading); see
+        FastRenderer.render."""
         cam = self.camera
         cols, rows, focal = cam.window_slopes(window, size)
         pose = np.asarray(pose, dtype=np.float64)
@@ -227,7 +229,8 @@ class MeshRenderer:
 
 
 def _texture_of(geometry: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray | None]:
-    """(texture image, per-vertex uv or None) of a trimesh geometry: its base-colour texture, or its colour."""
+    """(texture image, per-vertex uv or None) of a trimesh geometry: its base-colour texture, or its
+    colour."""
     visual = geometry.visual
     if isinstance(visual, trimesh.visual.TextureVisuals) and visual.uv is not None:
         material = visual.material

@@ -18,8 +18,8 @@ class Renderer(Protocol):
     """RGB-D images of a scene from any pose, through ``camera``.
 
     ``render`` returns RGB (H, W, 3) uint8 and depth (H, W) float32 (metres along the optical axis, clipped
-    at ``camera.max_depth``) from ``pose`` (x, y, heading); a ``window`` (x0, y0, x1, y1) in the image's pixels
-    renders only that part of the view, at ``size`` (width, height), as a crop of a sharper frame.
+    at ``camera.max_depth``) from ``pose`` (x, y, heading); a ``window`` (x0, y0, x1, y1) in the image's
+    pixels renders only that part of the view, at ``size`` (width, height), as a crop of a sharper frame.
     """
 
     camera: CameraConfig

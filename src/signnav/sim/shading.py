@@ -95,7 +95,8 @@ class TextureBank:
 
 
 def mip_chain(image: np.ndarray) -> list[np.ndarray]:
-    """``image`` and its 2 x 2 box-filtered halvings down to one texel (odd edges drop their last row or column)."""
+    """``image`` and its 2 x 2 box-filtered halvings down to one texel (odd edges drop their last row or
+    column)."""
     image = np.ascontiguousarray(image[..., :3], dtype=np.uint8)
     chain = [image]
     current = image.astype(np.float32)
@@ -122,7 +123,8 @@ def mip_level(textures: Textures, tex: int, footprint: float) -> int:
 
 @numba.njit(cache=True, inline="always")
 def brightness(textures: Textures, tex: int, nx: float, ny: float, nz: float, depth: float) -> float:
-    """The light on a surface of texture ``tex`` with unit normal (nx, ny, nz) facing the viewer, at ``depth``."""
+    """The light on a surface of texture ``tex`` with unit normal (nx, ny, nz) facing the viewer, at
+    ``depth``."""
     value = (AMBIENT + DIFFUSE * (nx * _LX + ny * _LY + nz * _LZ)) / (1.0 + DISTANCE_FALLOFF * depth)
     floor = textures.min_brightness[tex]
     return floor if value < floor else value
@@ -140,7 +142,8 @@ def write_texel(
     row: int,
     col: int,
 ) -> None:
-    """Write texture ``tex``'s texel at (u, v) (v up, wrapping) on ``level``, times ``light``, into out[row, col]."""
+    """Write texture ``tex``'s texel at (u, v) (v up, wrapping) on ``level``, times ``light``, into
+    out[row, col]."""
     w = textures.level_width[tex, level]
     h = textures.level_height[tex, level]
     ix = int((u - math.floor(u)) * w)

@@ -2,8 +2,8 @@
 
 :class:`SceneAssets` is what a scene needs at run time (its semantics, navigable grid, renderer and hint
 finder), built once per scene and shared by every episode in it. :class:`Simulator` runs one episode at a
-time: it applies actions (:mod:`signnav.sim.agent`), renders what the agent sees, finds the hint, and knows the
-geodesic distance to the goal and the oracle's action at every pose.
+time: it applies actions (:mod:`signnav.sim.agent`), renders what the agent sees, finds the hint, and knows
+the geodesic distance to the goal and the oracle's action at every pose.
 """
 
 from __future__ import annotations
@@ -172,7 +172,8 @@ class Simulator:
     # -- episode ---------------------------------------------------------------------------------------------
 
     def reset(self, assets: SceneAssets, episode: Episode, rng: np.random.Generator | None = None) -> None:
-        """Put the agent at ``episode``'s start in ``assets``' scene; ``rng`` draws all noise of the episode."""
+        """Put the agent at ``episode``'s start in ``assets``' scene; ``rng`` draws all noise of the
+        episode."""
         if assets.scene_id != episode.scene_id:
             raise ValueError(
                 f"episode {episode.episode_id} is in scene {episode.scene_id}, not {assets.scene_id}"
@@ -247,7 +248,8 @@ class Simulator:
         return self._frame
 
     def set_frame(self, rgb: np.ndarray, depth: np.ndarray) -> None:
-        """Take ``rgb`` and ``depth`` rendered elsewhere (a batch) at the current pose; find the hint, add noise."""
+        """Take ``rgb`` and ``depth`` rendered elsewhere (a batch) at the current pose; find the hint, add
+        noise."""
         assert self.assets is not None and self.episode is not None
         pose = self.pose_array()
         place = self.episode.goal.place

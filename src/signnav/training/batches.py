@@ -22,7 +22,8 @@ key                 shape                dtype    what
 ``hint``            (B, T, 3, c, c)      uint8    the hint crop
 ``hint_box``        (B, T, 5)            float32  the box feature
 ``hint_visible``    (B, T)               bool
-``prev_action``     (B, T)               int64    the action executed before each step (4 at an episode's start)
+``prev_action``     (B, T)               int64    the action executed before each step
+                                                  (4 at an episode's start)
 ``mask``            (B, T)               bool     real steps (context included); False on padding
 ``actions``         (B, T)               int64    the oracle's actions: the targets (0 on padding)
 ``loss_mask``       (B, T)               bool     the steps whose loss counts (``mask`` without the context)
@@ -138,7 +139,8 @@ class EpisodeBatches:
         """The iterator at the position ``state`` (:meth:`state_dict`) left off, over the same store."""
         if state.get("sequences") != len(store):
             raise SignnavError(
-                f"the batch state is of a store of {state.get('sequences')} sequences, this one has {len(store)}"
+                f"the batch state is of a store of {state.get('sequences')} sequences, "
+                f"this one has {len(store)}"
             )
         keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
         return cls(store, **{key: state[key] for key in keys})

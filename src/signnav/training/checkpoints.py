@@ -25,7 +25,8 @@ PROGRESS = "progress.json"
 def save_run(
     folder: Path, model: torch.nn.Module, optimizer: torch.optim.Optimizer, progress: dict[str, Any]
 ) -> None:
-    """Write the model, the optimiser and ``progress`` (with RNG states added) as the run's last checkpoint."""
+    """Write the model, the optimiser and ``progress`` (with RNG states added) as the run's last
+    checkpoint."""
     tag = f"{progress['updates']:08d}"
     save_checkpoint(folder / f"last-{tag}.safetensors", model, {"updates": progress["updates"]})
     tensors, layout = _optimizer_tensors(optimizer)
@@ -90,7 +91,8 @@ def _restore_optimizer(
 
 
 def _rng_states() -> dict[str, Any]:
-    """torch's generator (dropout draws from it); the data order and DAgger's draws have seeds of their own."""
+    """torch's generator (dropout draws from it); the data order and DAgger's draws have seeds of their
+    own."""
     return {"torch": torch.get_rng_state().tolist()}
 
 

@@ -35,7 +35,8 @@ class TrainConfig:
         warmup_updates: linear warm-up of the learning rate.
         grad_clip: gradients are clipped to this global norm.
         batch_frames: steps in a batch (whole episodes, padded).
-        max_len: an episode longer than this is cut into pieces (each later piece with k - 1 steps of context).
+        max_len: an episode longer than this is cut into pieces (each later piece with k - 1 steps of
+            context).
         inflection_coefficient: the weight of a step whose expert action differs from the previous step's;
             None: the inverse frequency of such steps in the training data (Wijmans et al. 2019).
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).

@@ -8,10 +8,13 @@ recorded as the target. Iteration 0 (beta 1) is teacher forcing; the data of all
 The policy is anything with ``reset(n_envs)`` and ``act(observations, previous_actions) -> (n,) actions``
 (:class:`~signnav.training.data.Policy`), made in each worker by ``policy_factory()``: a picklable callable,
 such as a small dataclass holding a checkpoint's path, so that the model loads once per chunk in the worker
-that runs it. Workers run numba and torch with one thread each (:func:`signnav.runs.parallel.one_thread_per_worker`).
+that runs it. Workers run numba and torch with one thread each
+(:func:`signnav.runs.parallel.one_thread_per_worker`).
 
     for i in range(1, 11):
-        store.add(collect_dagger(data, "train", ids, sim, LoadStart(checkpoint), beta(i), seed=i), f"dagger-{i}")
+        store.add(
+            collect_dagger(data, "train", ids, sim, LoadStart(checkpoint), beta(i), seed=i), f"dagger-{i}"
+        )
 """
 
 from __future__ import annotations

@@ -8,9 +8,10 @@ the episode (STOP), or the last before the step limit (``info["max_steps"]``).
 Collection runs the episodes of one scene together, in lockstep: every step, the frames of all the chunk's
 running agents are rendered in one batched call (:meth:`~signnav.sim.render_fast.FastRenderer.render_batch`),
 and a policy (for DAgger, :mod:`signnav.training.dagger`) sees all of them at once. Chunks of episodes of one
-scene (:func:`signnav.runs.parallel.scene_chunks`) go to ``workers`` processes (:func:`~signnav.runs.parallel.map_chunks`),
-each of which keeps its scene loaded between chunks. An episode's arrays depend only on the dataset, the
-simulator configuration, the seed and the episode, not on the chunk it ran in or the worker.
+scene (:func:`signnav.runs.parallel.scene_chunks`) go to ``workers`` processes
+(:func:`~signnav.runs.parallel.map_chunks`), each of which keeps its scene loaded between chunks. An episode's
+arrays depend only on the dataset, the simulator configuration, the seed and the episode, not on the chunk it
+ran in or the worker.
 
     sequences = collect_expert("runs/lsi", "train", ids, sim_config(width=64, crop_size=32), workers=2)
 """

@@ -1,14 +1,15 @@
-"""Collected episode sequences on disk, so that a long training run collects once and every resumed piece reuses
-them; loaded one episode at a time, so that a store larger than memory can be trained on.
+"""Collected episode sequences on disk, so that a long training run collects once and every resumed piece
+reuses them; loaded one episode at a time, so that a store larger than memory can be trained on.
 
     FOLDER/index.json            format, version, the dataset's manifest checksum, split, SimConfig, shards
     FOLDER/shards/NNNNN.npz      a shard: the sequences of one ``add`` chunk, each array its own member
 
-A shard is a compressed ``.npz`` (deflate level 1, see :func:`_npz_bytes`) whose members are ``"{k}.{key}"`` for its k-th sequence and each of the
-sequence's arrays (:attr:`EpisodeSequence.arrays`), so that reading one episode decompresses only its own
-members. Shards and then the index are written atomically (:func:`signnav.fileio.atomic_write_bytes`): a
-store that was stopped while adding holds every shard its index names, and adding again picks up from there
-(a half-written shard that the index does not name is written over). One writer at a time.
+A shard is a compressed ``.npz`` (deflate level 1, see :func:`_npz_bytes`) whose members are ``"{k}.{key}"``
+for its k-th sequence and each of the sequence's arrays (:attr:`EpisodeSequence.arrays`), so that reading one
+episode decompresses only its own members. Shards and then the index are written atomically
+(:func:`signnav.fileio.atomic_write_bytes`): a store that was stopped while adding holds every shard its index
+names, and adding again picks up from there (a half-written shard that the index does not name is written
+over). One writer at a time.
 
 Each sequence is stored under a ``tag`` (``"expert"``, ``"dagger-1"``, ...): an episode appears at most
 once per tag, so the aggregated data of DAgger's iterations can live in one store.
@@ -231,16 +232,16 @@ class FrameStore:
             value = getattr(sequence, key)
             if value.shape[1:] != shape or value.dtype != STORED_DTYPES[key]:
                 raise SignnavError(
-                    f"episode {sequence.episode_id}: {key} is {value.dtype} {value.shape[1:]}, the store holds "
-                    f"{STORED_DTYPES[key]} {shape}"
+                    f"episode {sequence.episode_id}: {key} is {value.dtype} {value.shape[1:]}, "
+                    f"the store holds {STORED_DTYPES[key]} {shape}"
                 )
 
     def _check_source(self, data: Path, split: str, sim: SimConfig) -> None:
         checksum = sha256_file(_manifest(data))
         if checksum != self.manifest_sha256:
             raise SignnavError(
-                f"{self.folder}: the store was collected from another dataset (manifest {self.manifest_sha256[:12]}, "
-                f"{data} has {checksum[:12]}); use a new folder"
+                f"{self.folder}: the store was collected from another dataset "
+                f"(manifest {self.manifest_sha256[:12]}, {data} has {checksum[:12]}); use a new folder"
             )
         if split != self.split:
             raise SignnavError(f"{self.folder}: the store holds split {self.split!r}, not {split!r}")

@@ -39,7 +39,8 @@ from signnav.training.selection import score_policy
 
 @dataclass(frozen=True)
 class Phase:
-    """One step of the run's plan: an epoch of teacher forcing, or an epoch of DAgger iteration ``iteration``."""
+    """One step of the run's plan: an epoch of teacher forcing, or an epoch of DAgger iteration
+    ``iteration``."""
 
     kind: str  # "teacher" or "dagger"
     iteration: int  # 0 for teacher forcing

@@ -15,7 +15,8 @@ PANEL_PX = 224
 
 def attention_overlay(rgb: np.ndarray, weights: np.ndarray, box: Sequence[float] | None = None) -> np.ndarray:
     """``rgb`` (H, W, 3) uint8 with ``weights`` (rows, cols), the attention over the patch grid, as a heat map
-    (scaled to its maximum, "inferno") blended over it, the hint box in cyan; (PANEL_PX, PANEL_PX * W / H, 3)."""
+    (scaled to its maximum, "inferno") blended over it, the hint box in cyan;
+    (PANEL_PX, PANEL_PX * W / H, 3)."""
     weights = np.asarray(weights, dtype=np.float64)
     if weights.ndim != 2:
         raise ValueError(f"weights must be (rows, cols), got shape {weights.shape}")

@@ -43,7 +43,8 @@ class TopDown:
 
 
 def topdown_map(scene: Scene, grid: NavGrid, metres_per_px: float = MAP_METRES_PER_PX) -> TopDown:
-    """The scene from above: walls dark, floor light, where the agent can stand green, furniture brown, signs."""
+    """The scene from above: walls dark, floor light, where the agent can stand green, furniture brown,
+    signs."""
     step = max(1, int(round(metres_per_px / grid.resolution)))
     floor = grid.floor[::step, ::step]
     image = np.empty((*floor.shape, 3), dtype=np.uint8)

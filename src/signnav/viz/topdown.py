@@ -1,4 +1,5 @@
-"""Top-down pictures of a scene: walls, navigable area, waypoint graph, decision points, signs, places, paths."""
+"""Top-down pictures of a scene: walls, navigable area, waypoint graph, decision points, signs, places,
+paths."""
 
 from __future__ import annotations
 

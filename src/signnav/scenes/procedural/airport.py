@@ -268,7 +268,8 @@ def _unit(b: PlanBuilder, kind: str, box: Box, side: str, names: _Names) -> None
 
 
 def _gate(b: PlanBuilder, box: Box, side: str, names: _Names) -> None:
-    """A gate's seating area; a wide one is shared by two gates ("Gate 23", "Gate 24"), each with a jet bridge."""
+    """A gate's seating area; a wide one is shared by two gates ("Gate 23", "Gate 24"), each with a jet
+    bridge."""
     width = box_size(box)[0] if side in "NS" else box_size(box)[1]
     along = box_center(box)[0] if side in "NS" else box_center(box)[1]
     fractions = furniture.gate_fractions(width)

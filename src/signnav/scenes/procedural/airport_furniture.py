@@ -146,7 +146,8 @@ def shelves(b: PlanBuilder, box: Box, side: str) -> None:
 
 
 def checkin_islands(hall: Box) -> list[float]:
-    """x of the check-in islands (counters running north-south), 8 m apart in the west two thirds of the hall."""
+    """x of the check-in islands (counters running north-south), 8 m apart in the west two thirds of the
+    hall."""
     width, depth = box_size(hall)
     if depth < 9.0:
         return []

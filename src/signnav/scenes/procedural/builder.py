@@ -98,7 +98,8 @@ class PlanBuilder:
         self.doors.append(Door((snap(centre[0]), snap(centre[1])), width, INTO_ROOM[side], t))
 
     def close_door(self, box: Box, side: str, along: float, width: float) -> None:
-        """Draw a closed door of ``width`` on the corridor face of the wall on ``side`` of the room ``box``."""
+        """Draw a closed door of ``width`` on the corridor face of the wall on ``side`` of the room
+        ``box``."""
         t = self.wall
         x0, y0, x1, y1 = box
         faces = {"S": (along, y0 - t), "N": (along, y1 + t), "W": (x0 - t, along), "E": (x1 + t, along)}

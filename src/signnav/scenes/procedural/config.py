@@ -27,7 +27,8 @@ class ProceduralConfig:
     wall_height: float = 3.0
     """Height of walls and of the flat ceiling, metres (2.2 to 10)."""
     layout: str = "auto"
-    """The floor's arrangement: hospital "ladder" or "ring", airport "piers", office "grid"; "auto" draws one."""
+    """The floor's arrangement: hospital "ladder" or "ring", airport "piers", office "grid"; "auto" draws
+    one."""
     area_per_place_m2: float = 62.0
     """Walkable area per named place asked for (20 to 400); at least 8 places are asked for."""
     furnish: bool = True
@@ -45,7 +46,8 @@ class ProceduralConfig:
             raise ValueError(f"ProceduralConfig.wall_height must be in [2.2, 10], got {self.wall_height}")
         if self.layout not in LAYOUTS[self.kind]:
             raise ValueError(
-                f"ProceduralConfig.layout must be one of {LAYOUTS[self.kind]} for a {self.kind}, got {self.layout!r}"
+                f"ProceduralConfig.layout must be one of {LAYOUTS[self.kind]} for a {self.kind}, "
+                f"got {self.layout!r}"
             )
         if not 20.0 <= self.area_per_place_m2 <= 400.0:
             raise ValueError(

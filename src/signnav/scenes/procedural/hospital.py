@@ -9,9 +9,9 @@ Seen from above (x east along the corridors, y north)::
     ============ Corridor A ==============
     [rooms][pharm][  LOBBY  ][cafe][rooms]         the lobby opens on Corridor A; entrance on the south
 
-A ladder has several parallel corridors and cross corridors every 14-22 m; a ring has two corridors joined only
-at their ends (and once in the middle when long) around a deep core with a closed courtyard. Corridors may run
-on past the end cross corridors to fire exits, and stair stubs leave the outer corridors: dead ends.
+A ladder has several parallel corridors and cross corridors every 14-22 m; a ring has two corridors joined
+only at their ends (and once in the middle when long) around a deep core with a closed courtyard. Corridors
+may run on past the end cross corridors to fire exits, and stair stubs leave the outer corridors: dead ends.
 """
 
 from __future__ import annotations
@@ -103,7 +103,8 @@ def _zone_depth(lay: HospitalLayout) -> float:
 
 
 def build_structure(lay: HospitalLayout, length: float) -> PlanBuilder:
-    """Corridors, cross corridors, lobby, stubs and every room of a hospital whose corridors are ``length``."""
+    """Corridors, cross corridors, lobby, stubs and every room of a hospital whose corridors are
+    ``length``."""
     b = PlanBuilder(lay.wall, lay.wall_height)
     length = snap(length)
     cw = lay.corridor_width

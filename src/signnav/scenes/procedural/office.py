@@ -208,8 +208,8 @@ def _core(b: PlanBuilder, core: Box, lobby: Box, corridor: int) -> None:
 def _open_plan_zone(
     b: PlanBuilder, lay: OfficeLayout, length: float, k: int, span: tuple[float, float], reception: int | None
 ) -> list[RoomSlot]:
-    """The bays of one open-plan zone: openings to the corridors beside it, doors between neighbours, and a row
-    of rooms along the facade for the outermost zones."""
+    """The bays of one open-plan zone: openings to the corridors beside it, doors between neighbours, and a
+    row of rooms along the facade for the outermost zones."""
     y0, y1 = span
     below, above = k > 0, k < lay.bands
     facade = None if (below and above) or y1 - y0 < 9.0 else ("S" if not below else "N")
@@ -241,7 +241,8 @@ def _open_plan_zone(
 def _facade_rooms(
     lay: OfficeLayout, bay: Box, facade: str, rng: np.random.Generator, segment: int
 ) -> tuple[list[RoomSlot], Box]:
-    """A row of rooms along the facade wall (``facade`` "S" or "N") of a bay; returns them and the open rest."""
+    """A row of rooms along the facade wall (``facade`` "S" or "N") of a bay; returns them and the open
+    rest."""
     t, depth = lay.wall, lay.facade_room_depth
     x0, y0, x1, y1 = bay
     if facade == "S":
