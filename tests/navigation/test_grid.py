@@ -164,6 +164,34 @@ def test_segments_are_clear_only_through_navigable_space(small_building_plan) ->
     assert grid.segments_clear(np.zeros((0, 2)), np.zeros((0, 2))).shape == (0,)
 
 
+def _cells_along(grid, a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Segment checks written out in numpy: every segment sampled at the same t, as many as the longest needs."""
+    length = np.linalg.norm(b - a, axis=1)
+    t = np.linspace(0.0, 1.0, max(2, int(np.ceil(length.max() / (0.5 * grid.resolution))) + 1))
+    cols = np.floor((a[:, None, 0] + (b - a)[:, None, 0] * t - grid.origin[0]) / grid.resolution).astype(int)
+    rows = np.floor((a[:, None, 1] + (b - a)[:, None, 1] * t - grid.origin[1]) / grid.resolution).astype(int)
+    inside = (rows >= 0) & (rows < mask.shape[0]) & (cols >= 0) & (cols < mask.shape[1])
+    hit = mask[np.clip(rows, 0, mask.shape[0] - 1), np.clip(cols, 0, mask.shape[1] - 1)] & inside
+    return hit.all(axis=1)
+
+
+def test_segment_checks_and_the_last_clear_segment_agree_with_plain_sampling(small_building_plan) -> None:
+    grid = build_nav_grid(small_building_plan)
+    rng = np.random.default_rng(0)
+    cells = np.argwhere(grid.navigable)
+    for trial in range(300):
+        n = int(rng.integers(1, 40))
+        a = grid.to_world(cells[rng.integers(len(cells), size=n)])
+        b = a + rng.normal(0.0, [0.2, 2.0, 10.0][trial % 3], (n, 2))
+        for margin in (None, 0.5):
+            mask = grid.navigable if margin is None else grid.navigable & (grid.clearance >= margin)
+            expected = _cells_along(grid, a, b, mask)
+            np.testing.assert_array_equal(grid.segments_clear(a, b, margin), expected)
+            clear = np.flatnonzero(expected)
+            assert grid.last_clear_segment(a, b, margin) == (clear[-1] if len(clear) else -1)
+    assert grid.last_clear_segment(np.zeros((0, 2)), np.zeros((0, 2))) == -1
+
+
 def test_cells_and_world_points_row_zero_is_south(straight_plan) -> None:
     grid = build_nav_grid(straight_plan)
     x0, y0, _, _ = straight_plan.bounds

@@ -6,8 +6,10 @@ row 0 is the south edge (unlike image rows). Cell centres are the sample points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -144,17 +146,64 @@ class NavGrid:
             cache[key] = self.navigable & (self.clearance >= key)
         return cache[key]
 
+    def last_clear_segment(self, a: np.ndarray, b: np.ndarray, min_clearance: float | None = None) -> int:
+        """Index of the last of the segments a[i]-b[i] (N, 2) that :meth:`segments_clear` finds clear, or -1.
+
+        The same answer as ``np.flatnonzero(segments_clear(a, b, min_clearance))[-1]``, found from the end, so
+        that a caller who wants the farthest clear segment (string-pulling) does not test the nearer ones.
+        """
+        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
+        if len(a) == 0:
+            return -1
+        a, b, t = self._samples(a, b)
+        return int(_last_on_mask(self._mask(min_clearance), *self._frame(), a, b, t))
+
     def _all_along(self, mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """True for each segment a[i]-b[i] whose sample points, half a cell apart, all fall on ``mask``."""
+        a, b, t = self._samples(a, b)
+        out = np.empty(len(a), dtype=np.bool_)
+        _all_on_mask(mask, *self._frame(), a, b, t, out)
+        return out
+
+    def _samples(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contiguous (N, 2) ends and the parameters t in [0, 1] at which every segment is sampled: as many
+        as the longest segment needs for samples half a cell apart (one set for all, so that a segment's
+        answer depends on the batch it is asked in, as it always has)."""
+        a, b = np.broadcast_arrays(a, b)
         length = np.linalg.norm(b - a, axis=1)
         steps = max(2, int(np.ceil(length.max(initial=0.0) / (0.5 * self.resolution))) + 1)
-        t = np.linspace(0.0, 1.0, steps)
-        inv = 1.0 / self.resolution
-        cols = np.floor((a[:, None, 0] + (b - a)[:, None, 0] * t - self.origin[0]) * inv).astype(np.int64)
-        rows = np.floor((a[:, None, 1] + (b - a)[:, None, 1] * t - self.origin[1]) * inv).astype(np.int64)
-        inside = (rows >= 0) & (rows < mask.shape[0]) & (cols >= 0) & (cols < mask.shape[1])
-        hit = mask[np.clip(rows, 0, mask.shape[0] - 1), np.clip(cols, 0, mask.shape[1] - 1)] & inside
-        return hit.all(axis=1)
+        return np.ascontiguousarray(a), np.ascontiguousarray(b), np.linspace(0.0, 1.0, steps)
+
+    def _frame(self) -> tuple[float, float, float]:
+        return float(self.origin[0]), float(self.origin[1]), 1.0 / self.resolution
+
+
+@numba.njit(cache=True)
+def _on_mask(mask, ox, oy, inv, ax, ay, bx, by, t) -> bool:
+    """True if every sample a + (b - a) * t[j] falls on a True cell of ``mask`` (stops at the first miss)."""
+    dx, dy = bx - ax, by - ay
+    rows, cols = mask.shape
+    for j in range(t.shape[0]):
+        # The same arithmetic, in the same order, as the vectorised form it replaced: the same cells.
+        col = int(math.floor((ax + dx * t[j] - ox) * inv))
+        row = int(math.floor((ay + dy * t[j] - oy) * inv))
+        if row < 0 or row >= rows or col < 0 or col >= cols or not mask[row, col]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _all_on_mask(mask, ox, oy, inv, a, b, t, out) -> None:
+    for i in range(a.shape[0]):
+        out[i] = _on_mask(mask, ox, oy, inv, a[i, 0], a[i, 1], b[i, 0], b[i, 1], t)
+
+
+@numba.njit(cache=True)
+def _last_on_mask(mask, ox, oy, inv, a, b, t) -> int:
+    for i in range(a.shape[0] - 1, -1, -1):
+        if _on_mask(mask, ox, oy, inv, a[i, 0], a[i, 1], b[i, 0], b[i, 1], t):
+            return i
+    return -1
 
 
 def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavGrid:

@@ -123,9 +123,9 @@ class PathPlanner:
             starts = np.repeat(path[i][None], len(ahead), axis=0)
             step = 1
             for margin in margins:
-                ok = self.grid.segments_clear(starts, ahead, margin)
-                if ok[1:].any():
-                    step = 1 + int(np.flatnonzero(ok)[-1])
+                last = self.grid.last_clear_segment(starts, ahead, margin)  # the farthest waypoint in sight
+                if last >= 1:
+                    step = 1 + last
                     break
             i += step
             out.append(path[i])
