@@ -175,7 +175,7 @@ def _cells_along(grid, a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> np.nda
     return hit.all(axis=1)
 
 
-def test_segment_checks_and_the_last_clear_segment_agree_with_plain_sampling(small_building_plan) -> None:
+def test_segment_checks_agree_with_plain_sampling(small_building_plan) -> None:
     grid = build_nav_grid(small_building_plan)
     rng = np.random.default_rng(0)
     cells = np.argwhere(grid.navigable)
@@ -187,9 +187,6 @@ def test_segment_checks_and_the_last_clear_segment_agree_with_plain_sampling(sma
             mask = grid.navigable if margin is None else grid.navigable & (grid.clearance >= margin)
             expected = _cells_along(grid, a, b, mask)
             np.testing.assert_array_equal(grid.segments_clear(a, b, margin), expected)
-            clear = np.flatnonzero(expected)
-            assert grid.last_clear_segment(a, b, margin) == (clear[-1] if len(clear) else -1)
-    assert grid.last_clear_segment(np.zeros((0, 2)), np.zeros((0, 2))) == -1
 
 
 def test_cells_and_world_points_row_zero_is_south(straight_plan) -> None:

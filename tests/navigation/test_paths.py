@@ -7,12 +7,19 @@ import math
 import numpy as np
 import pytest
 import shapely
+from scipy import interpolate
 from shapely.geometry import LineString, box
 
 from signnav.geometry import polyline_length
 from signnav.navigation.graph import build_waypoint_graph
 from signnav.navigation.grid import NavGridConfig, build_nav_grid
-from signnav.navigation.paths import PathPlanner, SmoothingConfig, field_value, geodesic_field
+from signnav.navigation.paths import (
+    PathPlanner,
+    SmoothingConfig,
+    _spline_points,
+    field_value,
+    geodesic_field,
+)
 from signnav.scenes.floorplan import FloorPlan
 
 SPACING = SmoothingConfig().spacing
@@ -204,6 +211,45 @@ def test_graph_path_links_start_and_goal_through_the_graph(planners) -> None:
     assert polyline_length(pulled) <= polyline_length(raw) + 1e-9
     assert planner.reference_path(start, start).shape[0] == 1
     assert math.isfinite(polyline_length(planner.reference_path(start, goal)))
+
+
+def _pulled_by_the_rule(planner: PathPlanner, path: np.ndarray) -> np.ndarray:
+    """String-pulling as its docstring says, one batch of segment checks per kept waypoint."""
+    grid, config = planner.grid, planner.config
+    margins = (grid.agent_radius + config.comfort, grid.agent_radius + min(0.1, config.comfort))
+    out, i = [path[0]], 0
+    while i < len(path) - 1:
+        step = 1
+        for margin in margins:
+            ok = grid.segments_clear(
+                np.repeat(path[i][None], len(path) - i - 1, axis=0), path[i + 1 :], margin
+            )
+            if ok[1:].any():
+                step = 1 + int(np.flatnonzero(ok)[-1])
+                break
+        i += step
+        out.append(path[i])
+    return np.array(out)
+
+
+def test_string_pulling_keeps_the_farthest_waypoint_in_sight(planners) -> None:
+    for name in ("small_building_plan", "door_room_plan"):
+        planner = planners[name]
+        for start, goal, _ in _random_pairs(planner, 15, seed=4):
+            raw = planner.graph_path(start, goal)
+            np.testing.assert_array_equal(planner.string_pull(raw), _pulled_by_the_rule(planner, raw))
+
+
+def test_spline_points_are_fitpacks_to_the_bit() -> None:
+    rng = np.random.default_rng(0)
+    for count in (4, 9, 60, 400):
+        points = np.cumsum(rng.normal(0.0, 0.25, (count, 2)), axis=0)
+        for s in (0.0, 0.02 * count, 0.5 * count):
+            tck, _ = interpolate.splprep([points[:, 0], points[:, 1]], s=s, k=3)
+            u = np.linspace(0.0, 1.0, 8 * count)
+            expected = np.column_stack(interpolate.splev(u, tck))
+            knots, (cx, cy), degree = tck
+            np.testing.assert_array_equal(_spline_points(knots, cx, cy, degree, u), expected)
 
 
 @pytest.mark.parametrize("fields", [{"spacing": 0.0}, {"comfort": -1.0}, {"smoothing": -0.1}])

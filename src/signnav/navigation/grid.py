@@ -134,9 +134,9 @@ class NavGrid:
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
         if len(a) == 0:
             return np.zeros(0, dtype=bool)
-        return self._all_along(self._mask(min_clearance), a, b)
+        return self._all_along(self.clearance_mask(min_clearance), a, b)
 
-    def _mask(self, min_clearance: float | None) -> np.ndarray:
+    def clearance_mask(self, min_clearance: float | None) -> np.ndarray:
         """Navigable cells with at least ``min_clearance``, cached per value (a path planner asks often)."""
         if min_clearance is None:
             return self.navigable
@@ -146,64 +146,62 @@ class NavGrid:
             cache[key] = self.navigable & (self.clearance >= key)
         return cache[key]
 
-    def last_clear_segment(self, a: np.ndarray, b: np.ndarray, min_clearance: float | None = None) -> int:
-        """Index of the last of the segments a[i]-b[i] (N, 2) that :meth:`segments_clear` finds clear, or -1.
-
-        The same answer as ``np.flatnonzero(segments_clear(a, b, min_clearance))[-1]``, found from the end, so
-        that a caller who wants the farthest clear segment (string-pulling) does not test the nearer ones.
-        """
-        a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
-        if len(a) == 0:
-            return -1
-        a, b, t = self._samples(a, b)
-        return int(_last_on_mask(self._mask(min_clearance), *self._frame(), a, b, t))
-
     def _all_along(self, mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """True for each segment a[i]-b[i] whose sample points, half a cell apart, all fall on ``mask``."""
-        a, b, t = self._samples(a, b)
+        a, b = np.broadcast_arrays(a, b)
+        a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
         out = np.empty(len(a), dtype=np.bool_)
-        _all_on_mask(mask, *self._frame(), a, b, t, out)
+        _all_on_mask(mask, *self.frame(), a, b, out)
         return out
 
-    def _samples(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Contiguous (N, 2) ends and the parameters t in [0, 1] at which every segment is sampled: as many
-        as the longest segment needs for samples half a cell apart (one set for all, so that a segment's
-        answer depends on the batch it is asked in, as it always has)."""
-        a, b = np.broadcast_arrays(a, b)
-        length = np.linalg.norm(b - a, axis=1)
-        steps = max(2, int(np.ceil(length.max(initial=0.0) / (0.5 * self.resolution))) + 1)
-        return np.ascontiguousarray(a), np.ascontiguousarray(b), np.linspace(0.0, 1.0, steps)
+    def frame(self) -> tuple[float, float, float]:
+        """(x0, y0, resolution) of the grid as floats, for the compiled segment checks."""
+        return float(self.origin[0]), float(self.origin[1]), float(self.resolution)
 
-    def _frame(self) -> tuple[float, float, float]:
-        return float(self.origin[0]), float(self.origin[1]), 1.0 / self.resolution
+
+# Segment checks, compiled. A batch of segments is sampled at one set of parameters t in [0, 1], as many as the
+# longest segment of the batch needs for samples half a cell apart (so an answer depends on the batch it is
+# asked in, as it did when this was vectorised numpy); the arithmetic is numpy's, in its order, so that the
+# same cells are sampled: np.linalg.norm, np.linspace(0, 1, steps) and a + (b - a) * t.
 
 
 @numba.njit(cache=True)
-def _on_mask(mask, ox, oy, inv, ax, ay, bx, by, t) -> bool:
-    """True if every sample a + (b - a) * t[j] falls on a True cell of ``mask`` (stops at the first miss)."""
+def sample_steps(longest: float, res: float) -> int:
+    """How many samples, half a cell apart, a segment of length ``longest`` (m) takes."""
+    return max(2, int(math.ceil(longest / (0.5 * res))) + 1)
+
+
+@numba.njit(cache=True)
+def segment_length(ax: float, ay: float, bx: float, by: float) -> float:
     dx, dy = bx - ax, by - ay
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@numba.njit(cache=True)
+def segment_on_mask(mask, ox, oy, res, ax, ay, bx, by, steps) -> bool:
+    """True if every sample a + (b - a) * t, for ``steps`` values of t from 0 to 1, falls on a True cell of
+    ``mask`` (it stops at the first miss)."""
+    dx, dy = bx - ax, by - ay
+    inv = 1.0 / res
+    step = 1.0 / (steps - 1)
     rows, cols = mask.shape
-    for j in range(t.shape[0]):
-        # The same arithmetic, in the same order, as the vectorised form it replaced: the same cells.
-        col = int(math.floor((ax + dx * t[j] - ox) * inv))
-        row = int(math.floor((ay + dy * t[j] - oy) * inv))
+    for j in range(steps):
+        t = 1.0 if j == steps - 1 else j * step
+        col = int(math.floor((ax + dx * t - ox) * inv))
+        row = int(math.floor((ay + dy * t - oy) * inv))
         if row < 0 or row >= rows or col < 0 or col >= cols or not mask[row, col]:
             return False
     return True
 
 
 @numba.njit(cache=True)
-def _all_on_mask(mask, ox, oy, inv, a, b, t, out) -> None:
+def _all_on_mask(mask, ox, oy, res, a, b, out) -> None:
+    longest = 0.0
     for i in range(a.shape[0]):
-        out[i] = _on_mask(mask, ox, oy, inv, a[i, 0], a[i, 1], b[i, 0], b[i, 1], t)
-
-
-@numba.njit(cache=True)
-def _last_on_mask(mask, ox, oy, inv, a, b, t) -> int:
-    for i in range(a.shape[0] - 1, -1, -1):
-        if _on_mask(mask, ox, oy, inv, a[i, 0], a[i, 1], b[i, 0], b[i, 1], t):
-            return i
-    return -1
+        longest = max(longest, segment_length(a[i, 0], a[i, 1], b[i, 0], b[i, 1]))
+    steps = sample_steps(longest, res)
+    for i in range(a.shape[0]):
+        out[i] = segment_on_mask(mask, ox, oy, res, a[i, 0], a[i, 1], b[i, 0], b[i, 1], steps)
 
 
 def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavGrid:

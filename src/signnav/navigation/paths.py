@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 import skfmm
 from scipy import interpolate, sparse
@@ -17,7 +18,7 @@ from scipy.sparse import csgraph
 
 from signnav.geometry import polyline_length, resample_polyline
 from signnav.navigation.graph import WaypointGraph
-from signnav.navigation.grid import NavGrid
+from signnav.navigation.grid import NavGrid, sample_steps, segment_length, segment_on_mask
 
 
 def geodesic_field(grid: NavGrid, goal: np.ndarray) -> np.ndarray:
@@ -117,19 +118,9 @@ class PathPlanner:
             self.grid.agent_radius + self.config.comfort,
             self.grid.agent_radius + min(0.1, self.config.comfort),
         )
-        out, i = [path[0]], 0
-        while i < len(path) - 1:
-            ahead = path[i + 1 :]
-            starts = np.repeat(path[i][None], len(ahead), axis=0)
-            step = 1
-            for margin in margins:
-                last = self.grid.last_clear_segment(starts, ahead, margin)  # the farthest waypoint in sight
-                if last >= 1:
-                    step = 1 + last
-                    break
-            i += step
-            out.append(path[i])
-        return np.array(out)
+        path = np.ascontiguousarray(path, dtype=np.float64)
+        masks = [self.grid.clearance_mask(margin) for margin in margins]
+        return path[_pull(path, masks[0], masks[1], *self.grid.frame())]
 
     def smooth(self, path: np.ndarray) -> np.ndarray:
         """Spline-smooth a polyline and resample it; the smoothing is lowered until clearance holds.
@@ -193,8 +184,84 @@ def _fit_spline(points: np.ndarray, weights: np.ndarray, s: float, spacing: floa
         tck, _ = interpolate.splprep([points[:, 0], points[:, 1]], w=weights, s=s, k=3)
     except (ValueError, TypeError):
         return None
-    fine = np.column_stack(interpolate.splev(np.linspace(0.0, 1.0, 8 * len(points)), tck))
+    knots, (cx, cy), degree = tck
+    fine = _spline_points(
+        knots, np.asarray(cx), np.asarray(cy), degree, np.linspace(0.0, 1.0, 8 * len(points))
+    )
     fine[0], fine[-1] = points[0], points[-1]
     if not np.isfinite(fine).all() or polyline_length(fine) > 1.5 * polyline_length(points):
         return None
     return resample_polyline(fine, spacing)
+
+
+@numba.njit(cache=True)
+def _pull(path, comfortable, tight, ox, oy, res) -> np.ndarray:
+    """Indices of the waypoints that string-pulling keeps (see :meth:`PathPlanner.string_pull`): from each kept
+    waypoint, the farthest one after it in a straight line clear on ``comfortable``, else on ``tight``, else
+    the next. Each waypoint's segments to those after it are one batch of
+    :meth:`~signnav.navigation.grid.NavGrid.segments_clear`, looked at from the far end."""
+    n = path.shape[0]
+    kept = [0]
+    i = 0
+    while i < n - 1:
+        longest = 0.0
+        for j in range(i + 1, n):
+            longest = max(longest, segment_length(path[i, 0], path[i, 1], path[j, 0], path[j, 1]))
+        steps = sample_steps(longest, res)
+        step = 1
+        for mask in (comfortable, tight):
+            found = False
+            for j in range(n - 1, i + 1, -1):  # a shortcut skips at least one waypoint
+                if segment_on_mask(mask, ox, oy, res, path[i, 0], path[i, 1], path[j, 0], path[j, 1], steps):
+                    step, found = j - i, True
+                    break
+            if found:
+                break
+        i += step
+        kept.append(i)
+    return np.array(kept)
+
+
+@numba.njit(cache=True)
+def _spline_points(knots, cx, cy, degree, u) -> np.ndarray:
+    """(len(u), 2) points of the parametric B-spline (knots, (cx, cy), degree) at parameters ``u`` (sorted).
+
+    What ``scipy.interpolate.splev`` returns, to the bit: FITPACK's splev and fpbspl (the Cox-de Boor
+    recursion), in their order of operations, with the basis at each parameter shared by x and y. Compiled,
+    it takes a fraction of the time of two calls to FITPACK, which long reference paths make often.
+    """
+    n = knots.shape[0]
+    k1 = degree + 1
+    nk1 = n - k1
+    out = np.empty((u.shape[0], 2))
+    h = np.empty(k1)
+    hh = np.empty(k1)
+    # FITPACK's 1-based knot interval l: knots[l - 1] <= arg < knots[l], with k1 <= l <= nk1.
+    interval = k1
+    for i in range(u.shape[0]):
+        arg = u[i]
+        while arg < knots[interval - 1] and interval > k1:
+            interval -= 1
+        while arg >= knots[interval] and interval < nk1:
+            interval += 1
+        h[0] = 1.0
+        for j in range(1, degree + 1):
+            hh[:j] = h[:j]
+            h[0] = 0.0
+            for q in range(1, j + 1):
+                right = knots[interval + q - 1]
+                left = knots[interval + q - j - 1]
+                if right != left:
+                    f = hh[q - 1] / (right - left)
+                    h[q - 1] = h[q - 1] + f * (right - arg)
+                    h[q] = f * (arg - left)
+                else:
+                    h[q] = 0.0
+        x = 0.0
+        y = 0.0
+        for j in range(k1):
+            x = x + cx[interval - k1 + j] * h[j]
+            y = y + cy[interval - k1 + j] * h[j]
+        out[i, 0] = x
+        out[i, 1] = y
+    return out
