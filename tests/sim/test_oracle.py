@@ -11,6 +11,7 @@ from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.evaluation.metrics import clean_path, ndtw
 from signnav.geometry import Action, Pose2, wrap_angle
 from signnav.navigation.paths import geodesic_field
+from signnav.navigation.tiled_field import TiledField
 from signnav.sim.agent import step
 from signnav.sim.oracle import GoalFieldCache, Oracle, OracleConfig
 
@@ -142,7 +143,8 @@ def test_goal_field_cache_keeps_the_recent_fields(plus_world) -> None:
     assert (
         cache.field("plus", grid, np.array([*east, 0.0])) is first
     )  # (x, y, z) goals share the (x, y) field
-    assert not first.flags.writeable
+    assert not first.tiles.flags.writeable
+    np.testing.assert_array_equal(first.dense(), geodesic_field(grid, east))
     cache.field("plus", grid, north)
     cache.field("plus", grid, east)  # east is now the most recent
     cache.field("plus", grid, west)  # so north goes
@@ -151,6 +153,23 @@ def test_goal_field_cache_keeps_the_recent_fields(plus_world) -> None:
     assert cache.field("other-scene", grid, east) is not first
     oracle = Oracle(grid, east, field=first)
     assert oracle.distance_to_goal(north) == pytest.approx(2 * math.hypot(8.0, 1.0), abs=0.15)
+
+
+def test_a_tiled_field_and_a_full_one_give_the_same_actions(small_building_world, episodes) -> None:
+    grid = small_building_world.grid
+    rng = np.random.default_rng(0)
+    cells = np.argwhere(grid.navigable)
+    for episode in episodes[:3]:
+        full = geodesic_field(grid, episode.goal.position[:2])
+        tiled = Oracle(
+            grid, episode.goal.position, episode.reference_path, field=TiledField.from_dense(grid, full)
+        )
+        dense = Oracle(grid, episode.goal.position, episode.reference_path, field=full)
+        for cell in cells[rng.integers(len(cells), size=200)]:
+            x, y = grid.to_world(cell) + rng.uniform(-0.02, 0.02, 2)
+            pose = Pose2(x, y, float(rng.uniform(-math.pi, math.pi)))
+            assert tiled.action(pose) == dense.action(pose)
+            assert tiled.distance_to_goal(pose.position) == float(full[cell[0], cell[1]])
 
 
 @pytest.mark.parametrize(
@@ -184,10 +203,10 @@ def test_bad_oracle_inputs_fail_with_a_value_error(plus_world) -> None:
 def test_field_cache_keeps_within_its_memory_bound(small_building_world) -> None:
     grid = small_building_world.grid
     places = [np.asarray(p.position) for p in small_building_world.scene.plan.places[:3]]
-    one = geodesic_field(grid, places[0]).nbytes
+    one = TiledField.from_dense(grid, geodesic_field(grid, places[0])).nbytes
     cache = GoalFieldCache(max_fields=10, max_bytes=2 * one)
     for goal in places:
         cache.field("s", grid, goal)
     assert len(cache) == 2 and cache.nbytes <= 2 * one
     again = cache.field("s", grid, places[2])  # the most recent is kept, and not computed again
-    assert again is cache.field("s", grid, places[2]) and not again.flags.writeable
+    assert again is cache.field("s", grid, places[2]) and not again.tiles.flags.writeable

@@ -35,7 +35,8 @@ import numpy as np
 from signnav.geometry import Action, Pose2
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import geodesic_field
-from signnav.sim.agent import MotionConfig, free_part, motion_arrays, move_kernel, sample_layer
+from signnav.navigation.tiled_field import TiledField, tiled_value
+from signnav.sim.agent import MotionConfig, free_part, motion_arrays, move_kernel
 
 
 @dataclass(frozen=True)
@@ -93,8 +94,9 @@ class Oracle:
             field alone.
         config: how actions are picked.
         motion: the agent's motion (step length, turn angle, sliding), as the simulator applies it.
-        field: the goal's geodesic field (:func:`signnav.navigation.paths.geodesic_field`), if already known
-            (see :class:`GoalFieldCache`); computed otherwise.
+        field: the goal's geodesic field, if already known: a :class:`~signnav.navigation.tiled_field.TiledField`
+            (as :class:`GoalFieldCache` keeps them) or the full array of
+            :func:`signnav.navigation.paths.geodesic_field`; computed otherwise.
     """
 
     def __init__(
@@ -104,7 +106,7 @@ class Oracle:
         reference_path: np.ndarray | None = None,
         config: OracleConfig | None = None,
         motion: MotionConfig | None = None,
-        field: np.ndarray | None = None,
+        field: TiledField | np.ndarray | None = None,
     ) -> None:
         goal = np.asarray(goal, dtype=np.float64)
         if goal.shape not in ((2,), (3,)):
@@ -115,16 +117,17 @@ class Oracle:
         self.motion = motion or MotionConfig()
         if field is None:
             field = geodesic_field(grid, self.goal)
-        elif field.shape != grid.shape:
-            raise ValueError(f"Oracle field has shape {field.shape}, the grid {grid.shape}")
-        self.field = field
+        if tuple(field.shape) != grid.shape:
+            raise ValueError(f"Oracle field has shape {tuple(field.shape)}, the grid {grid.shape}")
+        self.field = field if isinstance(field, TiledField) else TiledField.from_dense(grid, field)
         self._turns = _turn_counts(self.motion.turn_angle)
         self._path = None if reference_path is None else _Polyline(reference_path)
 
     def distance_to_goal(self, xy: np.ndarray) -> float:
         """Geodesic distance (m) from a point (x, y) or (x, y, z) to the goal; inf where it is unreachable."""
         xy = np.asarray(xy, dtype=np.float64)
-        return float(sample_layer(self.grid, self.field, xy[:2], np.inf)[0])
+        ox, oy, res = self.grid.frame()
+        return float(tiled_value(self.field.index, self.field.tiles, ox, oy, res, float(xy[0]), float(xy[1])))
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
@@ -134,7 +137,8 @@ class Oracle:
         code = _decide(
             navigable,
             clearance,
-            self.field,
+            self.field.index,
+            self.field.tiles,
             float(self.grid.origin[0]),
             float(self.grid.origin[1]),
             float(self.grid.resolution),
@@ -167,15 +171,6 @@ _NO_END = np.zeros(2)
 
 
 @numba.njit(cache=True)
-def _field_at(field, ox, oy, res, x, y) -> float:
-    col = int(math.floor((x - ox) / res))
-    row = int(math.floor((y - oy) / res))
-    if row < 0 or col < 0 or row >= field.shape[0] or col >= field.shape[1]:
-        return np.inf
-    return field[row, col]
-
-
-@numba.njit(cache=True)
 def _fewest_turns(turns, score, slack) -> int:
     """Among the headings scoring within ``slack`` of the best, the turn count of the nearest one (left on a
     tie); -999 if every score is -inf."""
@@ -198,7 +193,8 @@ def _fewest_turns(turns, score, slack) -> int:
 def _decide(
     navigable,
     clearance,
-    field,
+    field_index,
+    field_tiles,
     ox,
     oy,
     res,
@@ -223,7 +219,7 @@ def _decide(
     collision_penalty,
 ) -> int:
     """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT."""
-    distance = _field_at(field, ox, oy, res, px, py)
+    distance = tiled_value(field_index, field_tiles, ox, oy, res, px, py)
     if distance <= stop_distance or not math.isfinite(distance):
         return 0
     n = turns.shape[0]
@@ -238,7 +234,7 @@ def _decide(
     move_kernel(navigable, clearance, ox, oy, res, px, py, motions, slide, ends, collided)
     progress = np.empty(n)
     for k in range(n):
-        progress[k] = distance - _field_at(field, ox, oy, res, ends[k, 0], ends[k, 1])
+        progress[k] = distance - tiled_value(field_index, field_tiles, ox, oy, res, ends[k, 0], ends[k, 1])
     chosen = -999
     if has_path:
         # The nearest vertex of the reference path, and the first vertex lookahead_m further along: stepping
@@ -288,29 +284,32 @@ def _decide(
 
 class GoalFieldCache:
     """Geodesic fields of recent goals, least recently used first out, so that episodes to the same goal
-    share one field.
+    share one field, computed once.
 
-    A field is the grid's size in float32 and takes a while to compute (measured on one core: about 40 ms and
-    1.5 MB for the 532 x 700 cells of the tests' 34 m x 25 m building; 140 to 160 ms and 3 to 6 MB for the
-    0.8 to 1.4 million cells of a procedural building of about 1,400 m2; 1.4 s, ``goal_field_s`` of
-    ``signnav bench sim --data runs/long``, for the 10,125 m2 hospital of the long-horizon preset). Cached
-    fields are read-only.
+    A field takes a while to compute (measured on one core: about 40 ms for the 532 x 700 cells of the tests'
+    34 m x 25 m building; 140 to 160 ms for the 0.8 to 1.4 million cells of a procedural building of about
+    1,400 m2; 1.4 to 2.5 s, ``goal_field_s`` of ``signnav bench sim``, for the 13 million cells of a 10,000 m2
+    hospital of the long-horizon preset). It is kept as a
+    :class:`~signnav.navigation.tiled_field.TiledField`, the tiles of the grid where the agent can be, in
+    float32: about 15 MB for such a hospital (its full array is 54 MB), a few MB for an lsi building. The
+    default bound holds every place of two long-horizon hospitals (26 each) or of many lsi buildings, so that
+    after the first episode to each goal no episode waits for a field. Cached fields are read-only.
 
     Args:
         max_fields: how many fields to keep.
         max_bytes: how much memory they may take together (the most recent one is always kept).
     """
 
-    def __init__(self, max_fields: int = 64, max_bytes: int = 512 * 2**20) -> None:
+    def __init__(self, max_fields: int = 256, max_bytes: int = 2**30) -> None:
         if max_fields < 1:
             raise ValueError(f"GoalFieldCache.max_fields must be >= 1, got {max_fields}")
         if max_bytes < 1:
             raise ValueError(f"GoalFieldCache.max_bytes must be >= 1, got {max_bytes}")
         self.max_fields = max_fields
         self.max_bytes = max_bytes
-        self._fields: OrderedDict[tuple, np.ndarray] = OrderedDict()
+        self._fields: OrderedDict[tuple, TiledField] = OrderedDict()
 
-    def field(self, scene_id: str, grid: NavGrid, goal: np.ndarray) -> np.ndarray:
+    def field(self, scene_id: str, grid: NavGrid, goal: np.ndarray) -> TiledField:
         """The geodesic field of ``goal`` ((x, y) or (x, y, z), m) in scene ``scene_id``, whose grid is ``grid``."""
         goal = np.asarray(goal, dtype=np.float64)[:2]
         # The grid's shape and agent radius join the key, so that two grids of one scene cannot mix.
@@ -318,8 +317,7 @@ class GoalFieldCache:
         if key in self._fields:
             self._fields.move_to_end(key)
             return self._fields[key]
-        field = geodesic_field(grid, goal)
-        field.flags.writeable = False
+        field = TiledField.from_dense(grid, geodesic_field(grid, goal))
         self._fields[key] = field
         while len(self._fields) > 1 and (
             len(self._fields) > self.max_fields
