@@ -11,6 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from functools import cached_property
 
+import numba
 import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
@@ -113,17 +114,29 @@ def _greedy_poisson_disk(points: np.ndarray, priority: np.ndarray, spacing: floa
     origin = points.min(axis=0)
     keys = np.floor((points - origin) / cell).astype(np.int64) + 2
     occupant = np.full(tuple(keys.max(axis=0) + 3), -1, dtype=np.int64)
-    accepted: list[int] = []
-    spacing2 = spacing * spacing
+    accepted = _accept_spaced(points, order, keys, occupant, spacing * spacing)
+    return points[np.flatnonzero(accepted)]
+
+
+@numba.njit(cache=True)
+def _accept_spaced(points, order, keys, occupant, spacing2) -> np.ndarray:
+    """The greedy pass of :func:`_greedy_poisson_disk`, compiled: which points are accepted."""
+    accepted = np.zeros(points.shape[0], dtype=np.bool_)
     for idx in order:
-        kx, ky = keys[idx]
-        near = occupant[kx - 2 : kx + 3, ky - 2 : ky + 3]
-        others = near[near >= 0]
-        if len(others) and (((points[others] - points[idx]) ** 2).sum(axis=1) < spacing2).any():
-            continue
-        occupant[kx, ky] = idx
-        accepted.append(int(idx))
-    return points[np.array(sorted(accepted), dtype=np.int64)]
+        kx, ky = keys[idx, 0], keys[idx, 1]
+        free = True
+        for a in range(kx - 2, kx + 3):
+            for b in range(ky - 2, ky + 3):
+                other = occupant[a, b]
+                if other >= 0:
+                    dx = points[other, 0] - points[idx, 0]
+                    dy = points[other, 1] - points[idx, 1]
+                    if dx * dx + dy * dy < spacing2:
+                        free = False
+        if free:
+            occupant[kx, ky] = idx
+            accepted[idx] = True
+    return accepted
 
 
 def _connect(grid: NavGrid, nodes: np.ndarray, radius: float) -> WaypointGraph:

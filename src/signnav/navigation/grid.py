@@ -166,9 +166,15 @@ class NavGrid:
 
 
 @numba.njit(cache=True)
-def sample_steps(longest: float, res: float) -> int:
-    """How many samples, half a cell apart, a segment of length ``longest`` (m) takes."""
-    return max(2, int(math.ceil(longest / (0.5 * res))) + 1)
+def sample_parameters(longest: float, res: float) -> np.ndarray:
+    """The parameters t in [0, 1] of samples half a cell apart along a segment of length ``longest`` (m)."""
+    steps = max(2, int(math.ceil(longest / (0.5 * res))) + 1)
+    step = 1.0 / (steps - 1)
+    t = np.empty(steps)
+    for j in range(steps - 1):
+        t[j] = j * step
+    t[steps - 1] = 1.0
+    return t
 
 
 @numba.njit(cache=True)
@@ -178,17 +184,14 @@ def segment_length(ax: float, ay: float, bx: float, by: float) -> float:
 
 
 @numba.njit(cache=True)
-def segment_on_mask(mask, ox, oy, res, ax, ay, bx, by, steps) -> bool:
-    """True if every sample a + (b - a) * t, for ``steps`` values of t from 0 to 1, falls on a True cell of
-    ``mask`` (it stops at the first miss)."""
+def segment_on_mask(mask, ox, oy, res, ax, ay, bx, by, t) -> bool:
+    """True if every sample a + (b - a) * t[j] falls on a True cell of ``mask`` (it stops at the first miss)."""
     dx, dy = bx - ax, by - ay
     inv = 1.0 / res
-    step = 1.0 / (steps - 1)
     rows, cols = mask.shape
-    for j in range(steps):
-        t = 1.0 if j == steps - 1 else j * step
-        col = int(math.floor((ax + dx * t - ox) * inv))
-        row = int(math.floor((ay + dy * t - oy) * inv))
+    for j in range(t.shape[0]):
+        col = int(math.floor((ax + dx * t[j] - ox) * inv))
+        row = int(math.floor((ay + dy * t[j] - oy) * inv))
         if row < 0 or row >= rows or col < 0 or col >= cols or not mask[row, col]:
             return False
     return True
@@ -199,9 +202,9 @@ def _all_on_mask(mask, ox, oy, res, a, b, out) -> None:
     longest = 0.0
     for i in range(a.shape[0]):
         longest = max(longest, segment_length(a[i, 0], a[i, 1], b[i, 0], b[i, 1]))
-    steps = sample_steps(longest, res)
+    t = sample_parameters(longest, res)
     for i in range(a.shape[0]):
-        out[i] = segment_on_mask(mask, ox, oy, res, a[i, 0], a[i, 1], b[i, 0], b[i, 1], steps)
+        out[i] = segment_on_mask(mask, ox, oy, res, a[i, 0], a[i, 1], b[i, 0], b[i, 1], t)
 
 
 def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavGrid:

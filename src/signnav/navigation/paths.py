@@ -18,7 +18,7 @@ from scipy.sparse import csgraph
 
 from signnav.geometry import polyline_length, resample_polyline
 from signnav.navigation.graph import WaypointGraph
-from signnav.navigation.grid import NavGrid, sample_steps, segment_length, segment_on_mask
+from signnav.navigation.grid import NavGrid, sample_parameters, segment_length, segment_on_mask
 
 
 def geodesic_field(grid: NavGrid, goal: np.ndarray) -> np.ndarray:
@@ -35,9 +35,10 @@ def geodesic_field(grid: NavGrid, goal: np.ndarray) -> np.ndarray:
     ys = grid.origin[1] + (np.arange(rows) + 0.5) * grid.resolution
     radius = grid.resolution
     phi = np.hypot(xs[None, :] - goal[0], ys[:, None] - goal[1]) - radius
-    field = skfmm.distance(np.ma.MaskedArray(phi, ~grid.navigable), dx=grid.resolution)
-    out = np.where(np.ma.getmaskarray(field), np.inf, np.ma.getdata(field) + radius).astype(np.float32)
-    out[~grid.navigable] = np.inf
+    blocked = ~grid.navigable
+    field = skfmm.distance(np.ma.MaskedArray(phi, blocked), dx=grid.resolution)
+    out = (np.ma.getdata(field) + radius).astype(np.float32)
+    out[np.ma.getmaskarray(field) | blocked] = np.inf
     return out
 
 
@@ -207,12 +208,12 @@ def _pull(path, comfortable, tight, ox, oy, res) -> np.ndarray:
         longest = 0.0
         for j in range(i + 1, n):
             longest = max(longest, segment_length(path[i, 0], path[i, 1], path[j, 0], path[j, 1]))
-        steps = sample_steps(longest, res)
+        t = sample_parameters(longest, res)
         step = 1
         for mask in (comfortable, tight):
             found = False
             for j in range(n - 1, i + 1, -1):  # a shortcut skips at least one waypoint
-                if segment_on_mask(mask, ox, oy, res, path[i, 0], path[i, 1], path[j, 0], path[j, 1], steps):
+                if segment_on_mask(mask, ox, oy, res, path[i, 0], path[i, 1], path[j, 0], path[j, 1], t):
                     step, found = j - i, True
                     break
             if found:
