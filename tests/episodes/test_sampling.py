@@ -77,6 +77,10 @@ def test_reference_paths_run_from_the_start_to_the_goal_without_a_big_detour(epi
         assert sampler.planner.path_clear(path[:, :2])
         length = polyline_length(path)
         assert e.info["reference_length_m"] == pytest.approx(length, abs=1e-3)
+        # 0.25 m steps to the file's millimetre rounding, but for the last step, which ends at the goal.
+        steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
+        np.testing.assert_allclose(steps[:-1], 0.25, rtol=0.0, atol=1.5e-3)
+        assert steps[-1] <= 0.25 + 1.5e-3
         assert 0.97 * e.geodesic_distance <= length <= CONFIG.max_detour * e.geodesic_distance + 1.0
 
 

@@ -17,6 +17,7 @@ from signnav.navigation.paths import (
     PathPlanner,
     SmoothingConfig,
     _spline_points,
+    even_steps,
     field_value,
     geodesic_field,
 )
@@ -58,12 +59,34 @@ def _assert_reference_path(
     np.testing.assert_allclose(path[0], start, atol=1e-9)
     np.testing.assert_allclose(path[-1], goal, atol=1e-9)
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    assert steps.max() <= 0.3 + 1e-9
-    assert (steps[:-1] >= 0.2 - 1e-9).all()
+    # Exactly the spacing, point to point, but for the last step, which ends at the goal.
+    np.testing.assert_allclose(steps[:-1], SPACING, rtol=0.0, atol=1e-6)
+    assert 0.0 < steps[-1] <= SPACING + 1e-6
     assert planner.path_clear(path)
     # Clearance along the path, between the points too (the grid sees walls to within a cell).
     dense = np.concatenate([np.linspace(a, b, 6) for a, b in zip(path[:-1], path[1:], strict=True)])
     assert planner.grid.clearance_at(dense).min() >= planner.grid.agent_radius - planner.grid.resolution
+
+
+def test_even_steps_are_exactly_the_spacing_along_the_polyline() -> None:
+    turn = np.linspace(0.0, 1.5 * math.pi, 400)
+    spiral = np.column_stack([(2.0 + 0.3 * turn) * np.cos(turn), (2.0 + 0.3 * turn) * np.sin(turn)])
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.3], [-0.6, 1.3], [-0.6, 1.4]])
+    for line in (spiral, corners):
+        out = even_steps(line, 0.25)
+        np.testing.assert_array_equal(out[0], line[0])
+        np.testing.assert_array_equal(out[-1], line[-1])
+        steps = np.linalg.norm(np.diff(out, axis=0), axis=1)
+        np.testing.assert_allclose(steps[:-1], 0.25, rtol=0.0, atol=1e-9)
+        assert 0.0 < steps[-1] <= 0.25 + 1e-9
+        # Every point lies on the polyline.
+        assert shapely.distance(LineString(line), shapely.points(out)).max() < 1e-9
+    np.testing.assert_array_equal(even_steps(np.array([[0.0, 0.0], [0.1, 0.0]]), 0.25), [[0, 0], [0.1, 0]])
+    np.testing.assert_array_equal(even_steps(np.array([[2.0, 3.0], [2.0, 3.0]]), 0.25), [[2.0, 3.0]])
+    exact = even_steps(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.25)  # the length a multiple of the spacing
+    np.testing.assert_allclose(exact[:, 0], [0.0, 0.25, 0.5, 0.75, 1.0], atol=1e-12)
+    with pytest.raises(ValueError, match="spacing"):
+        even_steps(corners, 0.0)
 
 
 def test_geodesic_field_is_the_straight_line_distance_in_an_open_room() -> None:
@@ -133,7 +156,7 @@ def test_a_straight_line_in_view_is_the_reference_path(planners) -> None:
     start, goal = np.array([-8.0, 0.0]), np.array([8.0, 0.3])
     path = planner.reference_path(start, goal)
     _assert_reference_path(planner, path, start, goal)
-    assert len(path) == round(np.linalg.norm(goal - start) / SPACING) + 1
+    assert len(path) == math.ceil(np.linalg.norm(goal - start) / SPACING) + 1  # 64 steps and a short one
     direction = (goal - start) / np.linalg.norm(goal - start)
     off_line = np.abs((path - start) @ np.array([-direction[1], direction[0]]))
     assert off_line.max() < 1e-9

@@ -2,8 +2,9 @@
 
 Each episode holds at least ``episode_id``, ``scene_id``, ``start_position`` ([x, y, z], metres, world frame
 z up), ``start_heading`` (radians, counter-clockwise from +x), ``goal`` (``place``, ``position``, ``radius``),
-``reference_path`` (list of [x, y, z], points about 0.25 m apart) and ``geodesic_distance`` (metres).
-The file also carries ``format`` and ``version`` so that old files fail with a message that says what to do.
+``reference_path`` (list of [x, y, z], points 0.25 m apart, to the millimetre the file keeps, but for a
+shorter last step to the goal) and ``geodesic_distance`` (metres). The file also carries ``format`` and
+``version`` so that old files fail with a message that says what to do.
 """
 
 from __future__ import annotations

@@ -3,11 +3,13 @@
 - ``geodesic_field``: distance (m) from every navigable cell to a goal, by the fast marching method
   (scikit-fmm), so that it is nearly free of the grid's direction bias.
 - ``PathPlanner``: Dijkstra on the waypoint graph from any point to any point, then string-pulling and spline
-  smoothing that keeps the agent's clearance, resampled every 0.25 m: the reference path of an episode.
+  smoothing that keeps the agent's clearance, resampled at exactly 0.25 m steps (the last one shorter, ending
+  at the goal): the reference path of an episode.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -52,7 +54,8 @@ class SmoothingConfig:
     """How graph paths become reference paths.
 
     Attributes:
-        spacing: distance between consecutive points of the reference path, metres.
+        spacing: distance between consecutive points of the reference path, metres: exactly this, but for the
+            last step, which is shorter (or as long) and ends at the goal.
         comfort: extra clearance (m) beyond the agent radius that string-pulling keeps where it can, so that
             paths do not shave corners as a robot would not.
         smoothing: spline smoothing factor per point (m^2); larger is smoother. Lowered until clearance holds.
@@ -124,14 +127,15 @@ class PathPlanner:
         return path[_pull(path, masks[0], masks[1], *self.grid.frame())]
 
     def smooth(self, path: np.ndarray) -> np.ndarray:
-        """Spline-smooth a polyline and resample it; the smoothing is lowered until clearance holds.
+        """Spline-smooth a polyline and resample it in steps of exactly ``config.spacing`` (see
+        :func:`even_steps`); the smoothing is lowered until clearance holds.
 
-        Falls back to the polyline itself (which is clear) if no spline keeps the agent's clearance.
+        Falls back to the polyline itself, so resampled, if no spline keeps the agent's clearance.
         """
         spacing = self.config.spacing
-        dense = resample_polyline(path, spacing)
+        dense = resample_polyline(path, spacing)  # what the spline is fitted to
         if len(dense) < 4:
-            return dense
+            return even_steps(path, spacing)
         s = self.config.smoothing * len(dense)
         weights = np.ones(len(dense))
         weights[[0, -1]] = 100.0  # pin the start and the goal
@@ -140,7 +144,7 @@ class PathPlanner:
             if candidate is not None and self.path_clear(candidate):
                 return candidate
             s *= 0.2
-        return dense
+        return even_steps(path, spacing)
 
     def path_clear(self, path: np.ndarray) -> bool:
         """True if every segment of ``path`` stays navigable (clearance >= agent radius)."""
@@ -192,7 +196,65 @@ def _fit_spline(points: np.ndarray, weights: np.ndarray, s: float, spacing: floa
     fine[0], fine[-1] = points[0], points[-1]
     if not np.isfinite(fine).all() or polyline_length(fine) > 1.5 * polyline_length(points):
         return None
-    return resample_polyline(fine, spacing)
+    return even_steps(fine, spacing)
+
+
+def even_steps(points: np.ndarray, spacing: float) -> np.ndarray:
+    """Points along a polyline (N, 2), from its first point, each exactly ``spacing`` metres from the one
+    before, and its last point at the end, at most ``spacing`` from the one before it.
+
+    Each point is where the polyline, walked from the point before, first leaves the circle of radius
+    ``spacing`` round it: so the resampled path's steps are ``spacing`` long (to rounding, about 1e-15 m) and
+    its points lie on the polyline. A polyline shorter than ``spacing`` gives its two ends (one point if it
+    has no length).
+    """
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    if points.ndim != 2 or points.shape[1] != 2 or len(points) == 0:
+        raise ValueError(f"even_steps needs an (N, 2) polyline with N >= 1, got shape {points.shape}")
+    if not spacing > 0:
+        raise ValueError(f"even_steps needs a positive spacing, got {spacing}")
+    return _even_steps(points, float(spacing))
+
+
+@numba.njit(cache=True)
+def _even_steps(points, spacing) -> np.ndarray:
+    n = points.shape[0]
+    length = 0.0
+    for i in range(n - 1):
+        length += segment_length(points[i, 0], points[i, 1], points[i + 1, 0], points[i + 1, 1])
+    out = np.empty((int(length / spacing) + 3, 2))  # each step walks at least ``spacing`` of the polyline
+    cx, cy = points[0, 0], points[0, 1]  # the last point put out
+    out[0, 0], out[0, 1] = cx, cy
+    count = 1
+    ax, ay = cx, cy  # where the walk is: on segment j, inside the circle round the last point
+    limit = spacing * spacing
+    j = 0
+    while j < n - 1:
+        bx, by = points[j + 1, 0], points[j + 1, 1]
+        if (bx - cx) ** 2 + (by - cy) ** 2 < limit:
+            ax, ay = bx, by
+            j += 1
+            continue
+        # From a, inside the circle, to b, not inside: the segment crosses it once, at the larger root t of
+        # |a + t (b - a) - c|^2 = spacing^2.
+        dx, dy = bx - ax, by - ay
+        fx, fy = ax - cx, ay - cy
+        qa = dx * dx + dy * dy
+        qb = 2.0 * (fx * dx + fy * dy)
+        qc = fx * fx + fy * fy - limit
+        t = (-qb + math.sqrt(max(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+        t = min(max(t, 0.0), 1.0)
+        cx, cy = ax + t * dx, ay + t * dy
+        out[count, 0], out[count, 1] = cx, cy
+        count += 1
+        ax, ay = cx, cy
+    ex, ey = points[n - 1, 0], points[n - 1, 1]
+    if (ex - cx) ** 2 + (ey - cy) ** 2 > 1e-18:
+        out[count, 0], out[count, 1] = ex, ey
+        count += 1
+    else:  # the last step ended on the end (within a nanometre): end it there exactly
+        out[count - 1, 0], out[count - 1, 1] = ex, ey
+    return out[:count].copy()
 
 
 @numba.njit(cache=True)
