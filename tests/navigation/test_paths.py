@@ -7,12 +7,20 @@ import math
 import numpy as np
 import pytest
 import shapely
+from scipy import interpolate
 from shapely.geometry import LineString, box
 
 from signnav.geometry import polyline_length
 from signnav.navigation.graph import build_waypoint_graph
 from signnav.navigation.grid import NavGridConfig, build_nav_grid
-from signnav.navigation.paths import PathPlanner, SmoothingConfig, field_value, geodesic_field
+from signnav.navigation.paths import (
+    PathPlanner,
+    SmoothingConfig,
+    _spline_points,
+    even_steps,
+    field_value,
+    geodesic_field,
+)
 from signnav.scenes.floorplan import FloorPlan
 
 SPACING = SmoothingConfig().spacing
@@ -51,12 +59,34 @@ def _assert_reference_path(
     np.testing.assert_allclose(path[0], start, atol=1e-9)
     np.testing.assert_allclose(path[-1], goal, atol=1e-9)
     steps = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    assert steps.max() <= 0.3 + 1e-9
-    assert (steps[:-1] >= 0.2 - 1e-9).all()
+    # Exactly the spacing, point to point, but for the last step, which ends at the goal.
+    np.testing.assert_allclose(steps[:-1], SPACING, rtol=0.0, atol=1e-6)
+    assert 0.0 < steps[-1] <= SPACING + 1e-6
     assert planner.path_clear(path)
     # Clearance along the path, between the points too (the grid sees walls to within a cell).
     dense = np.concatenate([np.linspace(a, b, 6) for a, b in zip(path[:-1], path[1:], strict=True)])
     assert planner.grid.clearance_at(dense).min() >= planner.grid.agent_radius - planner.grid.resolution
+
+
+def test_even_steps_are_exactly_the_spacing_along_the_polyline() -> None:
+    turn = np.linspace(0.0, 1.5 * math.pi, 400)
+    spiral = np.column_stack([(2.0 + 0.3 * turn) * np.cos(turn), (2.0 + 0.3 * turn) * np.sin(turn)])
+    corners = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.3], [-0.6, 1.3], [-0.6, 1.4]])
+    for line in (spiral, corners):
+        out = even_steps(line, 0.25)
+        np.testing.assert_array_equal(out[0], line[0])
+        np.testing.assert_array_equal(out[-1], line[-1])
+        steps = np.linalg.norm(np.diff(out, axis=0), axis=1)
+        np.testing.assert_allclose(steps[:-1], 0.25, rtol=0.0, atol=1e-9)
+        assert 0.0 < steps[-1] <= 0.25 + 1e-9
+        # Every point lies on the polyline.
+        assert shapely.distance(LineString(line), shapely.points(out)).max() < 1e-9
+    np.testing.assert_array_equal(even_steps(np.array([[0.0, 0.0], [0.1, 0.0]]), 0.25), [[0, 0], [0.1, 0]])
+    np.testing.assert_array_equal(even_steps(np.array([[2.0, 3.0], [2.0, 3.0]]), 0.25), [[2.0, 3.0]])
+    exact = even_steps(np.array([[0.0, 0.0], [1.0, 0.0]]), 0.25)  # the length a multiple of the spacing
+    np.testing.assert_allclose(exact[:, 0], [0.0, 0.25, 0.5, 0.75, 1.0], atol=1e-12)
+    with pytest.raises(ValueError, match="spacing"):
+        even_steps(corners, 0.0)
 
 
 def test_geodesic_field_is_the_straight_line_distance_in_an_open_room() -> None:
@@ -126,7 +156,7 @@ def test_a_straight_line_in_view_is_the_reference_path(planners) -> None:
     start, goal = np.array([-8.0, 0.0]), np.array([8.0, 0.3])
     path = planner.reference_path(start, goal)
     _assert_reference_path(planner, path, start, goal)
-    assert len(path) == round(np.linalg.norm(goal - start) / SPACING) + 1
+    assert len(path) == math.ceil(np.linalg.norm(goal - start) / SPACING) + 1  # 64 steps and a short one
     direction = (goal - start) / np.linalg.norm(goal - start)
     off_line = np.abs((path - start) @ np.array([-direction[1], direction[0]]))
     assert off_line.max() < 1e-9
@@ -204,6 +234,45 @@ def test_graph_path_links_start_and_goal_through_the_graph(planners) -> None:
     assert polyline_length(pulled) <= polyline_length(raw) + 1e-9
     assert planner.reference_path(start, start).shape[0] == 1
     assert math.isfinite(polyline_length(planner.reference_path(start, goal)))
+
+
+def _pulled_by_the_rule(planner: PathPlanner, path: np.ndarray) -> np.ndarray:
+    """String-pulling as its docstring says, one batch of segment checks per kept waypoint."""
+    grid, config = planner.grid, planner.config
+    margins = (grid.agent_radius + config.comfort, grid.agent_radius + min(0.1, config.comfort))
+    out, i = [path[0]], 0
+    while i < len(path) - 1:
+        step = 1
+        for margin in margins:
+            ok = grid.segments_clear(
+                np.repeat(path[i][None], len(path) - i - 1, axis=0), path[i + 1 :], margin
+            )
+            if ok[1:].any():
+                step = 1 + int(np.flatnonzero(ok)[-1])
+                break
+        i += step
+        out.append(path[i])
+    return np.array(out)
+
+
+def test_string_pulling_keeps_the_farthest_waypoint_in_sight(planners) -> None:
+    for name in ("small_building_plan", "door_room_plan"):
+        planner = planners[name]
+        for start, goal, _ in _random_pairs(planner, 15, seed=4):
+            raw = planner.graph_path(start, goal)
+            np.testing.assert_array_equal(planner.string_pull(raw), _pulled_by_the_rule(planner, raw))
+
+
+def test_spline_points_are_fitpacks_to_the_bit() -> None:
+    rng = np.random.default_rng(0)
+    for count in (4, 9, 60, 400):
+        points = np.cumsum(rng.normal(0.0, 0.25, (count, 2)), axis=0)
+        for s in (0.0, 0.02 * count, 0.5 * count):
+            tck, _ = interpolate.splprep([points[:, 0], points[:, 1]], s=s, k=3)
+            u = np.linspace(0.0, 1.0, 8 * count)
+            expected = np.column_stack(interpolate.splev(u, tck))
+            knots, (cx, cy), degree = tck
+            np.testing.assert_array_equal(_spline_points(knots, cx, cy, degree, u), expected)
 
 
 @pytest.mark.parametrize("fields", [{"spacing": 0.0}, {"comfort": -1.0}, {"smoothing": -0.1}])

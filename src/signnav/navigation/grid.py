@@ -6,8 +6,10 @@ row 0 is the south edge (unlike image rows). Cell centres are the sample points.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from scipy import ndimage
 
@@ -132,9 +134,9 @@ class NavGrid:
         a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
         if len(a) == 0:
             return np.zeros(0, dtype=bool)
-        return self._all_along(self._mask(min_clearance), a, b)
+        return self._all_along(self.clearance_mask(min_clearance), a, b)
 
-    def _mask(self, min_clearance: float | None) -> np.ndarray:
+    def clearance_mask(self, min_clearance: float | None) -> np.ndarray:
         """Navigable cells with at least ``min_clearance``, cached per value (a path planner asks often)."""
         if min_clearance is None:
             return self.navigable
@@ -146,15 +148,63 @@ class NavGrid:
 
     def _all_along(self, mask: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """True for each segment a[i]-b[i] whose sample points, half a cell apart, all fall on ``mask``."""
-        length = np.linalg.norm(b - a, axis=1)
-        steps = max(2, int(np.ceil(length.max(initial=0.0) / (0.5 * self.resolution))) + 1)
-        t = np.linspace(0.0, 1.0, steps)
-        inv = 1.0 / self.resolution
-        cols = np.floor((a[:, None, 0] + (b - a)[:, None, 0] * t - self.origin[0]) * inv).astype(np.int64)
-        rows = np.floor((a[:, None, 1] + (b - a)[:, None, 1] * t - self.origin[1]) * inv).astype(np.int64)
-        inside = (rows >= 0) & (rows < mask.shape[0]) & (cols >= 0) & (cols < mask.shape[1])
-        hit = mask[np.clip(rows, 0, mask.shape[0] - 1), np.clip(cols, 0, mask.shape[1] - 1)] & inside
-        return hit.all(axis=1)
+        a, b = np.broadcast_arrays(a, b)
+        a, b = np.ascontiguousarray(a), np.ascontiguousarray(b)
+        out = np.empty(len(a), dtype=np.bool_)
+        _all_on_mask(mask, *self.frame(), a, b, out)
+        return out
+
+    def frame(self) -> tuple[float, float, float]:
+        """(x0, y0, resolution) of the grid as floats, for the compiled segment checks."""
+        return float(self.origin[0]), float(self.origin[1]), float(self.resolution)
+
+
+# Segment checks, compiled. A batch of segments is sampled at one set of parameters t in [0, 1], as many as the
+# longest segment of the batch needs for samples half a cell apart (so an answer depends on the batch it is
+# asked in, as it did when this was vectorised numpy); the arithmetic is numpy's, in its order, so that the
+# same cells are sampled: np.linalg.norm, np.linspace(0, 1, steps) and a + (b - a) * t.
+
+
+@numba.njit(cache=True)
+def sample_parameters(longest: float, res: float) -> np.ndarray:
+    """The parameters t in [0, 1] of samples half a cell apart along a segment of length ``longest`` (m)."""
+    steps = max(2, int(math.ceil(longest / (0.5 * res))) + 1)
+    step = 1.0 / (steps - 1)
+    t = np.empty(steps)
+    for j in range(steps - 1):
+        t[j] = j * step
+    t[steps - 1] = 1.0
+    return t
+
+
+@numba.njit(cache=True)
+def segment_length(ax: float, ay: float, bx: float, by: float) -> float:
+    dx, dy = bx - ax, by - ay
+    return math.sqrt(dx * dx + dy * dy)
+
+
+@numba.njit(cache=True)
+def segment_on_mask(mask, ox, oy, res, ax, ay, bx, by, t) -> bool:
+    """True if every sample a + (b - a) * t[j] falls on a True cell of ``mask`` (it stops at the first miss)."""
+    dx, dy = bx - ax, by - ay
+    inv = 1.0 / res
+    rows, cols = mask.shape
+    for j in range(t.shape[0]):
+        col = int(math.floor((ax + dx * t[j] - ox) * inv))
+        row = int(math.floor((ay + dy * t[j] - oy) * inv))
+        if row < 0 or row >= rows or col < 0 or col >= cols or not mask[row, col]:
+            return False
+    return True
+
+
+@numba.njit(cache=True)
+def _all_on_mask(mask, ox, oy, res, a, b, out) -> None:
+    longest = 0.0
+    for i in range(a.shape[0]):
+        longest = max(longest, segment_length(a[i, 0], a[i, 1], b[i, 0], b[i, 1]))
+    t = sample_parameters(longest, res)
+    for i in range(a.shape[0]):
+        out[i] = segment_on_mask(mask, ox, oy, res, a[i, 0], a[i, 1], b[i, 0], b[i, 1], t)
 
 
 def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavGrid:
