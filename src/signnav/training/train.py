@@ -34,6 +34,7 @@ from signnav.errors import SignnavError
 from signnav.fileio import make_folder, read_json_object, write_json
 from signnav.training import checkpoints
 from signnav.training.config import TrainConfig
+from signnav.training.replicas import Replicas
 from signnav.training.selection import score_policy
 
 
@@ -165,72 +166,6 @@ def train(config: TrainConfig) -> dict[str, Any]:
     group.finish(out, model)
     finished = progress["phase"] >= len(phases)
     return {"finished": finished, "updates": progress["updates"], "best": progress.get("best")}
-
-
-class Replicas:
-    """The processes of a DDP run (one when not under ``torchrun``): which is first, a barrier, each one's
-    share of the batches, and, at the end, a digest of each replica's weights (``RUN/replicas/``)."""
-
-    def __init__(self, rank: int, world: int) -> None:
-        self.rank, self.world = rank, world
-
-    @classmethod
-    def start(cls) -> Replicas:
-        import os
-
-        world = int(os.environ.get("WORLD_SIZE", "1"))
-        if world <= 1:
-            return cls(0, 1)
-        import torch.distributed as dist
-
-        if not dist.is_initialized():
-            dist.init_process_group("nccl" if torch.cuda.is_available() else "gloo")
-        return cls(dist.get_rank(), world)
-
-    @property
-    def first(self) -> bool:
-        return self.rank == 0
-
-    def barrier(self) -> None:
-        if self.world > 1:
-            import torch.distributed as dist
-
-            dist.barrier()
-
-    def wrap(self, model: torch.nn.Module) -> torch.nn.Module:
-        if self.world == 1:
-            return model
-        from torch.nn.parallel import DistributedDataParallel
-
-        # A batch without any (or with only) visible hints leaves the hint CNN or the no-hint vector unused.
-        return DistributedDataParallel(model, find_unused_parameters=True)
-
-    def rounds(self, batches):
-        """This process's batch of each whole round of ``world`` batches (a last, partial round is left out,
-        so that every replica makes the same number of updates)."""
-        if self.world == 1:
-            yield from batches
-            return
-        round_: list = []
-        for batch in batches:
-            round_.append(batch)
-            if len(round_) == self.world:
-                yield round_[self.rank]
-                round_ = []
-
-    def finish(self, out: Path, model: torch.nn.Module) -> None:
-        if self.world == 1:
-            return
-        import hashlib
-
-        digest = hashlib.sha256()
-        for name, tensor in sorted(model.state_dict().items()):
-            digest.update(name.encode())
-            digest.update(tensor.detach().cpu().contiguous().numpy().tobytes())
-        write_json(
-            out / "replicas" / f"rank-{self.rank}.json", {"rank": self.rank, "sha256": digest.hexdigest()}
-        )
-        self.barrier()
 
 
 def _bar(rounds, batches, phase: Phase, show: bool):
