@@ -1,4 +1,5 @@
-"""The Poisson-disk waypoint graph: connected, spread out, on navigable segments, on the middle of corridors."""
+"""The Poisson-disk waypoint graph: connected, spread out, on navigable segments, on the
+middle of corridors."""
 
 from __future__ import annotations
 
@@ -32,8 +33,9 @@ def test_no_two_nodes_are_closer_than_the_spacing(grid_and_graph) -> None:
 
 def test_nodes_cover_the_navigable_space(grid_and_graph) -> None:
     grid, graph = grid_and_graph
-    # A maximal Poisson-disk set over the cells that keep away from walls: every navigable cell is within about
-    # one spacing of a node, plus the strip along the walls where nodes are not put (and two cells of stride).
+    # A maximal Poisson-disk set over the cells that keep away from walls: every navigable
+    # cell is within about one spacing of a node, plus the strip along the walls where nodes
+    # are not put (and two cells of stride).
     config = GraphConfig()
     xy = grid.to_world(np.argwhere(grid.navigable))
     distance, _ = graph.tree.query(xy)

@@ -165,7 +165,8 @@ def test_segments_are_clear_only_through_navigable_space(small_building_plan) ->
 
 
 def _cells_along(grid, a: np.ndarray, b: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Segment checks written out in numpy: every segment sampled at the same t, as many as the longest needs."""
+    """Segment checks written out in numpy: every segment sampled at the same t, as many as
+    the longest needs."""
     length = np.linalg.norm(b - a, axis=1)
     t = np.linspace(0.0, 1.0, max(2, int(np.ceil(length.max() / (0.5 * grid.resolution))) + 1))
     cols = np.floor((a[:, None, 0] + (b - a)[:, None, 0] * t - grid.origin[0]) / grid.resolution).astype(int)

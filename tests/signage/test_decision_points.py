@@ -1,4 +1,5 @@
-"""Decision points from the medial axis: one junction per crossing with one approach per branch, corners, halls."""
+"""Decision points from the medial axis: one junction per crossing with one approach per
+branch, corners, halls."""
 
 from __future__ import annotations
 

@@ -79,8 +79,9 @@ class EpisodeSampler:
             attempts += 1
             if attempts > 50 * count + 100:
                 raise RuntimeError(
-                    f"{self.scene_id}: could only draw {len(episodes)} of {count} episodes with geodesic distance "
-                    f"{config.min_geodesic}-{config.max_geodesic} m; the building may be too small"
+                    f"{self.scene_id}: could only draw {len(episodes)} of {count} episodes "
+                    f"with geodesic distance {config.min_geodesic}-{config.max_geodesic} m; "
+                    "the building may be too small"
                 )
             episode = self._draw(starts, config, rng, exclude)
             if episode is not None and (accept is None or accept(episode)):

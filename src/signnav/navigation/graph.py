@@ -1,4 +1,5 @@
-"""The Poisson-disk waypoint graph: nodes spread over the navigable space, each kept where clearance is largest.
+"""The Poisson-disk waypoint graph: nodes spread over the navigable space, each kept where
+clearance is largest.
 
 Nodes are a maximal set of navigable points no two closer than ``spacing`` (a Poisson-disk sample), chosen
 greedily in order of decreasing clearance so that they sit on the middle lines of corridors and doorways.
@@ -92,10 +93,12 @@ def build_waypoint_graph(
 def _candidates(
     grid: NavGrid, config: GraphConfig, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate points and their priority: medial-axis cells first (they run through doorways), then the rest."""
+    """Candidate points and their priority: medial-axis cells first (they run through doorways),
+    then the rest."""
     stride = config.candidate_stride
     mask = np.zeros_like(grid.navigable)
-    # Off the medial axis, nodes keep away from walls: no candidate with less than the agent's radius to spare.
+    # Off the medial axis, nodes keep away from walls: no candidate with less than the agent's
+    # radius to spare.
     roomy = grid.navigable & (grid.clearance >= 2.0 * grid.agent_radius + config.min_wall_gap)
     mask[::stride, ::stride] = roomy[::stride, ::stride]
     skeleton = skeletonize(grid.navigable)

@@ -52,7 +52,8 @@ class NavGrid:
         floor: (rows, cols) bool, True where the floor is (walls excluded, obstacles included).
         sight: (rows, cols) bool, floor less the footprints of obstacles tall enough to hide a sign (pillars).
         free: (rows, cols) bool, floor minus obstacle footprints.
-        clearance: (rows, cols) float32, metres from a cell centre to the nearest blocked space (0 where blocked).
+        clearance: (rows, cols) float32, metres from a cell centre to the nearest blocked space
+            (0 where blocked).
         navigable: (rows, cols) bool, cells where the agent's centre may be: clearance >= agent_radius, in the
             largest connected part.
         agent_radius: metres.
@@ -159,10 +160,10 @@ class NavGrid:
         return float(self.origin[0]), float(self.origin[1]), float(self.resolution)
 
 
-# Segment checks, compiled. A batch of segments is sampled at one set of parameters t in [0, 1], as many as the
-# longest segment of the batch needs for samples half a cell apart (so an answer depends on the batch it is
-# asked in, as it did when this was vectorised numpy); the arithmetic is numpy's, in its order, so that the
-# same cells are sampled: np.linalg.norm, np.linspace(0, 1, steps) and a + (b - a) * t.
+# Segment checks, compiled. A batch of segments is sampled at one set of parameters t in [0, 1], as many as
+# the longest segment of the batch needs for samples half a cell apart (so an answer depends on the batch it
+# is asked in, as it did when this was vectorised numpy); the arithmetic is numpy's, in its order, so that
+# the same cells are sampled: np.linalg.norm, np.linspace(0, 1, steps) and a + (b - a) * t.
 
 
 @numba.njit(cache=True)
@@ -185,7 +186,8 @@ def segment_length(ax: float, ay: float, bx: float, by: float) -> float:
 
 @numba.njit(cache=True)
 def segment_on_mask(mask, ox, oy, res, ax, ay, bx, by, t) -> bool:
-    """True if every sample a + (b - a) * t[j] falls on a True cell of ``mask`` (it stops at the first miss)."""
+    """True if every sample a + (b - a) * t[j] falls on a True cell of ``mask`` (it stops at
+    the first miss)."""
     dx, dy = bx - ax, by - ay
     inv = 1.0 / res
     rows, cols = mask.shape
@@ -224,7 +226,8 @@ def build_nav_grid(plan: FloorPlan, config: NavGridConfig | None = None) -> NavG
         free &= ~footprint
         if obstacle.height >= SIGHT_BLOCKING_HEIGHT:
             sight &= ~footprint
-    # Distance from a cell centre to the nearest blocked cell centre, less half a cell: the blocked cell's edge.
+    # Distance from a cell centre to the nearest blocked cell centre, less half a cell: the
+    # blocked cell's edge.
     clearance = np.maximum(ndimage.distance_transform_edt(free) * res - 0.5 * res, 0.0).astype(np.float32)
     clearance[~free] = 0.0
     navigable = largest_component(clearance >= config.agent_radius)

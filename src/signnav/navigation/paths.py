@@ -259,9 +259,9 @@ def _even_steps(points, spacing) -> np.ndarray:
 
 @numba.njit(cache=True)
 def _pull(path, comfortable, tight, ox, oy, res) -> np.ndarray:
-    """Indices of the waypoints that string-pulling keeps (see :meth:`PathPlanner.string_pull`): from each kept
-    waypoint, the farthest one after it in a straight line clear on ``comfortable``, else on ``tight``, else
-    the next. Each waypoint's segments to those after it are one batch of
+    """Indices of the waypoints that string-pulling keeps (see :meth:`PathPlanner.string_pull`): from each
+    kept waypoint, the farthest one after it in a straight line clear on ``comfortable``, else on ``tight``,
+    else the next. Each waypoint's segments to those after it are one batch of
     :meth:`~signnav.navigation.grid.NavGrid.segments_clear`, looked at from the far end."""
     n = path.shape[0]
     kept = [0]

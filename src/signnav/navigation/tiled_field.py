@@ -23,13 +23,15 @@ TILE = 8
 
 @dataclass(frozen=True)
 class TiledField:
-    """A (rows, cols) float32 field with the tiles that hold no navigable cell left out (they are all ``inf``).
+    """A (rows, cols) float32 field with the tiles that hold no navigable cell left out (they
+    are all ``inf``).
 
     Attributes:
         shape: (rows, cols) of the grid.
         index: (ceil(rows / TILE), ceil(cols / TILE)) int32: each tile's place in ``tiles``, -1 if left out;
             shared by the fields of one grid.
-        tiles: (N, TILE, TILE) float32 values of the kept tiles, read-only; cells beyond the grid's edge are inf.
+        tiles: (N, TILE, TILE) float32 values of the kept tiles, read-only; cells beyond the
+            grid's edge are inf.
     """
 
     shape: tuple[int, int]

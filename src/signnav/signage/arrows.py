@@ -1,7 +1,7 @@
 """Which arrow a path takes at a decision point: the turn of the smoothed path, relative to the approach.
 
-A walker comes into decision point ``d`` by branch ``i``, so along heading ``h_in = d.approaches[i] + pi``, the
-heading a sign face turned towards that approach is read with. The path's turn is the heading from the
+A walker comes into decision point ``d`` by branch ``i``, so along heading ``h_in = d.approaches[i] + pi``,
+the heading a sign face turned towards that approach is read with. The path's turn is the heading from the
 decision point's centre to where the path leaves the decision area, relative to ``h_in``: the curvature of
 the path integrated over the decision area. Its angle picks the class.
 """
@@ -18,7 +18,8 @@ from signnav.geometry import heading_of, wrap_angle
 STRAIGHT_MAX_DEG = 30.0
 DIAGONAL_MAX_DEG = 65.0
 TURN_MAX_DEG = 150.0
-# Where a path does not reach the decision area, its turn is read from the way it sets off: this far along (m).
+# Where a path does not reach the decision area, its turn is read from the way it sets off:
+# this far along (m).
 SET_OFF_M = 2.0
 # A path that leaves the area leaves by the branch whose heading is nearest its own, within this angle
 # (degrees): 180, always the nearest, so that two paths out through one opening read the same arrow.
@@ -28,7 +29,8 @@ ROW_ORDER = ("straight", "straight_left", "left", "straight_right", "right", "ba
 
 
 def arrow_class(turn: float) -> str:
-    """Arrow class of a turn angle (radians, counter-clockwise positive, so positive turns are to the left)."""
+    """Arrow class of a turn angle (radians, counter-clockwise positive, so positive turns
+    are to the left)."""
     turn = float(wrap_angle(turn))
     degrees = math.degrees(abs(turn))
     side = "left" if turn > 0 else "right"
@@ -66,11 +68,12 @@ def path_turn(
 
     If the path enters the decision area, the turn is measured to the first point after it that is
     ``exit_margin`` beyond the area; if the goal lies within that, to the goal. If the path never enters it
-    (the way turns off before the decision point, or back), to the point ``SET_OFF_M`` along the path: arrows are read
-    from starts just outside the area, so that is the way the walker sets off. ``unreached``, if given, is
-    the turn to report instead (pi at a corner, where the only other way is back). With ``branches`` (the
-    decision point's approach headings), a path that leaves by a branch turns by that branch's heading, as
-    a sign's arrow points along the way out, not along the path's exact line through the junction.
+    (the way turns off before the decision point, or back), to the point ``SET_OFF_M`` along the path:
+    arrows are read from starts just outside the area, so that is the way the walker sets off.
+    ``unreached``, if given, is the turn to report instead (pi at a corner, where the only other way is
+    back). With ``branches`` (the decision point's approach headings), a path that leaves by a branch turns
+    by that branch's heading, as a sign's arrow points along the way out, not along the path's exact line
+    through the junction.
     """
     path = np.asarray(path, dtype=np.float64)[:, :2]
     centre = np.asarray(centre, dtype=np.float64)

@@ -3,11 +3,12 @@
 For every decision point with a choice that a reference path passes (it enters the decision area, the part
 of the disc of ``radius`` around the centre that no wall hides from it, and did not start within the disc;
 "before the decision point" is the path up to where it comes nearest the centre on that pass; a path that
-comes in and goes out by the same branch only brushes the area and is not counted), a face of that decision point turned to the approach the path comes by (one that is
-within reading distance of the path before the decision point, in line of sight, and facing it within
-``facing_deg``) must show, in its row for the destination, the arrow that the path takes there as its reader
-sees it: the path's turn relative to the face's reading heading (the same class, or a neighbouring class
-when the turn lies within ``tolerance_deg`` of the boundary between the two).
+comes in and goes out by the same branch only brushes the area and is not counted), a face of that
+decision point turned to the approach the path comes by (one that is within reading distance of the path
+before the decision point, in line of sight, and facing it within ``facing_deg``) must show, in its row
+for the destination, the arrow that the path takes there as its reader sees it: the path's turn relative
+to the face's reading heading (the same class, or a neighbouring class when the turn lies within
+``tolerance_deg`` of the boundary between the two).
 """
 
 from __future__ import annotations
@@ -66,7 +67,8 @@ def path_coverage(
             continue  # never there, or starting at it: no way there to have read a sign on
         way_in = approach_of(path, entry, centre, point.approaches, point.radius)
         if way_in is not None and way_in == exit_branch(path, entry, centre, point.radius, point.approaches):
-            continue  # in and out by the same way: it brushes the area's rim, it does not pass the decision point
+            # In and out by the same way: it brushes the area's rim, it does not pass the decision point.
+            continue
         report.choices += 1
         problem = _check_faces(
             grid,
@@ -100,7 +102,8 @@ def _check_faces(
     """None if a face legible from the path before the decision point shows the way, else why not."""
     problem = "no face legible from the path"
     centre = np.asarray(point.position)
-    # The path before the decision point: up to where it comes nearest the centre on this pass, where it decides.
+    # The path before the decision point: up to where it comes nearest the centre on this
+    # pass, where it decides.
     distance = np.linalg.norm(path - centre, axis=1)
     outside = np.flatnonzero(distance[entry:] > point.radius)
     end = entry + (int(outside[0]) if len(outside) else len(path) - entry)

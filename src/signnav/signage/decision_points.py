@@ -41,7 +41,8 @@ class DecisionPointConfig:
 
     Attributes:
         skeleton_resolution: cell size (m) of the grid the medial axis is computed on.
-        spur_factor: leaf branches shorter than spur_factor * clearance at their junction (+ 0.5 m) are pruned.
+        spur_factor: leaf branches shorter than spur_factor * clearance at their junction
+            (+ 0.5 m) are pruned.
         hall_clearance: a junction whose clearance exceeds this (m) is a hall.
         corner_turn_deg: two-branch nodes turning more than this are corners.
         approach_distance: how far (m) beyond the decision area a branch is followed to find its heading.
@@ -56,7 +57,8 @@ class DecisionPointConfig:
     def __post_init__(self) -> None:
         if not 0.01 <= self.skeleton_resolution <= 0.5:
             raise ValueError(
-                f"DecisionPointConfig.skeleton_resolution must be in [0.01, 0.5] m, got {self.skeleton_resolution}"
+                "DecisionPointConfig.skeleton_resolution must be in [0.01, 0.5] m, "
+                f"got {self.skeleton_resolution}"
             )
         if self.spur_factor < 0:
             raise ValueError(f"DecisionPointConfig.spur_factor must be >= 0, got {self.spur_factor}")
@@ -144,7 +146,8 @@ def _skeleton_graph(skeleton: np.ndarray, clearance: np.ndarray, res: float, ori
 
 
 def _prune_spurs(graph: nx.MultiGraph, spur_factor: float) -> None:
-    """Remove short dead-end branches (into corners) until none is left; merge nodes left with two branches."""
+    """Remove short dead-end branches (into corners) until none is left; merge nodes left
+    with two branches."""
     changed = True
     while changed:
         changed = False
@@ -207,7 +210,8 @@ def _join_overlapping(graph: nx.MultiGraph, clusters: list[list[int]]) -> list[l
         reach = RADIUS_FACTOR * (centres[i]["clearance"] + centres[j]["clearance"])
         if distance < OVERLAP_TO_JOIN * reach:
             candidates.append((distance, i, j))
-    # Union-find, refusing a join that would make a group wider than a few clearances (no chains along a concourse).
+    # Union-find, refusing a join that would make a group wider than a few clearances (no
+    # chains along a concourse).
     group = list(range(len(clusters)))
     spots: dict[int, list[dict]] = {i: [centres[i]] for i in range(len(clusters))}
 
@@ -380,7 +384,8 @@ def _order_chain(xy: np.ndarray, clear: np.ndarray, start: np.ndarray) -> tuple[
 
 
 def _branch_headings(xy: np.ndarray, centre: np.ndarray, reach: float, loop: bool) -> list[float]:
-    """Heading from the centre to where the branch crosses the circle of radius ``reach`` (both ends if a loop)."""
+    """Heading from the centre to where the branch crosses the circle of radius ``reach``
+    (both ends if a loop)."""
     d = np.linalg.norm(xy - centre, axis=1)
     ring = np.abs(d - reach) < 0.35
     if not ring.any():  # a branch shorter than the reach: aim at its far end

@@ -47,7 +47,8 @@ class SignageConfig:
         head_clearance: the lowest edge of a hanging face is at least this high (m) where the ceiling allows.
         max_face_gap_deg: in open space, faces of a decision point are turned at most this far apart.
         labels: draw place names beside the arrows (the paper's signs carry arrows only).
-        corners: put signs at corners too (they have no choice, but tell the walker which way the corridor goes).
+        corners: put signs at corners too (they have no choice, but tell the walker which way
+            the corridor goes).
     """
 
     reading_distance: float = 10.0
@@ -167,7 +168,8 @@ def _mount_face(plan, grid, point, branch, heading, rows, index, config) -> Sign
     width, height = sign_face_size(len(rows), config.labels)
     centre = np.asarray(point.position)
     heading_in = heading + math.pi
-    # Only a wall close beyond the centre (a T, a corner) carries the face; a hall's far wall is too far to read.
+    # Only a wall close beyond the centre (a T, a corner) carries the face; a hall's far
+    # wall is too far to read.
     wall = _ray_to_wall(plan, centre, heading_in, min(point.radius + 1.0, MAX_WALL_SIGN_DISTANCE_M))
     if wall is not None:
         xy = wall - 0.03 * heading_vector(heading_in)

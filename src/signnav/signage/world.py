@@ -50,7 +50,8 @@ class World:
 
 
 def build_world(plan: FloorPlan, config: WorldConfig | None = None, graph_seed: int = 0) -> World:
-    """Find the decision points of ``plan``, put up its signs, and return the signed scene with its navigation.
+    """Find the decision points of ``plan``, put up its signs, and return the signed scene
+    with its navigation.
 
     ``graph_seed`` seeds the waypoint graph; it is stored in the scene so that :func:`load_world` rebuilds
     the same graph.

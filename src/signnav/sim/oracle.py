@@ -329,7 +329,8 @@ class GoalFieldCache:
         self._fields: OrderedDict[tuple, TiledField] = OrderedDict()
 
     def field(self, scene_id: str, grid: NavGrid, goal: np.ndarray) -> TiledField:
-        """The geodesic field of ``goal`` ((x, y) or (x, y, z), m) in scene ``scene_id``, whose grid is ``grid``."""
+        """The geodesic field of ``goal`` ((x, y) or (x, y, z), m) in scene ``scene_id``,
+        whose grid is ``grid``."""
         goal = np.asarray(goal, dtype=np.float64)[:2]
         # The grid's shape and agent radius join the key, so that two grids of one scene cannot mix.
         key = (scene_id, round(float(goal[0]), 3), round(float(goal[1]), 3), grid.shape, grid.agent_radius)
@@ -358,7 +359,8 @@ class GoalFieldCache:
 
 
 def _polyline(points: np.ndarray) -> ReferencePolyline:
-    """A reference path (N, 2) or (N, 3) as a polyline in the floor plane, its zero-length segments left out."""
+    """A reference path (N, 2) or (N, 3) as a polyline in the floor plane, its zero-length
+    segments left out."""
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[1] not in (2, 3) or len(points) < 2:
         raise ValueError(f"reference_path must have shape (N, 2) or (N, 3) with N >= 2, got {points.shape}")
