@@ -1,25 +1,41 @@
-"""Measure the rule-based agent's success rate over N episodes of a split, with K processes, as JSON.
+"""Measure the rule-based agent over N episodes of a split, with K processes, as JSON: its scores and its speed.
 
-Usage: python benchmarks/rule_agent_sr.py --data runs/lsi --split val_unseen --episodes 200 --workers 2
-The N episodes are spread evenly over the split (every len/N-th), so that every scene of it is in them.
-Prints one JSON object: SR, how episodes ended, the agent's own time per step and the steps per second of
-agent and simulator together; ``--out FILE`` also writes one line per episode (JSON lines).
+Usage: python benchmarks/rule_agent_sr.py --data runs/lsi --split val_seen --episodes 200 --workers 2 \
+    [--set explore_rescan_m=6 --set wall_goal_range_m=[1.2,3.9]]
+The N episodes are the ones ``signnav eval --episodes N`` picks (spread evenly over the split, so that every
+scene of it is in them), and the scores are computed by the same functions, so that the two agree; ``--set``
+overrides a field of :class:`~signnav.agents.rule.RuleAgentConfig` (the value is read as JSON), which is how
+the constants were measured against each other. Prints one JSON object: SR, NDTW and SDTW at 1 m and 3 m, SPL,
+how episodes ended, the agent's own time per step and the steps per second of agent and simulator together;
+``--out FILE`` also writes one line per episode (JSON lines, without the paths).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import os
 import time
 from collections import Counter
-
-import numpy as np
+from typing import Any
 
 from signnav.agents import make_agent
 from signnav.env.signnav_env import SignNavEnv
+from signnav.evaluation.records import episode_record, summarize
+from signnav.runs.parallel import map_chunks, scene_chunks
 from signnav.runs.rollout import run_episode
+
+SCORES = (
+    "sr",
+    "ndtw",
+    "sdtw",
+    "ndtw_3m",
+    "sdtw_3m",
+    "spl",
+    "oracle_sr",
+    "path_length_m",
+    "ended_by_max_steps",
+)
 
 
 class _TimedAgent:
@@ -39,59 +55,57 @@ class _TimedAgent:
         return action
 
 
-def _run(job: tuple[str, str, list[int], int]) -> list[dict]:
-    data, split, episode_ids, max_steps = job
+def _run(job: tuple[str, str, list[int], int, dict[str, Any]]) -> list[dict]:
+    data, split, episode_ids, max_steps, overrides = job
     env = SignNavEnv(data, split=split, max_steps=max_steps)
-    agent = _TimedAgent(make_agent("rule"))
+    agent = _TimedAgent(make_agent("rule", **overrides))
     results = []
     for episode_id in episode_ids:
         agent.seconds, agent.steps = 0.0, 0
         started = time.perf_counter()
         rollout = run_episode(env, agent, episode_id)
-        results.append(
-            {
-                "episode_id": rollout.episode_id,
-                "scene_id": rollout.scene_id,
-                "success": rollout.success,
-                "end": rollout.end,
-                "steps": len(rollout.actions),
-                "distance_to_goal": round(rollout.distance_to_goal, 3),
-                "min_distance_to_goal": round(rollout.min_distance_to_goal, 3),
-                "agent_seconds": agent.seconds,
-                "seconds": time.perf_counter() - started,
-            }
-        )
+        seconds = time.perf_counter() - started
+        record = episode_record(env.episode_list[env.index_of(episode_id)], rollout, seconds)
+        del record["path"]
+        record["agent_seconds"] = agent.seconds
+        record["min_distance_to_goal"] = round(rollout.min_distance_to_goal, 3)
+        results.append(record)
     return results
+
+
+def _override(text: str) -> tuple[str, Any]:
+    name, _, value = text.partition("=")
+    if not name or not value:
+        raise argparse.ArgumentTypeError(f"--set takes NAME=VALUE, got {text!r}")
+    parsed = json.loads(value)
+    return name, tuple(parsed) if isinstance(parsed, list) else parsed
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default="runs/lsi")
-    parser.add_argument("--split", default="val_unseen")
+    parser.add_argument("--split", default="val_seen")
     parser.add_argument("--episodes", type=int, default=200)
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--max-steps", type=int, default=500)
+    parser.add_argument("--set", type=_override, action="append", default=[], metavar="NAME=VALUE")
     parser.add_argument("--out", default=None, help="write one JSON line per episode here")
     args = parser.parse_args()
-    ids = [e.episode_id for e in SignNavEnv(args.data, split=args.split).episode_list]
-    picked = [ids[i] for i in np.linspace(0, len(ids) - 1, min(args.episodes, len(ids))).round().astype(int)]
-    jobs = [(args.data, args.split, picked[k :: args.workers], args.max_steps) for k in range(args.workers)]
+    overrides = dict(args.set)
+    make_agent("rule", **overrides)  # a misspelt field fails here, not in a worker
+    episodes = SignNavEnv(args.data, split=args.split).episode_list
+    if args.episodes < len(episodes):  # as signnav eval --episodes picks them
+        episodes = [episodes[(i * len(episodes)) // args.episodes] for i in range(args.episodes)]
+    jobs = [(args.data, args.split, ids, args.max_steps, overrides) for ids in scene_chunks(episodes)]
     started = time.perf_counter()
-    if args.workers == 1:
-        parts = [_run(jobs[0])]
-    else:
-        with multiprocessing.get_context("spawn").Pool(args.workers) as pool:
-            parts = pool.map(_run, jobs)
+    results = sorted(map_chunks(_run, jobs, workers=args.workers), key=lambda r: r["episode_id"])
     wall = time.perf_counter() - started
-    results = sorted((r for part in parts for r in part), key=lambda r: r["episode_id"])
     if args.out:
         with open(args.out, "w") as f:
             f.writelines(json.dumps(r) + "\n" for r in results)
     steps = sum(r["steps"] for r in results)
     agent_seconds = sum(r["agent_seconds"] for r in results)
-    by_scene: dict[str, list[bool]] = {}
-    for r in results:
-        by_scene.setdefault(r["scene_id"], []).append(r["success"])
+    summary = summarize(results)
     failures = Counter(
         "stopped away" if r["end"] == "stop" else "out of steps" for r in results if not r["success"]
     )
@@ -101,8 +115,9 @@ def main() -> None:
                 "data": args.data,
                 "split": args.split,
                 "episodes": len(results),
-                "sr": round(float(np.mean([r["success"] for r in results])), 4),
-                "sr_by_scene": {k: round(float(np.mean(v)), 3) for k, v in sorted(by_scene.items())},
+                "overrides": overrides,
+                **{key: summary[key] for key in SCORES},
+                "sr_by_scene": {k: v["sr"] for k, v in summary["by_scene"].items()},
                 "failures": dict(failures),
                 "mean_steps": round(steps / len(results), 1),
                 "agent_ms_per_step": round(1e3 * agent_seconds / steps, 3),
