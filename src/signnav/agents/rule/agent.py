@@ -14,6 +14,7 @@ from signnav.agents.rule.config import RuleAgentConfig
 from signnav.agents.rule.geometry import (
     DepthGeometry,
     arrival_goal,
+    detour_point,
     free_distances,
     rotate_vector,
     rotation_matrix,
@@ -52,9 +53,11 @@ class RuleAgent:
         stuck = memory.last_depth is not None and bool(np.abs(coarse - memory.last_depth).max() < 1e-4)
         self._integrate(stuck)
         walls = self._geometry.scan(depth, low=1.0, every=max(1, depth.shape[1] // WALL_POINTS))[:WALL_POINTS]
-        memory.walls[memory.step % WALL_SCANS, : len(walls)] = (
-            memory.pose[:2] + walls @ rotation_matrix(memory.pose[2]).T
-        )
+        every = max(1, depth.shape[1] // WALL_POINTS)
+        rotation = rotation_matrix(memory.pose[2]).T
+        memory.walls[memory.step % WALL_SCANS, : len(walls)] = memory.pose[:2] + walls @ rotation
+        body = scan[::every][:WALL_POINTS]
+        memory.obstacles[memory.step % WALL_SCANS, : len(body)] = memory.pose[:2] + body @ rotation
         # How far a forward step can go before the body meets what the depth shows: a step is counted that long.
         ahead = float(free_distances(scan, np.zeros(1), self.config.agent_radius, self.config.max_depth)[0])
         self._measure_free(scan)
@@ -144,6 +147,11 @@ class RuleAgent:
             clipped and (arrow != "arrival" or score < config.min_clipped_read_score)
         ):
             arrow = None
+        # A face seen far from its normal is turned to another approach: where its arrow leads from the
+        # decision point, the agent's own way (across an open hall) need not go through it.
+        off_normal = abs(wrap_heading(math.atan2(-centre[1], -centre[0]) - facing))
+        if arrow not in (None, "arrival") and off_normal > math.radians(config.max_reading_angle_deg):
+            arrow = None
         sighting = Sighting(
             self._to_world(centre), wrap_heading(facing + memory.pose[2]), mount, arrow, memory.step
         )
@@ -175,10 +183,16 @@ class RuleAgent:
             seen_from
         ):
             new.turn_point = here.copy()  # on the face's own approach: turn round here, not at the junction
+        else:  # make for the way out, not the middle: cut the corner as a walker does
+            new.turn_point = point + config.corner_cut_m * np.array(
+                [math.cos(new.heading), math.sin(new.heading)]
+            )
         for old in memory.passed:
             if np.linalg.norm(old.sign.position - sign.position) < 2.0:
                 return  # a face of a decision point already passed
         current = memory.directive
+        if _between_backs(current, new):
+            return  # the goal is between this face and the last one that turned the agent round
         if current is not None and current.passed and np.linalg.norm(here - current.junction) < 4.0:
             ahead = np.array([math.cos(current.heading), math.sin(current.heading)])
             if (point - current.junction) @ ahead < 1.0:
@@ -209,7 +223,14 @@ class RuleAgent:
             distance = float(np.linalg.norm(offset))
             toward = math.atan2(offset[1], offset[0])
             blocked = self._free_now()[self._bin(toward)] < 0.3
-            if distance < 0.6 or (distance < 1.6 and blocked):
+            if distance < directive.closest - 0.25:
+                directive.closest, directive.closest_step = distance, memory.step
+            # No nearer for a while, or not moving (a wall between, the point inside furniture, or two
+            # sightings that take turns): turn from here.
+            patience = self.config.give_up_steps
+            still = len(memory.trail) > patience and np.linalg.norm(memory.trail[-patience] - here) < 0.5
+            gave_up = still or memory.step - directive.closest_step > patience
+            if distance < 0.6 or (distance < 1.6 and blocked) or gave_up:
                 directive.passed = True
                 memory.passed.append(directive)
                 memory.explore_heading, memory.explore_from = directive.heading, here.copy()
@@ -245,7 +266,25 @@ class RuleAgent:
             distance < 2 * config.stop_radius and abs(bearing) > math.radians(45)
         ):
             return Action.STOP
-        return self._steer(heading + bearing, need=min(1.0, distance))
+        return self._steer_round(memory.goal, distance)
+
+    def _steer_round(self, goal: np.ndarray, distance: float) -> int:
+        """Steer to ``goal``; when that has brought the agent no nearer for a while (something stands
+        between), make for a point on the way round what it has seen, planned over its recent scans."""
+        memory, config = self.memory, self.config
+        here = memory.pose[:2]
+        if distance < memory.goal_closest - 0.25:
+            memory.goal_closest, memory.goal_closest_step = distance, memory.step
+        elif memory.detour is None and memory.step - memory.goal_closest_step > config.detour_steps:
+            memory.detour = detour_point(memory.obstacles.reshape(-1, 2), here, goal, config.body_radius)
+            memory.goal_closest_step = memory.step  # give the detour as long before trying another
+        if memory.detour is not None:
+            offset = memory.detour - here
+            if np.linalg.norm(offset) > 0.4 and memory.step - memory.goal_closest_step < config.detour_steps:
+                return self._steer(math.atan2(offset[1], offset[0]), need=0.5)
+            memory.detour = None
+        offset = goal - here
+        return self._steer(math.atan2(offset[1], offset[0]), need=min(1.0, distance))
 
     def _explore(self) -> int:
         """Go to the way chosen at the last look round, then along the corridor it leads to; look round again
@@ -288,14 +327,7 @@ class RuleAgent:
             free = np.nan_to_num(self._free_now(), nan=0.0)
             memory.explore_heading, memory.explore_target = float(np.argmax(free)) * TURN_ANGLE, None
             return
-        c, s = np.cos(bearings)[:, None], np.sin(bearings)[:, None]
-        along = points[None, :, 0] * c + points[None, :, 1] * s
-        across = -points[None, :, 0] * s + points[None, :, 1] * c
-        radius = config.body_radius
-        hit = (np.abs(across) < radius) & (along > 0)
-        free = np.where(hit, along - np.sqrt(np.maximum(radius**2 - across**2, 0.0)), config.max_depth).min(
-            axis=1
-        )
+        free = free_distances(points, bearings, config.body_radius, config.max_depth)
         window = np.stack([np.roll(free, k) for k in range(-10, 11)])
         peaks = np.flatnonzero((free >= window.max(axis=0) - 1e-6) & (free >= 1.5))
         if len(peaks) == 0:
@@ -308,7 +340,15 @@ class RuleAgent:
             if len(visited)
             else 3.0
         )
-        score = np.minimum(free[peaks], 6.0) + 2.0 * np.minimum(novelty, 3.0)
+        # A way as wide as a corridor leads on to decision points (and their signs); a doorway, into a room.
+        wide = free_distances(points, bearings[peaks], config.corridor_radius_m, config.max_depth)
+        score = (
+            np.minimum(free[peaks], 6.0)
+            + config.novelty_weight * np.minimum(novelty, 3.0)
+            + config.corridor_weight * np.minimum(wide, 6.0)
+        )
+        if memory.directive is not None and memory.directive.passed:  # on along the last arrow's way
+            score = score + config.arrow_prior * np.cos(bearings[peaks] - memory.directive.heading)
         best = int(np.argmax(score))
         memory.explore_heading = float(bearings[peaks[best]])
         memory.explore_target = targets[best]
@@ -346,6 +386,20 @@ class RuleAgent:
         ):
             return Action.MOVE_FORWARD  # the target wavers between two bins: a step settles it
         return turn
+
+
+def _between_backs(current: Directive | None, new: Directive) -> bool:
+    """Whether ``new``, a "back", would turn the agent round again after a "back" of another face just
+    turned it round: both say the goal is behind, so it is between them (its arrival mark, one-sided, turned
+    away from where the agent first came), and the agent keeps on towards the first face, looking for it."""
+    return (
+        current is not None
+        and current.passed
+        and current.sign.arrow == "back"
+        and new.sign.arrow == "back"
+        and np.linalg.norm(current.sign.position - new.sign.position) > 2.0
+        and abs(wrap_heading(new.heading - current.heading)) > math.radians(135)
+    )
 
 
 def _merged(old: Sighting | None, new: Sighting, weight: float) -> Sighting:

@@ -26,6 +26,16 @@ class RuleAgentConfig:
         hanging_turn_m: a hanging face's decision point is this far beyond it.
         stop_radius: STOP when the estimated goal is this near.
         explore_rescan_m: without a sign, look around again after walking this far.
+        give_up_steps: a turn point not come nearer to in this many steps is taken as reached.
+        detour_steps: a goal not come nearer to in this many steps is made for round what is in the way.
+        corner_cut_m: an arrow's directive makes for this far beyond the decision point along the way out.
+        max_reading_angle_deg: an arrow on a face seen farther than this from its normal is not followed.
+        novelty_weight: a look round's way scores this much more per metre (up to 3) that its end is from
+            where the agent has been.
+        corridor_weight: and this much more per metre (up to 6) that a body of ``corridor_radius_m`` could go
+            along it.
+        corridor_radius_m: half the width (m) of a way that counts as a corridor rather than a doorway.
+        arrow_prior: a look round's way scores this much more the nearer it is to the last arrow's heading.
     """
 
     hfov_deg: float = 90.0
@@ -41,7 +51,15 @@ class RuleAgentConfig:
     wall_turn_m: float = 1.4
     hanging_turn_m: float = 1.1
     stop_radius: float = 0.45
-    explore_rescan_m: float = 8.0
+    explore_rescan_m: float = 4.0
+    give_up_steps: int = 40
+    detour_steps: int = 30
+    novelty_weight: float = 2.0
+    corridor_weight: float = 0.0
+    corridor_radius_m: float = 0.75
+    arrow_prior: float = 0.0
+    corner_cut_m: float = 1.0
+    max_reading_angle_deg: float = 90.0
 
     def __post_init__(self) -> None:
         if not 10.0 <= self.hfov_deg <= 170.0:

@@ -7,6 +7,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import skfmm
+from scipy import ndimage
 
 from signnav.agents.rule.config import RuleAgentConfig
 from signnav.agents.rule.memory import Sighting
@@ -158,3 +160,47 @@ def arrival_goal(
     closed = last + 1 < len(clearance) and clearance[last + 1] < level
     chosen = (first + last) // 2 if closed else first
     return sign.position + min(float(steps[chosen]), high) * facing
+
+
+DETOUR_CELL_M = 0.1  # the cell of the small grid a detour is planned on
+DETOUR_MARGIN_M = 3.0  # the grid reaches this far beyond the agent and its goal
+
+
+def detour_point(
+    obstacles: np.ndarray, here: np.ndarray, goal: np.ndarray, radius: float, reach: float = 1.5
+) -> np.ndarray | None:
+    """A point about ``reach`` m along the shortest way from ``here`` to ``goal`` (odometry frame) that keeps
+    ``radius`` from the obstacle points seen (``obstacles`` (N, 2), NaN rows ignored): the way round what
+    stands between them. None when the obstacles leave no way within a few metres of the two."""
+    cell = DETOUR_CELL_M
+    lo = np.minimum(here, goal) - DETOUR_MARGIN_M
+    shape = tuple(np.ceil((np.maximum(here, goal) + DETOUR_MARGIN_M - lo) / cell).astype(int) + 1)
+    points = obstacles[np.isfinite(obstacles[:, 0])]
+    cells = np.round((points - lo) / cell).astype(int)
+    cells = cells[(cells >= 0).all(axis=1) & (cells < shape).all(axis=1)]
+    occupied = np.zeros(shape, dtype=bool)
+    occupied[cells[:, 0], cells[:, 1]] = True
+    blocked = ndimage.distance_transform_edt(~occupied) * cell < radius
+    start, end = (tuple(np.round((p - lo) / cell).astype(int)) for p in (here, goal))
+    if start == end:
+        return goal.copy()
+    for i, j in (start, end):  # the agent stands there, and the goal is kept clear of walls by the signage
+        blocked[i - 1 : i + 2, j - 1 : j + 2] = False
+    phi = np.ones(shape)
+    phi[end] = -1.0
+    distance = skfmm.distance(np.ma.MaskedArray(phi, blocked), dx=cell)
+    if np.ma.is_masked(distance[start]):
+        return None
+    field = np.ma.filled(distance, np.inf)
+    at, walked = np.array(start), 0.0
+    moves = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1) if i or j])
+    while walked < reach and tuple(at) != end:
+        nxt = at + moves
+        inside = (nxt >= 0).all(axis=1) & (nxt < shape).all(axis=1)
+        nxt = nxt[inside]
+        best = nxt[int(np.argmin(field[nxt[:, 0], nxt[:, 1]]))]
+        if field[tuple(best)] >= field[tuple(at)]:
+            break
+        walked += cell * float(np.linalg.norm(best - at))
+        at = best
+    return lo + at * cell

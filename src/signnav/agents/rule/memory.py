@@ -34,6 +34,8 @@ class Directive:
     turn_point: np.ndarray
     heading: float
     passed: bool = False
+    closest: float = math.inf  # the nearest the agent has come to the turn point (m), and at which step
+    closest_step: int = 0
 
     def __post_init__(self) -> None:
         self.junction = self.turn_point.copy()  # the decision point, where the turn point may be moved from
@@ -54,9 +56,15 @@ class Memory:
     free_at: np.ndarray = field(default_factory=lambda: np.zeros((BINS, 2)))  # where it was seen from
     trail: list[np.ndarray] = field(default_factory=list)  # positions, one per step
     walls: np.ndarray = field(default_factory=lambda: np.full((WALL_SCANS, WALL_POINTS, 2), np.nan))
+    obstacles: np.ndarray = field(  # the same scans at body height (furniture too), to find a way round
+        default_factory=lambda: np.full((WALL_SCANS, WALL_POINTS, 2), np.nan)
+    )
     scan_turns: int = 0
     room_turns: int = 0  # turns left of the look round a room before stopping; -1: done
     goal: np.ndarray | None = None  # where the agent will STOP, once an arrival mark is seen
+    goal_closest: float = math.inf  # the nearest the agent has come to the goal (m), and at which step
+    goal_closest_step: int = 0
+    detour: np.ndarray | None = None  # a point to make for round what stands between the agent and the goal
     arrival: Sighting | None = None
     directive: Directive | None = None
     passed: list[Directive] = field(default_factory=list)
