@@ -10,6 +10,16 @@ from typing import Any, Literal
 from signnav.errors import SignnavError
 
 Stage = Literal["all", "teacher", "dagger"]
+# Fields that change how a run is carried out, not what it computes: a resumed run may change them.
+HOW_IT_RUNS: tuple[str, ...] = (
+    "workers",
+    "max_updates",
+    "progress",
+    "out",
+    "threads",
+    "stage",
+    "checkpoint_every",
+)
 STAGES: tuple[str, ...] = ("all", "teacher", "dagger")
 
 
@@ -139,7 +149,7 @@ class TrainConfig:
     def run_key(self) -> dict[str, Any]:
         """What must match for a run to resume an earlier one (all but how it is run)."""
         data = self.to_dict()
-        for name in ("workers", "max_updates", "progress", "out", "threads", "stage"):
+        for name in HOW_IT_RUNS:
             data.pop(name)
         return data
 

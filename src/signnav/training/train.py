@@ -33,7 +33,7 @@ import torch
 from signnav.errors import SignnavError
 from signnav.fileio import make_folder, read_json_object, write_json
 from signnav.training import checkpoints
-from signnav.training.config import TrainConfig
+from signnav.training.config import HOW_IT_RUNS, TrainConfig
 from signnav.training.replicas import Replicas
 from signnav.training.selection import score_policy
 
@@ -181,7 +181,8 @@ def _check_run_folder(out: Path, config: TrainConfig) -> None:
     path = out / "config.json"
     if path.exists():
         earlier = read_json_object(path, "run config")
-        if earlier.get("key") != json.loads(json.dumps(config.run_key())):
+        key = {k: v for k, v in (earlier.get("key") or {}).items() if k not in HOW_IT_RUNS}
+        if key != json.loads(json.dumps(config.run_key())):
             raise SignnavError(f"{out}: holds another training run; use another folder")
     elif any(out.iterdir()):
         raise SignnavError(f"{out}: holds files that are not a training run; use another folder")
