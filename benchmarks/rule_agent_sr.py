@@ -1,4 +1,5 @@
-"""Measure the rule-based agent over N episodes of a split, with K processes, as JSON: its scores and its speed.
+"""Measure the rule-based agent over N episodes of a split, with K processes, as JSON: its scores and its
+speed.
 
 Usage: python benchmarks/rule_agent_sr.py --data runs/lsi --split val_seen --episodes 200 --workers 2 \
     [--set explore_rescan_m=6 --set wall_goal_range_m=[1.2,3.9]]

@@ -27,7 +27,8 @@ VIEW_BINS = (-2, -1, 0, 1, 2)  # the heading bins (relative) whose free distance
 
 
 class RuleAgent:
-    """The rule-based baseline (Liang et al. 2020, as the SignNav paper runs it); see the package docstring."""
+    """The rule-based baseline (Liang et al. 2020, as the SignNav paper runs it); see the package
+    docstring."""
 
     privileged = False
 
@@ -58,7 +59,8 @@ class RuleAgent:
         memory.walls[memory.step % WALL_SCANS, : len(walls)] = memory.pose[:2] + walls @ rotation
         body = scan[::every][:WALL_POINTS]
         memory.obstacles[memory.step % WALL_SCANS, : len(body)] = memory.pose[:2] + body @ rotation
-        # How far a forward step can go before the body meets what the depth shows: a step is counted that long.
+        # How far a forward step can go before the body meets what the depth shows: a step is counted that
+        # long.
         ahead = float(free_distances(scan, np.zeros(1), self.config.agent_radius, self.config.max_depth)[0])
         self._measure_free(scan)
         if memory.scan_turns > 0:
@@ -73,7 +75,7 @@ class RuleAgent:
         memory.step += 1
         return int(action)
 
-    # -- odometry and memory ----------------------------------------------------------------------------------
+    # -- odometry and memory ---------------------------------------------------------------------------------
 
     def _integrate(self, stuck: bool) -> None:
         """Dead reckoning of the last action; a forward step counts as long as the way ahead was free, and as
@@ -142,7 +144,8 @@ class RuleAgent:
             or box[3] >= geometry.height - 0.5
         )
         arrow, score = read_arrow(observation["hint"], config.crop_margin)
-        # A glyph the border cuts is stretched over the whole crop: only the ring of an arrival mark survives that.
+        # A glyph the border cuts is stretched over the whole crop: only the ring of an arrival mark survives
+        # that.
         if score < config.min_read_score or (
             clipped and (arrow != "arrival" or score < config.min_clipped_read_score)
         ):
@@ -166,7 +169,8 @@ class RuleAgent:
             self._follow(_merged(current, sighting, float(box[2] - box[0])))
 
     def _follow(self, sign: Sighting) -> None:
-        """Take an arrow's directive, unless it is of a decision point passed or farther than the one ahead."""
+        """Take an arrow's directive, unless it is of a decision point passed or farther than the one
+        ahead."""
         memory, config = self.memory, self.config
         heading_in = wrap_heading(sign.facing + math.pi)
         facing = np.array([math.cos(sign.facing), math.sin(sign.facing)])
@@ -244,7 +248,8 @@ class RuleAgent:
         return self._explore()
 
     def _arrive(self, mark: Sighting) -> int:
-        """Make for the goal in front of an arrival mark, looking round a wall mark's room first; STOP there."""
+        """Make for the goal in front of an arrival mark, looking round a wall mark's room first; STOP
+        there."""
         memory, config = self.memory, self.config
         here, heading = memory.pose[:2], memory.pose[2]
         if memory.room_turns > 0:  # looking round the room, to see all its walls
@@ -308,7 +313,8 @@ class RuleAgent:
         return self._steer(memory.explore_heading, need=1.0, explore=True)
 
     def _record_panorama(self, scan: np.ndarray) -> None:
-        """Put the nearest obstacle of each degree round the agent (from the middle of the view) in the panorama."""
+        """Put the nearest obstacle of each degree round the agent (from the middle of the view) in the
+        panorama."""
         memory = self.memory
         angle = np.degrees(np.arctan2(scan[:, 1], scan[:, 0]))
         middle = np.abs(angle) <= math.degrees(TURN_ANGLE) / 2 + 1.0
@@ -354,8 +360,8 @@ class RuleAgent:
         memory.explore_target = targets[best]
 
     def _steer(self, target: float, need: float = 1.0, explore: bool = False) -> int:
-        """The action that heads towards world heading ``target`` round what blocks the way: towards the heading
-        bin nearest it whose free distance is at least ``need`` (unknown bins are tried)."""
+        """The action that heads towards world heading ``target`` round what blocks the way: towards the
+        heading bin nearest it whose free distance is at least ``need`` (unknown bins are tried)."""
         memory = self.memory
         k0 = self._bin(memory.pose[2])
         free = self._free_now()

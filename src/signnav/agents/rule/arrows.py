@@ -1,5 +1,5 @@
-"""Reading a sign's arrow class from the hint crop, by matching its glyph against drawn templates, and the turn
-each arrow class stands for."""
+"""Reading a sign's arrow class from the hint crop, by matching its glyph against drawn templates, and the
+turn each arrow class stands for."""
 
 from __future__ import annotations
 
@@ -82,7 +82,8 @@ def _templates(crop_margin: float) -> tuple[np.ndarray, np.ndarray]:
 
 def read_arrow(crop: np.ndarray, crop_margin: float = 0.1) -> tuple[str | None, float]:
     """(arrow class, match score in [-1, 1]) of a hint crop, by its best-matching glyph template; (None, 0)
-    for a blank crop. ``crop_margin``: the fraction of the glyph's size that the crop shows beyond each side."""
+    for a blank crop. ``crop_margin``: the fraction of the glyph's size that the crop shows beyond each
+    side."""
     mask = glyph_mask(crop)
     if mask.sum() < 0.02 * mask.size:
         return None, 0.0

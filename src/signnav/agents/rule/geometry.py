@@ -35,7 +35,8 @@ def rotate_vector(vector: np.ndarray, angle: float) -> np.ndarray:
 
 
 class DepthGeometry:
-    """Pixel rays of a depth image of shape (H, W): scans and sign faces in the agent's frame (x ahead, y left)."""
+    """Pixel rays of a depth image of shape (H, W): scans and sign faces in the agent's frame (x ahead,
+    y left)."""
 
     def __init__(self, height: int, width: int, config: RuleAgentConfig) -> None:
         self.config = config
