@@ -113,20 +113,25 @@ def _scene_done(out: Path, spec: SceneSpec) -> bool:
 
 
 def _run_scenes(preset: DatasetPreset, config: BuildConfig, todo: list[SceneSpec]) -> None:
-    from tqdm import tqdm
-
     jobs = [
         SceneJob(preset.name, str(config.out), int(config.seed), s, config.pictures, config.labels)
         for s in todo
     ]
-    bar = tqdm(total=len(jobs), desc="buildings", unit="scene", disable=not config.progress or not jobs)
-    if config.workers <= 1 or len(jobs) <= 1:
+    run_jobs(build_scene_job, jobs, config.workers, config.progress)
+
+
+def run_jobs(fn, jobs: list, workers: int, progress: bool) -> None:
+    """``fn(job)`` for every job (one building each): here, or over ``workers`` spawned processes."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=len(jobs), desc="buildings", unit="scene", disable=not progress or not jobs)
+    if workers <= 1 or len(jobs) <= 1:
         for job in jobs:
-            build_scene_job(job)
+            fn(job)
             bar.update()
     else:
-        with ProcessPoolExecutor(max_workers=config.workers, mp_context=get_context("spawn")) as pool:
-            for _ in pool.map(build_scene_job, jobs):
+        with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("spawn")) as pool:
+            for _ in pool.map(fn, jobs):
                 bar.update()
     bar.close()
 

@@ -19,7 +19,7 @@ from typing import Any, Literal, NamedTuple
 import numpy as np
 
 from signnav import __version__
-from signnav.datasets.build import check_seed
+from signnav.datasets.build import check_seed, run_jobs
 from signnav.datasets.folder import prepare_build_folder
 from signnav.datasets.manifest import BUILD_DIR, DATASET_FORMAT, DATASET_VERSION
 from signnav.episodes.format import SPLITS, Episode
@@ -137,7 +137,7 @@ def build_from_scenes(config: ScenesBuildConfig) -> dict[str, Any]:
         for i, p in enumerate(files)
     ]
     todo = [j for j in jobs if not (out / BUILD_DIR / f"scene-{j.index:03d}.json").exists()]
-    _run(todo, config)
+    run_jobs(_build_one, todo, config.workers, config.progress)
     records = [read_json_object(out / BUILD_DIR / f"scene-{j.index:03d}.json", "build record") for j in jobs]
     ids = [r["scene"]["id"] for r in records]
     if len(set(ids)) != len(ids):
@@ -152,24 +152,6 @@ def build_from_scenes(config: ScenesBuildConfig) -> dict[str, Any]:
 def _spread(total: int, parts: int) -> list[int]:
     base, extra = divmod(total, parts)
     return [base + (1 if i < extra else 0) for i in range(parts)]
-
-
-def _run(jobs: list[_Job], config: ScenesBuildConfig) -> None:
-    from concurrent.futures import ProcessPoolExecutor
-    from multiprocessing import get_context
-
-    from tqdm import tqdm
-
-    bar = tqdm(total=len(jobs), desc="buildings", unit="scene", disable=not config.progress or not jobs)
-    if config.workers <= 1 or len(jobs) <= 1:
-        for job in jobs:
-            _build_one(job)
-            bar.update()
-    else:
-        with ProcessPoolExecutor(max_workers=config.workers, mp_context=get_context("spawn")) as pool:
-            for _ in pool.map(_build_one, jobs):
-                bar.update()
-    bar.close()
 
 
 def _build_one(job: _Job) -> str:

@@ -121,17 +121,3 @@ def _scene_summary(spec: SceneSpec, world) -> dict[str, Any]:
         "sign_faces": len(scene.sign_faces),
         "places": len(scene.plan.places),
     }
-
-
-def _scene_summary(spec: SceneSpec, world) -> dict[str, Any]:
-    scene = world.scene
-    return {
-        "id": spec.scene_id,
-        "kind": spec.kind,
-        "split": "val_unseen" if spec.splits == ("val_unseen",) else "train+val_seen",
-        "floor_area_m2": round(scene.plan.floor_area_m2, 1),
-        "navigable_area_m2": round(world.grid.navigable_area_m2, 1),
-        "decision_points": len(scene.decision_points),
-        "sign_faces": len(scene.sign_faces),
-        "places": len(scene.plan.places),
-    }
