@@ -125,3 +125,26 @@ def test_another_run_in_the_folder_and_bad_fields_are_one_line(
         err = capsys.readouterr().err.strip()
         assert code == 2 and expected in err and "\n" not in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_dagger_updates_caps_each_dagger_epoch(tiny_dataset: Path, tmp_path: Path) -> None:
+    teacher_only = training.train(_config(tiny_dataset, tmp_path / "t", stage="teacher"))
+    summary = training.train(_config(tiny_dataset, tmp_path / "run", dagger_iterations=2, dagger_updates=1))
+    assert summary["finished"] and summary["updates"] == teacher_only["updates"] + 2  # one per iteration
+
+
+def test_dagger_settings_may_change_until_dagger_begins(tiny_dataset: Path, tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    training.train(_config(tiny_dataset, out, stage="teacher"))
+    with pytest.raises(SignnavError, match="another training run .*teacher_epochs"):
+        training.train(_config(tiny_dataset, out, stage="teacher", teacher_epochs=2))
+    # A field added to TrainConfig since a run began takes its default there.
+    record = json.loads((out / "config.json").read_text())
+    del record["key"]["dagger_updates"]
+    (out / "config.json").write_text(json.dumps(record))
+    training.train(_config(tiny_dataset, out, stage="teacher"))
+    summary = training.train(_config(tiny_dataset, out, dagger_p=0.5, dagger_updates=1))
+    assert summary["finished"]
+    assert json.loads((out / "config.json").read_text())["key"]["dagger_p"] == 0.5
+    with pytest.raises(SignnavError, match="another training run .*dagger_p"):
+        training.train(_config(tiny_dataset, out, dagger_p=0.75, dagger_updates=1))

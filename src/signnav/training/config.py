@@ -21,6 +21,15 @@ HOW_IT_RUNS: tuple[str, ...] = (
     "checkpoint_every",
 )
 STAGES: tuple[str, ...] = ("all", "teacher", "dagger")
+# Fields that only DAgger reads: they may change when a run resumes, until its DAgger stage has begun.
+DAGGER_FIELDS: tuple[str, ...] = (
+    "dagger_iterations",
+    "dagger_p",
+    "dagger_episodes",
+    "dagger_epochs",
+    "dagger_updates",
+    "dagger_lr_scale",
+)
 
 
 @dataclass(frozen=True)
@@ -39,6 +48,9 @@ class TrainConfig:
         dagger_p: iteration i executes the expert's action with probability ``dagger_p ** i`` (VLN-CE: 0.75).
         dagger_episodes: train episodes run by the policy-and-expert mixture per iteration.
         dagger_epochs: passes over the aggregated data per iteration.
+        dagger_updates: at most this many updates per DAgger epoch (None: the whole pass). An epoch's
+            batches are in random order, so its first updates train on a uniform sample of the aggregate:
+            a budget that does not grow with the aggregate as a whole pass does.
         lr: AdamW's peak learning rate (teacher forcing; DAgger uses ``dagger_lr_scale`` times it).
         dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
         weight_decay: AdamW's decoupled weight decay.
@@ -71,6 +83,7 @@ class TrainConfig:
     dagger_p: float = 0.75
     dagger_episodes: int = 800
     dagger_epochs: int = 1
+    dagger_updates: int | None = None
     lr: float = 5e-4
     dagger_lr_scale: float = 0.3
     weight_decay: float = 0.05
@@ -109,7 +122,7 @@ class TrainConfig:
             _integer(name, getattr(self, name), 0)
         for name in ("dagger_episodes", "batch_frames", "max_len", "workers", "threads", "checkpoint_every"):
             _integer(name, getattr(self, name), 1)
-        for name in ("train_episodes", "max_updates"):
+        for name in ("train_episodes", "max_updates", "dagger_updates"):
             if getattr(self, name) is not None:
                 _integer(name, getattr(self, name), 1)
         for name, low, high in (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0)):

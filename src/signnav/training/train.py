@@ -33,7 +33,7 @@ import torch
 from signnav.errors import SignnavError
 from signnav.fileio import make_folder, read_json_object, write_json
 from signnav.training import checkpoints
-from signnav.training.config import HOW_IT_RUNS, TrainConfig
+from signnav.training.config import DAGGER_FIELDS, HOW_IT_RUNS, TrainConfig
 from signnav.training.replicas import Replicas
 from signnav.training.selection import score_policy
 
@@ -137,7 +137,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
         batches = _batches(store, config, phase, progress)
         stage_total = _stage_updates(store, config, phase)
-        for batch in _bar(group.rounds(batches), batches, phase, config.progress and group.first):
+        budget = _phase_budget(batches, config, phase)
+        for batch in _bar(group.rounds(batches), budget, batches, phase, config.progress and group.first):
+            if batches.index > budget:  # this replica's round went past the phase's budget
+                break
             lr = learning_rate(progress["stage_updates"], phase, config, stage_total)
             loss = _update(trained, optimizer, batch, lr, config)
             progress["updates"] += 1
@@ -154,6 +157,8 @@ def train(config: TrainConfig) -> dict[str, Any]:
                     checkpoints.save_run(out, model, optimizer, progress)
                 group.finish(out, model)
                 return {"finished": False, "updates": progress["updates"], "phase": phase.name}
+            if batches.index >= budget:
+                break
         if group.first:
             _finish_phase(out, config, phase, model, progress, writer)
         progress["phase"] += 1
@@ -168,27 +173,69 @@ def train(config: TrainConfig) -> dict[str, Any]:
     return {"finished": finished, "updates": progress["updates"], "best": progress.get("best")}
 
 
-def _bar(rounds, batches, phase: Phase, show: bool):
+def _phase_budget(batches, config: TrainConfig, phase: Phase) -> int:
+    """The batches of the phase's epoch that it trains on: all of them, or ``dagger_updates`` in DAgger."""
+    total = batches.batches_in_epoch(batches.epoch)
+    if phase.kind == "dagger" and config.dagger_updates is not None:
+        return min(total, config.dagger_updates)
+    return total
+
+
+def _bar(rounds, total: int, batches, phase: Phase, show: bool):
     if not show:
         return rounds
     from tqdm import tqdm
 
-    total = batches.batches_in_epoch(batches.epoch)
     return tqdm(rounds, total=total, initial=batches.index, desc=phase.name, unit="batch", dynamic_ncols=True)
 
 
 def _check_run_folder(out: Path, config: TrainConfig) -> None:
+    """Refuse a folder that holds another run, or files that are not a run's; record this run's config.
+
+    What the run computes must match the folder's run (a field added to TrainConfig since takes its default
+    there); DAgger's fields (``DAGGER_FIELDS``) may still change while its DAgger stage has not begun."""
     path = out / "config.json"
+    record = {"key": config.run_key(), "config": config.to_dict(), "model": config.model_config().to_dict()}
     if path.exists():
         earlier = read_json_object(path, "run config")
-        key = {k: v for k, v in (earlier.get("key") or {}).items() if k not in HOW_IT_RUNS}
-        if key != json.loads(json.dumps(config.run_key())):
-            raise SignnavError(f"{out}: holds another training run; use another folder")
+        stored = {**_default_key(), **(earlier.get("key") or {})}
+        given = json.loads(json.dumps(config.run_key()))
+        changed = sorted(
+            k for k in set(stored) | set(given) if k not in HOW_IT_RUNS and stored.get(k) != given.get(k)
+        )
+        if not changed:
+            return
+        if not set(changed) <= set(DAGGER_FIELDS) or _dagger_begun(out):
+            raise SignnavError(
+                f"{out}: holds another training run (its {', '.join(changed[:3])} differ); use another folder"
+            )
     elif any(out.iterdir()):
         raise SignnavError(f"{out}: holds files that are not a training run; use another folder")
-    write_json(
-        path, {"key": config.run_key(), "config": config.to_dict(), "model": config.model_config().to_dict()}
-    )
+    write_json(path, record)
+
+
+def _default_key() -> dict[str, Any]:
+    """The run key's fields at TrainConfig's defaults (those without a default left out)."""
+    from dataclasses import MISSING, fields
+
+    defaults: dict[str, Any] = {}
+    for f in fields(TrainConfig):
+        if f.default is not MISSING:
+            defaults[f.name] = f.default
+        elif f.default_factory is not MISSING:
+            defaults[f.name] = f.default_factory()
+    return json.loads(json.dumps(defaults))
+
+
+def _dagger_begun(out: Path) -> bool:
+    """Whether the run in ``out`` has begun DAgger: a policy saved for a collection, or DAgger episodes."""
+    if any(out.glob("policy-dagger-*.safetensors")):
+        return True
+    index = out / "frames" / "index.json"
+    if not index.is_file():
+        return False
+    shards = read_json_object(index, "frame store index").get("shards") or []
+    return any(str(shard.get("tag", "")).startswith("dagger") for shard in shards)
 
 
 def _sim(config: TrainConfig):
