@@ -9,7 +9,7 @@ costs one frame's encoding and one pass of the temporal transformer. The agent s
 (the destination's name and the observations; the hint is already the destination's row). It takes the
 most likely action (greedy), as the paper's evaluation does. The environment must render at the model's
 image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
-to it.
+to it. ``bf16=True`` runs the model under bfloat16 autocast (see :mod:`signnav.models.policy`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,12 @@ class StartAgent:
 
     privileged = False
 
-    def __init__(self, checkpoint: str | os.PathLike[str] | None = None, threads: int | None = None) -> None:
+    def __init__(
+        self,
+        checkpoint: str | os.PathLike[str] | None = None,
+        threads: int | None = None,
+        bf16: bool = False,
+    ) -> None:
         import torch
 
         from signnav.models import load_checkpoint
@@ -41,7 +46,7 @@ class StartAgent:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
-        self._policy = StartPolicy(self.model)
+        self._policy = StartPolicy(self.model, bf16=bf16)
 
     @property
     def image_width(self) -> int:

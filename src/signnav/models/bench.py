@@ -7,7 +7,7 @@ Usage: signnav bench policy [--batch 8] [--length 32] [--iters 5] [--steps 20]
   ``batch`` episodes of ``length`` steps, in float32 and under bfloat16 autocast;
 - milliseconds per incremental inference step (``model.step``, one frame, history full) of ``small`` on one
   thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and
-  without; and of ``paper`` on one thread under bfloat16 autocast.
+  without; and with a hint under bfloat16 autocast (what ``StartPolicy(model, bf16=True)`` runs).
 
 Frames are random (the model's cost does not depend on what they show); the best of the timed repeats is
 reported beside their median, as the machine may be shared.
@@ -126,9 +126,9 @@ def bench_policy(batch: int = 8, length: int = 32, iters: int = 5, steps: int = 
                     f"{preset}, {count} thread{'s' if count > 1 else ''}, {'hint' if visible else 'no hint'}"
                 )
                 report["step"][name] = step_latency(preset, count, steps, visible)
-        report["step"]["paper, 1 thread, hint, bf16 autocast"] = step_latency(
-            "paper", 1, steps, True, bf16=True
-        )
+        for preset, count in [("small", 1), ("paper", 1), ("paper", 2)]:
+            name = f"{preset}, {count} thread{'s' if count > 1 else ''}, hint, bf16 autocast"
+            report["step"][name] = step_latency(preset, count, steps, True, bf16=True)
         small = report["step"]["small, 1 thread, hint"]["ms"]
         report["small_steps_per_s_1_thread"] = round(1000.0 / small, 1)
         return report

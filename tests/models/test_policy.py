@@ -1,0 +1,49 @@
+"""The step-by-step policies: the one robot's and the batched one agree with the model's sequence forward,
+in float32 and (within bfloat16's precision) under bfloat16 autocast."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")  # the learning stage's extra
+
+from signnav.models.policy import BatchStartPolicy, StartPolicy  # noqa: E402
+
+
+def _observations(inputs, t: int, agent: int) -> dict[str, np.ndarray]:
+    """Step t of episode ``agent`` of a StartInputs batch as the env gives it (channels last)."""
+    return {
+        "rgb": inputs.rgb[agent, t].permute(1, 2, 0).numpy(),
+        "depth": inputs.depth[agent, t].permute(1, 2, 0).numpy(),
+        "hint": inputs.hint[agent, t].permute(1, 2, 0).numpy(),
+        "hint_box": inputs.hint_box[agent, t].numpy(),
+        "hint_visible": np.int8(inputs.hint_visible[agent, t]),
+    }
+
+
+@pytest.mark.parametrize("bf16", [False, True])
+def test_policies_take_the_models_greedy_actions(tiny_config, make_inputs, make_model, bf16: bool) -> None:
+    config = tiny_config()
+    model = make_model(config)
+    inputs = make_inputs(config, 2, 6)
+    robot, fleet = StartPolicy(model, bf16=bf16), BatchStartPolicy(model, bf16=bf16)
+    robot.reset("Radiology")
+    fleet.reset(2)
+    taken, previous = [], np.array([4, 4])
+    for t in range(6):
+        action = robot.act(_observations(inputs, t, 0))
+        steps = [_observations(inputs, t, i) for i in range(2)]
+        actions = fleet.act({k: np.stack([s[k] for s in steps]) for k in steps[0]}, previous)
+        assert actions[0] == action
+        taken.append(actions)
+        previous = actions
+    # The same actions fed back through the whole-sequence forward give the same greedy choices.
+    actions = torch.as_tensor(np.stack(taken, axis=1))
+    replay = type(inputs)(
+        **{**inputs.__dict__, "prev_action": torch.cat([torch.full((2, 1), 4), actions[:, :-1]], 1)}
+    )
+    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        logits = model(replay).float()
+    agree = (logits.argmax(-1) == actions).float().mean().item()
+    assert agree == 1.0 if not bf16 else agree >= 0.75
