@@ -9,6 +9,31 @@ from dataclasses import dataclass
 class RuleAgentConfig:
     """The rule agent's knobs: what it assumes of its body and camera, and its thresholds.
 
+    Where each value comes from (figures: ``benchmarks/rule_agent_sr.py --split val_seen --episodes 200
+    --workers 1 [--set NAME=VALUE]`` on the lsi preset, seed 0, 2026-12-15; the committed values give
+    SR 0.775, NDTW 0.383, NDTW 3m 0.518, SPL 0.581 there):
+
+    - **Facts of the body and camera** (the simulated robot's, ``SimConfig``'s defaults; set them to yours):
+      ``hfov_deg``, ``camera_height_m``, ``max_depth``, ``agent_radius``. ``body_radius`` is the radius and a
+      5 cm margin, chosen, not measured.
+    - **Copies of the hint sensor's numbers**: ``crop_margin`` (``HintConfig.crop_margin``).
+    - **Copies of the sign generator's numbers** (``signnav.signage.placement``), i.e. knowledge of
+      signnav's signage rather than of signs in general:
+      ``hanging_goal_m`` (a hanging arrival mark hangs 1.5 m beyond its goal there; the generic 0, the goal
+      under the mark, costs SR 0.775 -> 0.495 on val_seen, NDTW 0.383 -> 0.368);
+      ``wall_goal_range_m`` (a wall arrival mark is on the wall up to 4 m beyond its goal; the generic
+      (0.5, 5.0) costs SR 0.775 -> 0.770, NDTW 0.383 -> 0.382: nearly nothing, as the goal is found by the
+      room's shape within that range); ``wall_turn_m`` and ``hanging_turn_m`` (a wall face is at most 3 m
+      beyond its decision point's centre, a hanging one at most 0.6 of the decision radius before it; the
+      generic 0.5 and 0, turning at the sign, cost SR 0.775 -> 0.610, NDTW 0.383 -> 0.236).
+    - **Measured on val_seen** (the retune of 2026-12-15, 200 episodes, one value changed at a time):
+      ``give_up_steps``, ``detour_steps``, ``corner_cut_m``, ``explore_rescan_m``, ``novelty_weight``,
+      ``corridor_weight`` (0: off, so ``corridor_radius_m`` has no effect), ``arrow_prior`` (0: off) and
+      ``max_reading_angle_deg``.
+    - **Set by hand when the agent was written, not measured**: ``min_read_score``,
+      ``min_clipped_read_score``, ``stop_radius`` (inside the 1 m success radius with room for the 0.25 m
+      step).
+
     Attributes:
         hfov_deg: the camera's horizontal field of view, degrees.
         camera_height_m: the camera's height above the floor.
