@@ -1,0 +1,92 @@
+"""START checkpoints beside the rule agent on the same episodes, as a Markdown table (the paper's Tables I and
+IV).
+
+Usage: python benchmarks/start_vs_rule.py --data runs/lsi --split val_unseen --workers 2 \
+    --start dagger=checkpoints/start-small.safetensors --start teacher=runs/start-small/teacher.safetensors
+
+Runs ``signnav eval`` through the library (:func:`signnav.evaluation.evaluate`) for the rule agent and for
+each ``--start NAME=CHECKPOINT``, over the same N episodes (all of the split by default) with the same seed;
+each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
+and taken up again. Prints the table, with the paper's START figures for the split, and one JSON line per
+run on stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import sys
+from pathlib import Path
+
+from signnav.errors import SignnavError
+from signnav.evaluation import EvalConfig, evaluate
+
+# The paper's START (Table I): SR, NDTW, SDTW.
+PAPER = {"val_seen": (0.90, 0.80, 0.76), "val_unseen": (0.80, 0.74, 0.67)}
+COLUMNS = ("sr", "ndtw", "sdtw", "ndtw_3m", "sdtw_3m", "spl", "nav_error_m", "ended_by_max_steps")
+
+
+def _named(text: str) -> tuple[str, str]:
+    name, sep, path = text.partition("=")
+    if not sep or not name or not path:
+        raise argparse.ArgumentTypeError(f"expected NAME=CHECKPOINT, got {text!r}")
+    return name, path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--data", default="runs/lsi")
+    parser.add_argument("--split", default="val_unseen")
+    parser.add_argument("--episodes", type=int, default=None, help="N spread over the split (default: all)")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--start", type=_named, action="append", default=[], metavar="NAME=CHECKPOINT")
+    parser.add_argument("--no-rule", action="store_true", help="leave the rule agent out")
+    parser.add_argument("--out", type=Path, default=Path("runs/eval/start-vs-rule"))
+    args = parser.parse_args()
+    runs = ([] if args.no_rule else [("rule", "rule", None)]) + [
+        (name, "start", path) for name, path in args.start
+    ]
+    if not runs:
+        parser.error("nothing to evaluate: give --start NAME=CHECKPOINT or leave out --no-rule")
+    lines = [
+        f"`{args.data}` {args.split}, {args.episodes or 'all'} episodes, seed {args.seed}, {args.workers} "
+        f"workers ({os.cpu_count()} CPUs, Python {platform.python_version()})",
+        "",
+        "| agent | episodes | SR | NDTW | SDTW | NDTW 3m | SDTW 3m | SPL | NE (m) | at step limit |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, agent, checkpoint in runs:
+        config = EvalConfig(
+            agent=agent,
+            data=args.data,
+            split=args.split,  # type: ignore[arg-type]
+            out=str(args.out / args.split / name),
+            episodes=args.episodes,
+            checkpoint=checkpoint,
+            workers=args.workers,
+            seed=args.seed,
+            pictures=0,
+            progress=False,
+        )
+        summary = evaluate(config)
+        print(
+            json.dumps({"name": name, "checkpoint": checkpoint, **{k: summary[k] for k in COLUMNS}}),
+            file=sys.stderr,
+        )
+        cells = [f"{summary[k]:.3f}" for k in COLUMNS[:-2]]
+        cells += [f"{summary['nav_error_m']:.2f}", str(summary["ended_by_max_steps"])]
+        lines.append(f"| {name} | {summary['episodes']} | " + " | ".join(cells) + " |")
+    if args.split in PAPER:
+        sr, ndtw, sdtw = PAPER[args.split]
+        lines.append(f"| paper's START | | {sr:.2f} | {ndtw:.2f} | {sdtw:.2f} | | | | | |")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    try:
+        main()
+    except SignnavError as error:
+        sys.exit(f"error: {error}")
