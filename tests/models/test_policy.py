@@ -1,5 +1,5 @@
 """The step-by-step policies: the one robot's and the batched one agree with the model's sequence forward,
-in float32 and (within bfloat16's precision) under bfloat16 autocast."""
+in float32 and (within bfloat16's precision) with bfloat16 weights."""
 
 from __future__ import annotations
 
@@ -43,7 +43,13 @@ def test_policies_take_the_models_greedy_actions(tiny_config, make_inputs, make_
     replay = type(inputs)(
         **{**inputs.__dict__, "prev_action": torch.cat([torch.full((2, 1), 4), actions[:, :-1]], 1)}
     )
-    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
-        logits = model(replay).float()
+    with torch.inference_mode():
+        logits = model(replay).float()  # the float32 model: the bf16 policy ran a copy of it
     agree = (logits.argmax(-1) == actions).float().mean().item()
     assert agree == 1.0 if not bf16 else agree >= 0.75
+
+
+def test_bf16_policy_leaves_the_callers_model_as_it_was(tiny_config, make_model) -> None:
+    model = make_model(tiny_config())
+    policy = StartPolicy(model, bf16=True)
+    assert policy.model.dtype == torch.bfloat16 and model.dtype == torch.float32

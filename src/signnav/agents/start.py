@@ -9,7 +9,7 @@ costs one frame's encoding and one pass of the temporal transformer. The agent s
 (the destination's name and the observations; the hint is already the destination's row). It takes the
 most likely action (greedy), as the paper's evaluation does. The environment must render at the model's
 image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
-to it. ``bf16=True`` runs the model under bfloat16 autocast (see :mod:`signnav.models.policy`).
+to it. ``bf16=True`` runs a copy of the model with bfloat16 weights (see :mod:`signnav.models.policy`).
 """
 
 from __future__ import annotations

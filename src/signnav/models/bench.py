@@ -7,7 +7,7 @@ Usage: signnav bench policy [--batch 8] [--length 32] [--iters 5] [--steps 20]
   ``batch`` episodes of ``length`` steps, in float32 and under bfloat16 autocast;
 - milliseconds per incremental inference step (``model.step``, one frame, history full) of ``small`` on one
   thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and
-  without; and with a hint under bfloat16 autocast (what ``StartPolicy(model, bf16=True)`` runs).
+  without; and with bfloat16 weights (what ``StartPolicy(model, bf16=True)`` runs).
 
 Frames are random (the model's cost does not depend on what they show); the best of the timed repeats is
 reported beside their median, as the machine may be shared.
@@ -74,13 +74,16 @@ def train_throughput(batch: int, length: int, iters: int, bf16: bool) -> dict:
 
 
 def step_latency(preset: str, threads: int, steps: int, visible: bool, bf16: bool = False) -> dict:
-    """Milliseconds per ``model.step`` with a full history, one frame, float32 (or bfloat16 autocast)."""
+    """Milliseconds per ``model.step`` with a full history, one frame, float32 (or bfloat16 weights, as
+    ``StartPolicy(model, bf16=True)`` runs it)."""
+    from signnav.models.policy import inference_model
+
     torch.set_num_threads(threads)
     config = start_config(preset)
-    model = StartModel(config).eval()
+    model = inference_model(StartModel(config), bf16)
     frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0)
     state = model.new_state(1)
-    with torch.inference_mode(), torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+    with torch.inference_mode():
         for _ in range(config.history_length):
             _, state = model.step(state, frame)
         t = _timed(lambda: model.step(state, frame), steps)
@@ -127,8 +130,10 @@ def bench_policy(batch: int = 8, length: int = 32, iters: int = 5, steps: int = 
                 )
                 report["step"][name] = step_latency(preset, count, steps, visible)
         for preset, count in [("small", 1), ("paper", 1), ("paper", 2)]:
-            name = f"{preset}, {count} thread{'s' if count > 1 else ''}, hint, bf16 autocast"
-            report["step"][name] = step_latency(preset, count, steps, True, bf16=True)
+            for visible in (True, False):
+                threads_name = f"{count} thread{'s' if count > 1 else ''}"
+                name = f"{preset}, {threads_name}, {'hint' if visible else 'no hint'}, bf16"
+                report["step"][name] = step_latency(preset, count, steps, visible, bf16=True)
         small = report["step"]["small, 1 thread, hint"]["ms"]
         report["small_steps_per_s_1_thread"] = round(1000.0 / small, 1)
         return report

@@ -76,9 +76,9 @@ def _frames(inputs: StartInputs, select: Tensor | None = None) -> StartInputs:
     return StartInputs(*(f if select is None else f[select] for f in fields))
 
 
-def _unit(image: Tensor) -> Tensor:
-    """uint8 images -> float in [0, 1]; float images are taken as already in [0, 1]."""
-    return image.float() / 255.0 if image.dtype == torch.uint8 else image.float()
+def _unit(image: Tensor, dtype: torch.dtype = torch.float32) -> Tensor:
+    """uint8 images -> ``dtype`` in [0, 1]; float images are taken as already in [0, 1]."""
+    return (image.float() / 255.0 if image.dtype == torch.uint8 else image.float()).to(dtype)
 
 
 class StartModel(nn.Module):
@@ -135,6 +135,12 @@ class StartModel(nn.Module):
             if hasattr(self, name):
                 nn.init.trunc_normal_(getattr(self, name), std=0.02)
 
+    @property
+    def dtype(self) -> torch.dtype:
+        """The weights' dtype (float32; bfloat16 after ``model.to(torch.bfloat16)``, for fast inference);
+        inputs are cast to it."""
+        return self.head[0].weight.dtype
+
     def num_parameters(self, trainable_only: bool = False) -> int:
         return sum(p.numel() for p in self.parameters() if p.requires_grad or not trainable_only)
 
@@ -142,19 +148,20 @@ class StartModel(nn.Module):
 
     def _observation_grid(self, rgb: Tensor, depth: Tensor) -> Tensor:
         """(N, 3, H, W), (N, 1, H, W) -> v_o (N, C_o, H / cell_px, W / cell_px)."""
-        fused = 0
+        fused, dtype = 0, self.dtype
         if self.rgb_encoder is not None:
-            fused = fused + self.rgb_encoder(_unit(rgb) - 0.5)
+            fused = fused + self.rgb_encoder(_unit(rgb, dtype) - 0.5)
         if self.depth_encoder is not None:
-            fused = fused + self.depth_encoder((depth.float() / self.config.max_depth).clamp(0.0, 1.0) - 0.5)
+            depth = (depth.float() / self.config.max_depth).clamp(0.0, 1.0) - 0.5
+            fused = fused + self.depth_encoder(depth.to(dtype))
         return self.fuse_norm(fused.permute(0, 2, 3, 1)).permute(0, 3, 1, 2)  # LayerNorm over channels
 
     def _hint_embedding(self, hint: Tensor, hint_box: Tensor, visible: Tensor) -> Tensor:
         """(N, 3, c, c), (N, 5), (N,) -> v_h (N, D); the "no hint" vector where not visible."""
         embedding = self.no_hint.expand(len(visible), -1)
         if bool(visible.any()):
-            f_h = self.hint_encoder(_unit(hint[visible]))  # (n_visible, hint_features)
-            v_h = self.hint_proj(f_h) + self.box_proj(hint_box[visible].float())
+            f_h = self.hint_encoder(_unit(hint[visible], self.dtype))  # (n_visible, hint_features)
+            v_h = self.hint_proj(f_h) + self.box_proj(hint_box[visible].to(self.dtype))
             embedding = embedding.index_put((visible.nonzero()[:, 0],), v_h.to(embedding.dtype))
         return embedding
 
@@ -222,7 +229,7 @@ class StartModel(nn.Module):
         """An empty history for ``batch_size`` episodes starting now."""
         k, dim = self.config.history_length, self.config.hidden_size
         device = self.head[0].weight.device
-        past = torch.zeros(batch_size, k - 1, dim, device=device)
+        past = torch.zeros(batch_size, k - 1, dim, device=device, dtype=self.dtype)
         return StartState(past, torch.zeros(batch_size, k - 1, dtype=torch.bool, device=device))
 
     def step(self, state: StartState, inputs: StartInputs) -> tuple[Tensor, StartState]:

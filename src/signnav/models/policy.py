@@ -4,9 +4,11 @@ stepping together (:class:`BatchStartPolicy`: what DAgger's collection runs).
 
 Each frame is encoded once and the last k states kept (:meth:`~signnav.models.StartModel.step`). Actions are
 the most likely ones (greedy), as the paper evaluates. A hint crop larger than the model's is scaled down to
-its size; the image must be the model's size. ``bf16=True`` runs the model under bfloat16 autocast: about
-twice as fast on CPUs with AMX (``signnav bench policy``), at the cost of logits that differ in the third
-digit, which can flip a near tie between two actions.
+its size; the image must be the model's size. ``bf16=True`` runs a copy of the model with bfloat16 weights
+(channels-last for its convolutions): on CPUs with AMX the ``paper`` preset steps in about 40 ms on two
+threads instead of 70 (``signnav bench policy``), at the cost of logits that differ in the third digit, which
+can flip a near tie between two actions. (Autocast is not used: at one frame a step it spends longer casting
+the weights than it saves.)
 """
 
 from __future__ import annotations
@@ -44,17 +46,21 @@ def check_image(observations: dict[str, Any], model: StartModel) -> None:
         )
 
 
-def _autocast(model: StartModel, bf16: bool):
-    """bfloat16 autocast on the device of ``model``'s weights, or nothing."""
-    device = next(model.parameters()).device.type
-    return torch.autocast(device, dtype=torch.bfloat16, enabled=bf16)
+def inference_model(model: StartModel, bf16: bool = False) -> StartModel:
+    """``model`` in eval mode; with ``bf16``, a copy of it with bfloat16 weights, channels-last."""
+    if not bf16:
+        return model.eval()
+    import copy
+
+    fast = copy.deepcopy(model).eval().to(torch.bfloat16)
+    return fast.to(memory_format=torch.channels_last)
 
 
 class StartPolicy:
     """One robot's START policy (the agent protocol of :mod:`signnav.observation`)."""
 
     def __init__(self, model: StartModel, bf16: bool = False) -> None:
-        self.model = model.eval()
+        self.model = inference_model(model, bf16)
         self.bf16 = bool(bf16)
         self._state = None
         self._previous = START_ACTION
@@ -68,7 +74,7 @@ class StartPolicy:
             raise RuntimeError("act() before reset()")
         check_image(observation, self.model)
         observation = fit_hint(observation, self.model.config.hint_size)
-        with torch.inference_mode(), _autocast(self.model, self.bf16):
+        with torch.inference_mode():
             logits, self._state = self.model.step(
                 self._state, batch_from_observations(observation, self._previous)
             )
@@ -80,7 +86,7 @@ class BatchStartPolicy:
     """n agents' START policy, stepped together: ``reset(n)`` then ``act(batch, previous_actions)``."""
 
     def __init__(self, model: StartModel, bf16: bool = False) -> None:
-        self.model = model.eval()
+        self.model = inference_model(model, bf16)
         self.bf16 = bool(bf16)
         self._state = None
 
@@ -93,6 +99,6 @@ class BatchStartPolicy:
         check_image(observations, self.model)
         observations = fit_hint(observations, self.model.config.hint_size)
         inputs = batch_from_observations(observations, np.asarray(previous_actions, dtype=np.int64))
-        with torch.inference_mode(), _autocast(self.model, self.bf16):
+        with torch.inference_mode():
             logits, self._state = self.model.step(self._state, inputs)
         return logits.argmax(dim=-1).numpy().astype(np.int64)
