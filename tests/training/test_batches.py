@@ -107,6 +107,23 @@ def test_a_restored_iterator_gives_the_batches_an_uninterrupted_one_gives(store)
         assert all(torch.equal(got[key], want[key]) for key in got)
 
 
+def test_reading_ahead_gives_the_same_batches_and_a_state_that_is_not_ahead(store) -> None:
+    plain = episode_batches(
+        store, batch_frames=20, rng=np.random.default_rng(3), max_len=8, context=2, epochs=2
+    )
+    expected = list(plain)
+    ahead = EpisodeBatches.from_state(store, {**plain.state_dict(), "epoch": 0, "index": 0}, prefetch=True)
+    got = []
+    for batch in ahead:
+        got.append(batch)
+        if len(got) == 3:  # a checkpoint here resumes at the fourth batch, not at the one read ahead
+            resumed = EpisodeBatches.from_state(store, json.loads(json.dumps(ahead.state_dict())))
+            assert torch.equal(next(resumed)["episode_id"], expected[3]["episode_id"])
+    assert len(got) == len(expected) == 2 * plain.batches_in_epoch(0)
+    for a, b in zip(got, expected, strict=True):
+        assert all(torch.equal(a[key], b[key]) for key in a)
+
+
 def test_the_order_depends_on_the_seed_not_on_the_order_of_adding(
     tmp_path, tiny_dataset, synthetic_sim, make_sequence, store
 ) -> None:

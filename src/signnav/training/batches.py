@@ -108,6 +108,8 @@ class EpisodeBatches:
     Attributes:
         epoch, index: the position: the next batch is batch ``index`` of epoch ``epoch``.
         coefficient: the inflection coefficient used.
+        prefetch: load the next batch in a thread while this one is used (the same batches, in the same
+            order; not part of the state).
     """
 
     def __init__(
@@ -121,6 +123,7 @@ class EpisodeBatches:
         epochs: int | None = None,
         epoch: int = 0,
         index: int = 0,
+        prefetch: bool = False,
     ) -> None:
         if batch_frames < 1:
             raise ValueError(f"batch_frames must be >= 1, got {batch_frames}")
@@ -133,9 +136,12 @@ class EpisodeBatches:
         self.pieces = [p for e in entries for p in cut_episode(e.index, e.length, max_len, context)]
         self._lengths = np.array([p.length for p in self.pieces])
         self._plan: tuple[int, list[list[int]]] | None = None
+        self.prefetch = prefetch
+        self._pool = None
+        self._ahead = None
 
     @classmethod
-    def from_state(cls, store: FrameStore, state: dict[str, Any]) -> EpisodeBatches:
+    def from_state(cls, store: FrameStore, state: dict[str, Any], prefetch: bool = False) -> EpisodeBatches:
         """The iterator at the position ``state`` (:meth:`state_dict`) left off, over the same store."""
         if state.get("sequences") != len(store):
             raise SignnavError(
@@ -143,7 +149,7 @@ class EpisodeBatches:
                 f"this one has {len(store)}"
             )
         keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
-        return cls(store, **{key: state[key] for key in keys})
+        return cls(store, **{key: state[key] for key in keys}, prefetch=prefetch)
 
     def state_dict(self) -> dict[str, Any]:
         """What restores this iterator to its next batch (JSON-able)."""
@@ -166,14 +172,46 @@ class EpisodeBatches:
         return self
 
     def __next__(self) -> dict[str, torch.Tensor]:
-        while self.epochs is None or self.epoch < self.epochs:
-            plan = self._epoch(self.epoch)
-            if self.index < len(plan):
-                batch = self.load([self.pieces[i] for i in plan[self.index]])
-                self.index += 1
-                return batch
-            self.epoch, self.index = self.epoch + 1, 0
-        raise StopIteration
+        position = self._position(self.epoch, self.index)
+        if position is None:
+            raise StopIteration
+        self.epoch, self.index = position
+        batch = self._take(position)
+        self.index += 1
+        if self.prefetch:
+            self._read_ahead(self._position(self.epoch, self.index))
+        return batch
+
+    def _position(self, epoch: int, index: int) -> tuple[int, int] | None:
+        """The (epoch, index) of the batch at or after this position; None past the last epoch."""
+        while self.epochs is None or epoch < self.epochs:
+            if index < len(self._epoch(epoch)):
+                return epoch, index
+            epoch, index = epoch + 1, 0
+        return None
+
+    def _pieces_at(self, position: tuple[int, int]) -> list[Piece]:
+        epoch, index = position
+        return [self.pieces[i] for i in self._epoch(epoch)[index]]
+
+    def _take(self, position: tuple[int, int]) -> dict[str, torch.Tensor]:
+        ahead, self._ahead = self._ahead, None
+        if ahead is not None and ahead[0] == position:
+            return ahead[1].result()
+        return self.load(self._pieces_at(position))
+
+    def _read_ahead(self, position: tuple[int, int] | None) -> None:
+        """Start loading the batch at ``position`` in a thread, while the caller trains on this one (the
+        shards' decompression releases the GIL). The position advances only when the batch is taken, so
+        :meth:`state_dict` is never ahead of what was used."""
+        if position is None:
+            return
+        if self._pool is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="signnav-batches")
+        pieces = self._pieces_at(position)  # the plan is made here, in the caller's thread
+        self._ahead = (position, self._pool.submit(self.load, pieces))
 
     def _epoch(self, epoch: int) -> list[list[int]]:
         if self._plan is None or self._plan[0] != epoch:

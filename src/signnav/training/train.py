@@ -321,11 +321,18 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any])
     from signnav.training.batches import EpisodeBatches
 
     if progress.get("batches") is not None:
-        return EpisodeBatches.from_state(store, progress["batches"])
+        return EpisodeBatches.from_state(store, progress["batches"], prefetch=True)
     context = config.model_config().history_length - 1
     seed = int(np.random.SeedSequence([config.seed, 23, phase.iteration, phase.epoch]).generate_state(1)[0])
     return EpisodeBatches(
-        store, config.batch_frames, config.max_len, seed, context, config.inflection_coefficient, epochs=1
+        store,
+        config.batch_frames,
+        config.max_len,
+        seed,
+        context,
+        config.inflection_coefficient,
+        epochs=1,
+        prefetch=True,
     )
 
 
