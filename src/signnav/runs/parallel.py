@@ -3,7 +3,8 @@
 Work is cut into chunks of episodes of one scene each (:func:`scene_chunks`), so that a worker loads a scene
 once per chunk; ``fn(chunk)`` runs in a worker and returns a list of results, which come back as chunks
 finish (in no fixed order: key them by episode). Each worker runs one thread of numba and of torch, so that
-``workers`` processes use ``workers`` cores and do not fight over them.
+``workers`` processes use ``workers`` cores and do not fight over them; with ``workers=1`` the chunks run in
+this process, with both pools at one thread while each runs.
 
     for record in map_chunks(run_chunk, scene_chunks(episodes, job), workers=2):
         ...
@@ -11,6 +12,7 @@ finish (in no fixed order: key them by episode). Each worker runs one thread of 
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 from collections.abc import Callable, Iterator, Sequence
@@ -52,7 +54,9 @@ def map_chunks(
         yield from _map_ray(fn, jobs, workers, ray)
     elif workers == 1:
         for job in jobs:
-            yield from fn(job)
+            with one_thread_here():
+                results = fn(job)
+            yield from results
     else:
         context = multiprocessing.get_context("spawn")
         with context.Pool(min(workers, len(jobs)), initializer=one_thread_per_worker) as pool:
@@ -71,6 +75,37 @@ def one_thread_per_worker() -> None:
 
     if "torch" in sys.modules:  # already imported (fork, or a Ray worker that ran torch): set it directly
         sys.modules["torch"].set_num_threads(1)
+
+
+@contextlib.contextmanager
+def one_thread_here() -> Iterator[None]:
+    """numba's and torch's thread pools at one thread in this process while the block runs, then as they
+    were. Rendering (numba) and a model (torch) in one process, each with a pool of all the cores, ran about
+    a sixth as fast as with one thread each (DAgger collection at 19 steps/s against 110, 2026-12-15)."""
+    import sys
+
+    import numba
+
+    saved_numba = numba.get_num_threads()
+    torch = sys.modules.get("torch")
+    saved_torch = torch.get_num_threads() if torch is not None else None
+    saved_env = {name: os.environ.get(name) for name in THREAD_VARIABLES}
+    for name in THREAD_VARIABLES:  # a torch first imported inside the block starts with one thread
+        os.environ[name] = "1"
+    numba.set_num_threads(1)
+    if torch is not None:
+        torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(saved_numba)
+        if torch is not None and saved_torch is not None:
+            torch.set_num_threads(saved_torch)
+        for name, value in saved_env.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
 
 
 def _map_ray(
