@@ -148,3 +148,30 @@ def test_dagger_settings_may_change_until_dagger_begins(tiny_dataset: Path, tmp_
     assert json.loads((out / "config.json").read_text())["key"]["dagger_p"] == 0.5
     with pytest.raises(SignnavError, match="another training run .*dagger_p"):
         training.train(_config(tiny_dataset, out, dagger_p=0.75, dagger_updates=1))
+
+
+def test_a_run_can_start_from_a_checkpoints_weights(tiny_dataset: Path, tmp_path: Path, capsys) -> None:
+    first = tmp_path / "first"
+    training.train(_config(tiny_dataset, first, stage="teacher"))
+    start = first / "best.safetensors"
+    out = tmp_path / "tuned"
+    summary = training.train(
+        _config(tiny_dataset, out, init=str(start), teacher_epochs=0, dagger_iterations=1, dagger_updates=1)
+    )
+    assert summary["finished"] and summary["updates"] == 1
+    # DAgger's first collection ran the weights the run started from: the checkpoint's.
+    a, b = _weights(start), _weights(out / "policy-dagger-1.safetensors")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(SignnavError, match="model config is not the run's .*hidden_size"):
+        training.train(
+            _config(
+                tiny_dataset, tmp_path / "other", init=str(start), model_overrides={**TINY, "hidden_size": 16}
+            )
+        )
+    # From the command line, the checkpoint's model config is taken when none is given.
+    argv = ["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "cli"), "--init", str(start)]
+    argv += ["--set", "teacher_epochs=0", "--set", "dagger_iterations=0", "--workers", "1", "--quiet"]
+    assert main(argv) == 0
+    capsys.readouterr()
+    recorded = json.loads((tmp_path / "cli" / "config.json").read_text())
+    assert recorded["model"]["hidden_size"] == 32 and recorded["config"]["init"] == str(start)

@@ -13,7 +13,15 @@ def add_learning_commands(commands, bench) -> None:
     tr = commands.add_parser(
         "train", help="train START: teacher forcing, then DAgger (resumes when run again)"
     )
-    tr.add_argument("--config", default="small", help="the START preset: small (trains on a CPU) or paper")
+    tr.add_argument(
+        "--config", default=None, help="the START preset: small (the default; trains on a CPU) or paper"
+    )
+    tr.add_argument(
+        "--init",
+        type=Path,
+        default=None,
+        help="start from this START checkpoint's weights (and, without --config, its model config)",
+    )
     tr.add_argument(
         "--data", required=True, type=Path, help="a dataset folder (train learns, val_seen chooses)"
     )
@@ -81,11 +89,17 @@ def _train(args: argparse.Namespace) -> int:
     model = _assignments(args.model_set, "--model-set")
     if args.hint_weights is not None:
         model["hint_weights"] = str(args.hint_weights)
+    preset = args.config or "small"
+    if args.init is not None and args.config is None and not model:
+        from signnav.models import load_checkpoint
+
+        preset, model = "small", {**load_checkpoint(args.init)[0].config.to_dict(), "hint_weights": None}
     config = TrainConfig.from_dict(
         {
             "data": str(args.data),
             "out": str(args.out),
-            "model": args.config,
+            "model": preset,
+            "init": None if args.init is None else str(args.init),
             "stage": args.stage,
             "max_updates": args.max_updates,
             "workers": args.workers,

@@ -42,6 +42,9 @@ class TrainConfig:
         model: the START preset ("small" trains on a CPU, "paper" is the paper's size).
         model_overrides: fields of the preset changed (e.g. ``{"history_length": 12}``).
         stage: "all" (teacher forcing, then DAgger), "teacher" or "dagger" (from the run's teacher stage).
+        init: a START checkpoint whose weights the run starts from instead of random ones (fine-tuning, e.g.
+            DAgger alone on a dataset of your own building with ``teacher_epochs=0``); its model config must
+            be the run's.
         train_episodes: train episodes used, spread over the split (None: all of them).
         teacher_epochs: passes over the expert's episodes.
         dagger_iterations: DAgger iterations (the paper: 10).
@@ -77,6 +80,7 @@ class TrainConfig:
     model: str = "small"
     model_overrides: dict[str, Any] = field(default_factory=dict)
     stage: Stage = "all"
+    init: str | None = None
     train_episodes: int | None = None
     teacher_epochs: int = 6
     dagger_iterations: int = 10
@@ -106,6 +110,8 @@ class TrainConfig:
 
         object.__setattr__(self, "data", str(Path(self.data)))
         object.__setattr__(self, "out", str(Path(self.out)))
+        if self.init is not None:
+            object.__setattr__(self, "init", str(Path(self.init)))
         if self.model not in PRESETS:
             raise SignnavError(f"unknown START preset {self.model!r}; presets are {', '.join(PRESETS)}")
         if not isinstance(self.model_overrides, dict):

@@ -105,6 +105,8 @@ def train(config: TrainConfig) -> dict[str, Any]:
         from signnav.models import StartModel
 
         model = StartModel(config.model_config())
+        if config.init is not None:
+            _start_from(model, config.init)
         optimizer = _optimizer(model, config)
         progress: dict[str, Any] = {
             "phase": 0,
@@ -212,6 +214,21 @@ def _check_run_folder(out: Path, config: TrainConfig) -> None:
     elif any(out.iterdir()):
         raise SignnavError(f"{out}: holds files that are not a training run; use another folder")
     write_json(path, record)
+
+
+def _start_from(model, path: str) -> None:
+    """Load the weights of the checkpoint ``path`` into ``model``; SignnavError if its config is another."""
+    from signnav.models import load_checkpoint
+
+    start, _ = load_checkpoint(path)
+    ours, theirs = model.config.to_dict(), start.config.to_dict()
+    differ = sorted(k for k in ours if k != "hint_weights" and ours[k] != theirs.get(k))
+    if differ:
+        raise SignnavError(
+            f"{path}: its model config is not the run's ({', '.join(differ[:3])} differ); "
+            "leave out --config and --model-set to take the checkpoint's"
+        )
+    model.load_state_dict(start.state_dict())
 
 
 def _default_key() -> dict[str, Any]:
