@@ -33,6 +33,7 @@ def render_attention(
     from signnav.env.signnav_env import SignNavEnv
     from signnav.fileio import atomic_write_bytes
     from signnav.models import batch_from_observations
+    from signnav.runs.parallel import one_thread_here
     from signnav.runs.rollout import run_episode
     from signnav.viz.attention import attention_overlay, attention_sheet
 
@@ -51,7 +52,8 @@ def render_attention(
     env = SignNavEnv(EnvConfig(str(data), split, sim=sim))  # type: ignore[arg-type]
     seen: list[dict[str, Any]] = []
     driver = agent if follow == "policy" else OracleAgent()
-    rollout = run_episode(env, driver, episode_id, on_step=lambda o, i: seen.append(dict(o)), seed=seed)
+    with one_thread_here():  # rendering and the model in one process: one thread each
+        rollout = run_episode(env, driver, episode_id, on_step=lambda o, i: seen.append(dict(o)), seed=seed)
     steps = [t for t, o in enumerate(seen) if o["hint_visible"]]
     if not steps:
         raise SignnavError(f"episode {episode_id}: no hint was visible on the way; choose another episode")

@@ -15,6 +15,7 @@ from signnav.agents import make_agent
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.signnav_env import SignNavEnv
 from signnav.errors import SignnavError
+from signnav.runs.parallel import one_thread_here
 from signnav.runs.rollout import run_episode
 from signnav.viz.maps import topdown_map
 from signnav.viz.video import VIDEO_SUFFIXES, compose_frame, write_video
@@ -88,7 +89,8 @@ def render_episode_video(
             )
         )
 
-    rollout = run_episode(env, agent, episode_id, on_step=on_step, seed=seed)
+    with one_thread_here():  # rendering and a learned agent in one process: one thread each
+        rollout = run_episode(env, agent, episode_id, on_step=on_step, seed=seed)
     write_video(frames, out, fps=fps)
     return {
         "out": str(out),
