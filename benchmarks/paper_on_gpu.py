@@ -17,65 +17,10 @@ from __future__ import annotations
 import argparse
 import json
 import platform
-import statistics
-import time
 
 import torch
 
-from signnav.models import StartModel, action_loss, start_config
-from signnav.models.bench import _random_inputs
-from signnav.models.policy import inference_model
-
-
-def _sync(device: torch.device) -> None:
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-
-
-def _timed(run, repeats: int, device: torch.device) -> dict:
-    run()
-    _sync(device)
-    seconds = []
-    for _ in range(repeats):
-        started = time.perf_counter()
-        run()
-        _sync(device)
-        seconds.append(time.perf_counter() - started)
-    return {"best_s": min(seconds), "median_s": statistics.median(seconds)}
-
-
-def training(preset: str, device: torch.device, batch: int, length: int, iters: int, bf16: bool) -> dict:
-    config = start_config(preset)
-    model = StartModel(config).to(device).train()
-    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
-    inputs = _random_inputs(config, batch, length).to(device)
-    actions = torch.randint(0, 4, (batch, length), device=device)
-
-    def update() -> None:
-        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            loss = action_loss(model(inputs), actions, None, inputs.mask)
-        optimiser.zero_grad(set_to_none=True)
-        loss.backward()
-        optimiser.step()
-
-    t = _timed(update, iters, device)
-    frames = batch * length
-    return {
-        "frames_per_s": round(frames / t["best_s"], 1),
-        "median_frames_per_s": round(frames / t["median_s"], 1),
-    }
-
-
-def latency(preset: str, device: torch.device, steps: int, visible: bool, bf16: bool) -> dict:
-    config = start_config(preset)
-    model = inference_model(StartModel(config).to(device), bf16)
-    frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0).to(device)
-    state = model.new_state(1)
-    with torch.inference_mode():
-        for _ in range(config.history_length):
-            _, state = model.step(state, frame)
-        t = _timed(lambda: model.step(state, frame), steps, device)
-    return {"ms": round(1000 * t["best_s"], 2), "median_ms": round(1000 * t["median_s"], 2)}
+from signnav.models.bench import step_latency, train_throughput
 
 
 def main() -> None:
@@ -100,11 +45,13 @@ def main() -> None:
     }
     for bf16 in (False, True):
         name = "bf16_autocast" if bf16 else "fp32"
-        report["train"][name] = training(args.preset, device, args.batch, args.length, args.iters, bf16)
+        report["train"][name] = train_throughput(
+            args.batch, args.length, args.iters, bf16, args.preset, args.device, threads=None
+        )
     for bf16 in (False, True):
         for visible in (True, False):
             name = f"{'bf16' if bf16 else 'fp32'}, {'hint' if visible else 'no hint'}"
-            report["step"][name] = latency(args.preset, device, args.steps, visible, bf16)
+            report["step"][name] = step_latency(args.preset, None, args.steps, visible, bf16, args.device)
     if device.type == "cuda":
         report["max_memory_gb"] = round(torch.cuda.max_memory_allocated(device) / 2**30, 2)
     print(json.dumps(report, indent=1))

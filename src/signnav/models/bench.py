@@ -39,33 +39,54 @@ def _random_inputs(config, batch: int, length: int, visible: float = 0.5) -> Sta
     )
 
 
-def _timed(run, repeats: int) -> dict:
-    run()  # warm-up: allocation, oneDNN kernel choice
+def _sync(device: torch.device) -> None:
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+
+
+def _timed(run, repeats: int, device: torch.device | None = None) -> dict:
+    """Best and median seconds of ``repeats`` calls after a warm-up (allocation, kernel choice), the device
+    synchronised around each."""
+    device = device or torch.device("cpu")
+    run()
+    _sync(device)
     seconds = []
     for _ in range(repeats):
         started = time.perf_counter()
         run()
+        _sync(device)
         seconds.append(time.perf_counter() - started)
     return {"best_s": min(seconds), "median_s": statistics.median(seconds)}
 
 
-def train_throughput(batch: int, length: int, iters: int, bf16: bool) -> dict:
-    """Frames/s of one training update of ``small`` on one thread."""
-    torch.set_num_threads(1)
-    config = start_config("small")
-    model = StartModel(config).train()
+def train_throughput(
+    batch: int,
+    length: int,
+    iters: int,
+    bf16: bool,
+    preset: str = "small",
+    device: str = "cpu",
+    threads: int | None = 1,
+) -> dict:
+    """Frames/s of one training update (forward, backward, AdamW) of ``preset`` on ``threads`` CPU threads
+    (None: as they are) or a GPU ``device``."""
+    if threads is not None:
+        torch.set_num_threads(threads)
+    where = torch.device(device)
+    config = start_config(preset)
+    model = StartModel(config).to(where).train()
     optimiser = torch.optim.AdamW(model.parameters(), lr=1e-4)
-    inputs = _random_inputs(config, batch, length)
-    actions = torch.randint(0, 4, (batch, length))
+    inputs = _random_inputs(config, batch, length).to(where)
+    actions = torch.randint(0, 4, (batch, length), device=where)
 
     def update() -> None:
-        with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
+        with torch.autocast(where.type, dtype=torch.bfloat16, enabled=bf16):
             loss = action_loss(model(inputs), actions, None, inputs.mask)
         optimiser.zero_grad(set_to_none=True)
         loss.backward()
         optimiser.step()
 
-    t = _timed(update, iters)
+    t = _timed(update, iters, where)
     frames = batch * length
     return {
         "frames_per_s": round(frames / t["best_s"], 1),
@@ -73,20 +94,29 @@ def train_throughput(batch: int, length: int, iters: int, bf16: bool) -> dict:
     }
 
 
-def step_latency(preset: str, threads: int, steps: int, visible: bool, bf16: bool = False) -> dict:
+def step_latency(
+    preset: str,
+    threads: int | None,
+    steps: int,
+    visible: bool,
+    bf16: bool = False,
+    device: str = "cpu",
+) -> dict:
     """Milliseconds per ``model.step`` with a full history, one frame, float32 (or bfloat16 weights, as
-    ``StartPolicy(model, bf16=True)`` runs it)."""
+    ``StartPolicy(model, bf16=True)`` runs it), on ``threads`` CPU threads (None: as they are) or a GPU."""
     from signnav.models.policy import inference_model
 
-    torch.set_num_threads(threads)
+    if threads is not None:
+        torch.set_num_threads(threads)
+    where = torch.device(device)
     config = start_config(preset)
-    model = inference_model(StartModel(config), bf16)
-    frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0)
+    model = inference_model(StartModel(config).to(where), bf16)
+    frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0).to(where)
     state = model.new_state(1)
     with torch.inference_mode():
         for _ in range(config.history_length):
             _, state = model.step(state, frame)
-        t = _timed(lambda: model.step(state, frame), steps)
+        t = _timed(lambda: model.step(state, frame), steps, where)
     return {"ms": round(1000 * t["best_s"], 2), "median_ms": round(1000 * t["median_s"], 2)}
 
 
