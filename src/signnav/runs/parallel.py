@@ -25,6 +25,7 @@ Job = TypeVar("Job")
 Result = TypeVar("Result")
 CHUNK_EPISODES = 8
 THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+TORCH_THREAD_VARIABLES = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
 
 
 def scene_chunks(episodes: Sequence[Episode], size: int = CHUNK_EPISODES) -> list[list[int]]:
@@ -89,8 +90,10 @@ def one_thread_here() -> Iterator[None]:
     saved_numba = numba.get_num_threads()
     torch = sys.modules.get("torch")
     saved_torch = torch.get_num_threads() if torch is not None else None
-    saved_env = {name: os.environ.get(name) for name in THREAD_VARIABLES}
-    for name in THREAD_VARIABLES:  # a torch first imported inside the block starts with one thread
+    # A torch first imported inside the block starts with one thread. (Not NUMBA_NUM_THREADS: numba rereads
+    # it and refuses a value other than the one its running threads were launched with.)
+    saved_env = {name: os.environ.get(name) for name in TORCH_THREAD_VARIABLES}
+    for name in TORCH_THREAD_VARIABLES:
         os.environ[name] = "1"
     numba.set_num_threads(1)
     if torch is not None:
