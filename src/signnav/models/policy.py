@@ -5,10 +5,10 @@ stepping together (:class:`BatchStartPolicy`: what DAgger's collection runs).
 Each frame is encoded once and the last k states kept (:meth:`~signnav.models.StartModel.step`). Actions are
 the most likely ones (greedy), as the paper evaluates. A hint crop larger than the model's is scaled down to
 its size; the image must be the model's size. ``bf16=True`` runs a copy of the model with bfloat16 weights
-(channels-last for its convolutions): on CPUs with AMX the ``paper`` preset steps in about 40 ms on two
-threads instead of 70 (``signnav bench policy``), at the cost of logits that differ in the third digit, which
-can flip a near tie between two actions. (Autocast is not used: at one frame a step it spends longer casting
-the weights than it saves.)
+(channels-last for its convolutions): on CPUs with AMX the ``paper`` preset steps in 40-64 ms on two
+threads instead of 69-77 (``signnav bench policy``, 2026-12-15), at the cost of logits that differ in the
+third digit, which can flip a near tie between two actions. (Autocast is not used: at one frame a step it
+spends longer casting the weights than it saves.)
 """
 
 from __future__ import annotations
@@ -61,7 +61,6 @@ class StartPolicy:
 
     def __init__(self, model: StartModel, bf16: bool = False) -> None:
         self.model = inference_model(model, bf16)
-        self.bf16 = bool(bf16)
         self._state = None
         self._previous = START_ACTION
 
@@ -87,7 +86,6 @@ class BatchStartPolicy:
 
     def __init__(self, model: StartModel, bf16: bool = False) -> None:
         self.model = inference_model(model, bf16)
-        self.bf16 = bool(bf16)
         self._state = None
 
     def reset(self, n_envs: int) -> None:
