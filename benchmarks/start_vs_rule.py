@@ -2,10 +2,12 @@
 IV).
 
 Usage: python benchmarks/start_vs_rule.py --data runs/lsi --split val_unseen --workers 2 \
-    --start dagger=checkpoints/start-small.safetensors --start teacher=runs/start-small/teacher.safetensors
+    --start dagger=checkpoints/start-small.safetensors --start teacher=runs/start-small/teacher.safetensors \
+    --start look=checkpoints/start-small.safetensors --agent-set look:look_for_sign=true
 
 Runs ``signnav eval`` through the library (:func:`signnav.evaluation.evaluate`) for the rule agent and for
-each ``--start NAME=CHECKPOINT``, over the same N episodes (all of the split by default) with the same seed;
+each ``--start NAME=CHECKPOINT`` (with agent options ``--agent-set NAME:OPTION=VALUE``), over the same N
+episodes (all of the split by default) with the same seed;
 each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
 and taken up again. Prints the table, with the paper's START figures for the split, and one JSON line per
 run on stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
@@ -20,6 +22,7 @@ import platform
 import sys
 from pathlib import Path
 
+from signnav.cli.runs import agent_options
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig, evaluate
 
@@ -43,6 +46,9 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--start", type=_named, action="append", default=[], metavar="NAME=CHECKPOINT")
+    parser.add_argument(
+        "--agent-set", action="append", default=[], metavar="NAME:OPTION=VALUE", help="an option of run NAME"
+    )
     parser.add_argument("--no-rule", action="store_true", help="leave the rule agent out")
     parser.add_argument("--out", type=Path, default=Path("runs/eval/start-vs-rule"))
     args = parser.parse_args()
@@ -51,6 +57,12 @@ def main() -> None:
     ]
     if not runs:
         parser.error("nothing to evaluate: give --start NAME=CHECKPOINT or leave out --no-rule")
+    options: dict[str, list[str]] = {}
+    for text in args.agent_set:
+        name, sep, pair = text.partition(":")
+        if not sep or name not in {run[0] for run in runs}:
+            parser.error(f"--agent-set takes NAME:OPTION=VALUE for a run's NAME, got {text!r}")
+        options.setdefault(name, []).append(pair)
     lines = [
         f"`{args.data}` {args.split}, {args.episodes or 'all'} episodes, seed {args.seed}, {args.workers} "
         f"workers ({os.cpu_count()} CPUs, Python {platform.python_version()})",
@@ -66,6 +78,7 @@ def main() -> None:
             out=str(args.out / args.split / name),
             episodes=args.episodes,
             checkpoint=checkpoint,
+            agent_options=agent_options(options.get(name, [])),
             workers=args.workers,
             seed=args.seed,
             pictures=0,
@@ -73,7 +86,10 @@ def main() -> None:
         )
         summary = evaluate(config)
         print(
-            json.dumps({"name": name, "checkpoint": checkpoint, **{k: summary[k] for k in COLUMNS}}),
+            json.dumps(
+                {"name": name, "checkpoint": checkpoint, "options": options.get(name, [])}
+                | {k: summary[k] for k in COLUMNS}
+            ),
             file=sys.stderr,
         )
         cells = [f"{summary[k]:.3f}" for k in COLUMNS[:-2]]

@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")  # the learning stage's extra
 
 from signnav.cli import main  # noqa: E402
+from signnav.geometry import Action  # noqa: E402
 from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
 
 TINY = {
@@ -145,3 +147,57 @@ def test_attention_overlay_peaks_where_the_weights_do() -> None:
     weights[0, 3] = 1.0  # top right
     picture = attention_overlay(rgb, weights).astype(int)
     assert picture[10, -10].sum() > picture[-10, 10].sum()
+
+
+def _observation(hint_visible: int, rng) -> dict:
+    return {
+        "rgb": rng.integers(0, 256, (32, 32, 3), dtype=np.uint8),
+        "depth": rng.uniform(0.5, 5.0, (32, 32, 1)).astype(np.float32),
+        "hint": rng.integers(0, 256, (16, 16, 3), dtype=np.uint8) * hint_visible,
+        "hint_box": np.array([0.2, 0.2, 0.4, 0.4, 0.04], np.float32) * hint_visible,
+        "hint_visible": hint_visible,
+    }
+
+
+def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> None:
+    from signnav.agents import make_agent
+    from signnav.agents.start import FULL_TURN
+
+    rng = np.random.default_rng(0)
+    frames = [_observation(0, rng) for _ in range(3)] + [_observation(1, rng) for _ in range(4)]
+    looking = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True)
+    plain = make_agent("start", checkpoint=str(checkpoint))
+    looking.reset("Ward 1")
+    plain.reset("Ward 1")
+    assert [looking.act(f) for f in frames[:3]] == [int(Action.TURN_LEFT)] * 3
+    # From the first frame with a hint the model has the episode, with a history that starts there.
+    assert [looking.act(f) for f in frames[3:]] == [plain.act(f) for f in frames[3:]]
+    # With no sign anywhere it turns a full circle, then the model goes on without one.
+    looking.reset("Ward 1")
+    plain.reset("Ward 1")
+    blank = _observation(0, rng)
+    assert [looking.act(blank) for _ in range(FULL_TURN)] == [int(Action.TURN_LEFT)] * FULL_TURN == [2] * 24
+    assert [looking.act(blank) for _ in range(3)] == [plain.act(blank) for _ in range(3)]
+
+
+def test_eval_passes_agent_options_and_refuses_unknown_ones(
+    tiny_dataset: Path, tmp_path: Path, checkpoint, capsys
+) -> None:
+    def run(out: Path, *options: str) -> int:
+        argv = ["eval", "--agent", "start", "--checkpoint", str(checkpoint), "--data", str(tiny_dataset)]
+        argv += ["--split", "val_seen", "--episodes", "1", "--max-steps", "30", "--out", str(out), "--quiet"]
+        for option in options:
+            argv += ["--agent-set", option]
+        return main(argv + ["--pictures", "0"])
+
+    assert run(tmp_path / "look", "look_for_sign=true") == 0
+    capsys.readouterr()
+    assert json.loads((tmp_path / "look" / "config.json").read_text())["agent_options"] == {
+        "look_for_sign": True
+    }
+    assert run(tmp_path / "bad", "no_such_option=1") == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "no_such_option" in err
+    assert run(tmp_path / "bad2", "look_for_sign=maybe") == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "look_for_sign" in err

@@ -10,15 +10,27 @@ costs one frame's encoding and one pass of the temporal transformer. The agent s
 most likely action (greedy), as the paper's evaluation does. The environment must render at the model's
 image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
 to it. ``bf16=True`` runs a copy of the model with bfloat16 weights (see :mod:`signnav.models.policy`).
+
+``look_for_sign=True`` adds what a person does first in a building they do not know: at the start of an
+episode the agent turns left in place until a hint is in view (at most a full turn), and only then hands the
+episode to the model, with an empty history. The model learnt from the expert, which starts at a random
+heading and turns at once towards the goal it knows; without a sign in view that first choice cannot be
+learnt from what the camera sees, and an episode that starts the wrong way often ends far from the goal.
+Turning in place adds steps but no path length, so SPL and DTW are not charged for it. Off by default, as
+the paper's START has no such step.
 """
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Any
 
 from signnav.errors import SignnavError
+from signnav.geometry import TURN_ANGLE, Action
+
+FULL_TURN = round(2 * math.pi / TURN_ANGLE)  # turns in place that make a full turn (24 of 15 degrees)
 
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[3] / "checkpoints" / "start-small.safetensors"
 
@@ -33,7 +45,10 @@ class StartAgent:
         checkpoint: str | os.PathLike[str] | None = None,
         threads: int | None = None,
         bf16: bool = False,
+        look_for_sign: bool = False,
     ) -> None:
+        if not isinstance(look_for_sign, bool):
+            raise SignnavError(f"look_for_sign must be true or false, got {look_for_sign!r}")
         import torch
 
         from signnav.models import load_checkpoint
@@ -47,6 +62,8 @@ class StartAgent:
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
         self._policy = StartPolicy(self.model, bf16=bf16)
+        self.look_for_sign = look_for_sign
+        self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
 
     @property
     def image_width(self) -> int:
@@ -58,8 +75,14 @@ class StartAgent:
 
     def reset(self, destination: str, seed: int | None = None) -> None:
         self._policy.reset(destination, seed)
+        self._search_turns = FULL_TURN if self.look_for_sign else 0
 
     def act(self, observation: dict[str, Any]) -> int:
+        if self._search_turns > 0:  # the model has not seen a frame yet: its history starts here
+            if not int(observation["hint_visible"]):
+                self._search_turns -= 1
+                return int(Action.TURN_LEFT)
+            self._search_turns = 0
         try:
             return self._policy.act(observation)
         except (RuntimeError, ValueError) as error:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import Any
 
 
 def add_run_commands(commands, bench, agents) -> None:
@@ -35,6 +36,13 @@ def add_run_commands(commands, bench, agents) -> None:
         "--episodes", type=int, default=None, help="N episodes spread evenly over the split (default: all)"
     )
     ev.add_argument("--checkpoint", type=Path, default=None, help="weights for a learned agent")
+    ev.add_argument(
+        "--agent-set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="an option of the agent, e.g. look_for_sign=true for START (VALUE read as JSON, else text)",
+    )
     ev.add_argument(
         "--out", required=True, type=Path, help="output folder (resumed if it holds this evaluation)"
     )
@@ -110,6 +118,23 @@ def _render_episode(args: argparse.Namespace) -> int:
     return 0
 
 
+def agent_options(pairs: list[str]) -> dict[str, Any]:
+    """``--agent-set NAME=VALUE`` pairs as keyword arguments: VALUE as JSON (``true``, ``3``, ``[1, 2]``), or
+    as text where it is not JSON."""
+    from signnav.errors import SignnavError
+
+    options: dict[str, Any] = {}
+    for pair in pairs:
+        name, sep, text = pair.partition("=")
+        if not sep or not name.isidentifier():
+            raise SignnavError(f"--agent-set takes NAME=VALUE, got {pair!r}")
+        try:
+            options[name] = json.loads(text)
+        except json.JSONDecodeError:
+            options[name] = text
+    return options
+
+
 def _eval(args: argparse.Namespace) -> int:
     from signnav.evaluation import EvalConfig, evaluate
 
@@ -120,6 +145,7 @@ def _eval(args: argparse.Namespace) -> int:
         out=str(args.out),
         episodes=args.episodes,
         checkpoint=str(args.checkpoint) if args.checkpoint else None,
+        agent_options=agent_options(args.agent_set),
         workers=args.workers,
         ray=args.ray,
         seed=args.seed,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
@@ -28,6 +28,8 @@ class EvalConfig:
         out: the folder of results (resumed when it holds this same evaluation).
         episodes: N episodes spread evenly over the split (None: all of them).
         checkpoint: weights for a learned agent.
+        agent_options: keyword arguments of the agent's constructor (e.g. ``{"look_for_sign": True}`` for
+            START); an option the agent does not take is an error when the agent is made.
         workers: local processes (or Ray CPUs with ``ray="local"``).
         ray: a Ray cluster's address, or "local" to start one here; None runs local processes.
         seed: the run's seed; each episode's seed comes from it and the episode.
@@ -52,6 +54,7 @@ class EvalConfig:
     out: str
     episodes: int | None = None
     checkpoint: str | None = None
+    agent_options: dict[str, Any] = field(default_factory=dict)
     workers: int = 1
     ray: str | None = None
     seed: int = 0
@@ -77,6 +80,11 @@ class EvalConfig:
             object.__setattr__(self, name, str(Path(getattr(self, name))))
         if self.checkpoint is not None:
             object.__setattr__(self, "checkpoint", str(Path(self.checkpoint)))
+        options = self.agent_options
+        if not isinstance(options, dict) or not all(isinstance(k, str) for k in options):
+            raise SignnavError(f"agent_options must map names to values, got {self.agent_options!r}")
+        if "checkpoint" in self.agent_options:
+            raise SignnavError("give the checkpoint as checkpoint, not as an agent option")
         _at_least("episodes", self.episodes, 1, optional=True)
         _at_least("workers", self.workers, 1)
         _at_least("max_steps", self.max_steps, 1, optional=True)
@@ -102,6 +110,7 @@ class EvalConfig:
             "data",
             "split",
             "checkpoint",
+            "agent_options",
             "seed",
             "max_steps",
             "width",

@@ -89,7 +89,7 @@ def make_evaluated_agent(config: EvalConfig) -> Any:
     """The agent of ``config``, made as every worker makes it."""
     from signnav.agents import make_agent
 
-    kwargs: dict[str, Any] = {}
+    kwargs: dict[str, Any] = dict(config.agent_options)
     if config.checkpoint is not None:
         if not Path(config.checkpoint).is_file():
             raise SignnavError(f"{config.checkpoint}: no such checkpoint file")

@@ -41,10 +41,11 @@ class RunFolder:
         if same_folder(out, self.config.data) or (out / "manifest.json").exists():
             raise SignnavError(f"{out} is a dataset folder; write the evaluation to another folder")
         earlier = self.read_run()
+        key = {"agent_options": {}, **(earlier.get("key") or {})}  # runs saved before agent options had none
         if self.config.overwrite:
             self.log.unlink(missing_ok=True)
             earlier = {}
-        elif earlier and earlier.get("key") != self.config.run_key():
+        elif earlier and key != self.config.run_key():
             raise SignnavError(
                 f"{out}: holds another evaluation ({earlier.get('key')}); use another folder or overwrite"
             )
