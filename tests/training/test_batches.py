@@ -147,3 +147,35 @@ def test_a_state_of_another_store_is_refused(
     smaller.add([make_sequence(0, 3)])
     with pytest.raises(SignnavError, match="store of 10 sequences, this one has 1"):
         EpisodeBatches.from_state(smaller, state)
+
+
+def test_a_tag_limit_keeps_a_seeded_subset_of_that_tag_and_all_of_the_others(
+    tmp_path, tiny_dataset, synthetic_sim, make_sequence
+) -> None:
+    mixed = FrameStore(tmp_path, data=tiny_dataset, split="train", sim=synthetic_sim)
+    mixed.add([make_sequence(i, n) for i, n in enumerate(LENGTHS)], tag="expert")
+    mixed.add([make_sequence(100 + i, 4) for i in range(3)], tag="dagger-1")
+
+    def episodes(batches: EpisodeBatches) -> list[int]:
+        return sorted(int(e) for batch in batches for e in batch["episode_id"][batch["first_step"] == 0])
+
+    kept = episodes(EpisodeBatches(mixed, 24, 8, seed=5, context=3, epochs=1, tag_limits={"expert": 4}))
+    assert [e for e in kept if e >= 100] == [100, 101, 102]
+    experts = [e for e in kept if e < 100]
+    assert len(experts) == 4 and set(experts) < set(range(len(LENGTHS)))
+    # The subset is the seed's: the same again, another for another seed, and it survives a resume.
+    again = EpisodeBatches(mixed, 24, 8, seed=5, context=3, epochs=1, tag_limits={"expert": 4})
+    next(again)
+    resumed = EpisodeBatches.from_state(mixed, json.loads(json.dumps(again.state_dict())))
+    assert len(resumed.pieces) == len(again.pieces)
+    assert [p.entry for p in resumed.pieces] == [p.entry for p in again.pieces]
+    others = {
+        tuple(e for e in episodes(EpisodeBatches(mixed, 24, 8, seed=s, epochs=1, tag_limits={"expert": 4})))
+        for s in range(6)
+    }
+    assert len(others) > 1
+    # A limit above the tag's size takes it whole.
+    whole = EpisodeBatches(mixed, 24, 8, seed=5, epochs=1, tag_limits={"expert": 50})
+    assert episodes(whole) == [*range(len(LENGTHS)), 100, 101, 102]
+    with pytest.raises(ValueError, match="tag_limits"):
+        EpisodeBatches(mixed, 24, 8, seed=5, tag_limits={"expert": 0})

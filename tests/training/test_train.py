@@ -175,3 +175,26 @@ def test_a_run_can_start_from_a_checkpoints_weights(tiny_dataset: Path, tmp_path
     capsys.readouterr()
     recorded = json.loads((tmp_path / "cli" / "config.json").read_text())
     assert recorded["model"]["hidden_size"] == 32 and recorded["config"]["init"] == str(start)
+
+
+def test_dagger_expert_episodes_limits_the_experts_share_of_a_dagger_epoch(
+    tiny_dataset: Path, tmp_path: Path, monkeypatch
+) -> None:
+    from signnav.training import batches as batches_module
+
+    seen: list[tuple[str, ...]] = []
+    original = batches_module.EpisodeBatches.__init__
+
+    def recording(self, store, *args, **kwargs) -> None:
+        original(self, store, *args, **kwargs)
+        tags = {e.index: e.tag for e in store.entries}
+        seen.append(tuple(sorted(tags[p.entry] for p in self.pieces if p.start == 0)))
+
+    monkeypatch.setattr(batches_module.EpisodeBatches, "__init__", recording)
+    summary = training.train(_config(tiny_dataset, tmp_path / "run", dagger_expert_episodes=2))
+    assert summary["finished"]
+    teacher, dagger = seen[0], seen[-1]
+    assert teacher == ("expert",) * 6  # teacher forcing: every train episode
+    assert dagger == ("dagger-1",) * 3 + ("expert",) * 2  # the iteration's 3 and 2 of the expert's 6
+    with pytest.raises(SignnavError, match="dagger_expert_episodes"):
+        _config(tiny_dataset, tmp_path / "x", dagger_expert_episodes=0)

@@ -110,6 +110,8 @@ class EpisodeBatches:
         coefficient: the inflection coefficient used.
         prefetch: load the next batch in a thread while this one is used (the same batches, in the same
             order; not part of the state).
+        tag_limits: at most this many sequences of each tag named (e.g. ``{"expert": 800}``), a random
+            subset drawn from ``seed``, the same in every epoch; tags not named are taken whole.
     """
 
     def __init__(
@@ -124,6 +126,7 @@ class EpisodeBatches:
         epoch: int = 0,
         index: int = 0,
         prefetch: bool = False,
+        tag_limits: dict[str, int] | None = None,
     ) -> None:
         if batch_frames < 1:
             raise ValueError(f"batch_frames must be >= 1, got {batch_frames}")
@@ -132,7 +135,11 @@ class EpisodeBatches:
         self.store, self.batch_frames, self.max_len, self.context = store, batch_frames, max_len, context
         self.seed, self.epochs, self.epoch, self.index = int(seed), epochs, epoch, index
         self.coefficient = float(coefficient) if coefficient is not None else store_coefficient(store)
+        self.tag_limits = {str(k): int(v) for k, v in (tag_limits or {}).items()}
+        if any(v < 1 for v in self.tag_limits.values()):
+            raise ValueError(f"tag_limits must be at least 1 sequence a tag, got {self.tag_limits}")
         entries = sorted(store.entries, key=lambda e: (e.tag, e.episode_id))
+        entries = _limit_tags(entries, self.tag_limits, self.seed)
         self.pieces = [p for e in entries for p in cut_episode(e.index, e.length, max_len, context)]
         self._lengths = np.array([p.length for p in self.pieces])
         self._plan: tuple[int, list[list[int]]] | None = None
@@ -149,7 +156,8 @@ class EpisodeBatches:
                 f"this one has {len(store)}"
             )
         keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
-        return cls(store, **{key: state[key] for key in keys}, prefetch=prefetch)
+        limits = state.get("tag_limits")  # (absent from states saved before tag limits existed)
+        return cls(store, **{key: state[key] for key in keys}, prefetch=prefetch, tag_limits=limits)
 
     def state_dict(self) -> dict[str, Any]:
         """What restores this iterator to its next batch (JSON-able)."""
@@ -163,6 +171,7 @@ class EpisodeBatches:
             "epoch": self.epoch,
             "index": self.index,
             "sequences": len(self.store),
+            "tag_limits": self.tag_limits,
         }
 
     def batches_in_epoch(self, epoch: int) -> int:
@@ -252,6 +261,21 @@ class EpisodeBatches:
             out["weights"][i, :n] = np.where(out["loss_mask"][i, :n], weights, 0.0)
             out["episode_id"][i], out["first_step"][i] = sequence.episode_id, piece.start
         return {key: torch.from_numpy(value) for key, value in out.items()}
+
+
+def _limit_tags(entries: list, limits: dict[str, int], seed: int) -> list:
+    """``entries`` (in their order) with at most ``limits[tag]`` of each named tag, drawn from ``seed``."""
+    keep = []
+    for tag, limit in sorted(limits.items()):
+        of_tag = [i for i, e in enumerate(entries) if e.tag == tag]
+        if len(of_tag) > limit:
+            rng = np.random.default_rng([seed, 29, len(of_tag)])
+            keep.append(set(np.asarray(of_tag)[rng.choice(len(of_tag), size=limit, replace=False)].tolist()))
+        else:
+            keep.append(set(of_tag))
+    limited = {i for i, e in enumerate(entries) if e.tag in limits}
+    chosen = set().union(*keep) if keep else set()
+    return [e for i, e in enumerate(entries) if i not in limited or i in chosen]
 
 
 def store_coefficient(store: FrameStore) -> float:

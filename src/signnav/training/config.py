@@ -29,6 +29,7 @@ DAGGER_FIELDS: tuple[str, ...] = (
     "dagger_epochs",
     "dagger_updates",
     "dagger_lr_scale",
+    "dagger_expert_episodes",
 )
 
 
@@ -54,6 +55,12 @@ class TrainConfig:
         dagger_updates: at most this many updates per DAgger epoch (None: the whole pass). An epoch's
             batches are in random order, so its first updates train on a uniform sample of the aggregate:
             a budget that does not grow with the aggregate as a whole pass does.
+        dagger_expert_episodes: at most this many of the expert's (teacher forcing's) episodes join each
+            DAgger epoch's aggregate, a new random subset every iteration (None: all of them). The teacher
+            stage holds far more episodes than an iteration adds (8,000 against 800 on lsi), which would
+            leave an iteration's own states a tenth of what it trains on; with a subset of an iteration's
+            size the expert's data weighs as one iteration's, as in VLN-CE, whose every iteration (the
+            first, teacher forcing, included) collects the same number of episodes.
         lr: AdamW's peak learning rate (teacher forcing; DAgger uses ``dagger_lr_scale`` times it).
         dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
         weight_decay: AdamW's decoupled weight decay.
@@ -88,6 +95,7 @@ class TrainConfig:
     dagger_episodes: int = 800
     dagger_epochs: int = 1
     dagger_updates: int | None = None
+    dagger_expert_episodes: int | None = None
     lr: float = 5e-4
     dagger_lr_scale: float = 0.3
     weight_decay: float = 0.05
@@ -128,7 +136,7 @@ class TrainConfig:
             _integer(name, getattr(self, name), 0)
         for name in ("dagger_episodes", "batch_frames", "max_len", "workers", "threads", "checkpoint_every"):
             _integer(name, getattr(self, name), 1)
-        for name in ("train_episodes", "max_updates", "dagger_updates"):
+        for name in ("train_episodes", "max_updates", "dagger_updates", "dagger_expert_episodes"):
             if getattr(self, name) is not None:
                 _integer(name, getattr(self, name), 1)
         for name, low, high in (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0)):

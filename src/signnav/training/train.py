@@ -341,6 +341,9 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any])
         return EpisodeBatches.from_state(store, progress["batches"], prefetch=True)
     context = config.model_config().history_length - 1
     seed = int(np.random.SeedSequence([config.seed, 23, phase.iteration, phase.epoch]).generate_state(1)[0])
+    limits = None
+    if phase.kind == "dagger" and config.dagger_expert_episodes is not None:
+        limits = {"expert": config.dagger_expert_episodes}
     return EpisodeBatches(
         store,
         config.batch_frames,
@@ -350,6 +353,7 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any])
         config.inflection_coefficient,
         epochs=1,
         prefetch=True,
+        tag_limits=limits,
     )
 
 
