@@ -265,17 +265,14 @@ class EpisodeBatches:
 
 def _limit_tags(entries: list, limits: dict[str, int], seed: int) -> list:
     """``entries`` (in their order) with at most ``limits[tag]`` of each named tag, drawn from ``seed``."""
-    keep = []
+    dropped: set[int] = set()
     for tag, limit in sorted(limits.items()):
-        of_tag = [i for i, e in enumerate(entries) if e.tag == tag]
+        of_tag = np.array([i for i, e in enumerate(entries) if e.tag == tag], dtype=np.int64)
         if len(of_tag) > limit:
             rng = np.random.default_rng([seed, 29, len(of_tag)])
-            keep.append(set(np.asarray(of_tag)[rng.choice(len(of_tag), size=limit, replace=False)].tolist()))
-        else:
-            keep.append(set(of_tag))
-    limited = {i for i, e in enumerate(entries) if e.tag in limits}
-    chosen = set().union(*keep) if keep else set()
-    return [e for i, e in enumerate(entries) if i not in limited or i in chosen]
+            kept = of_tag[rng.choice(len(of_tag), size=limit, replace=False)]
+            dropped |= set(of_tag.tolist()) - set(kept.tolist())
+    return [e for i, e in enumerate(entries) if i not in dropped]
 
 
 def store_coefficient(store: FrameStore) -> float:
