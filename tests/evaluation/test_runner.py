@@ -171,16 +171,18 @@ def test_distance_bins_give_the_table_ii_layout() -> None:
             "distance_bin": b,
             "scene_id": scene,
         }
-        for s, e, b, scene in [(True, 0.2, 40.0, "a"), (False, 0.4, 40.0, "b"), (True, 0.3, 80.0, "b")]
+        for s, e, b, scene in [(True, 0.2, 40.0, "a"), (False, 0.4, 40.0, "b"), (True, 0.3, 120.0, "b")]
     ]
     summary = summarize(records)
     assert summary["by_scene"]["a"]["sr"] == 1.0 and summary["by_scene"]["b"]["sr"] == 0.5
     assert summary["by_distance"]["40.0"]["sr"] == 0.5
     assert summary["by_distance"]["40.0"]["trajectory_error_m"] == pytest.approx(0.3)
-    assert summary["by_distance"]["80.0"]["episodes"] == 1
+    assert summary["by_distance"]["120.0"]["episodes"] == 1
     summary.update(agent="x", split="val_seen", data="d", seconds=1.0, episodes_per_minute=1.0)
+    # as read back from summary.json, whose keys are sorted as text: the table still goes by length
+    summary["by_distance"] = dict(sorted(summary["by_distance"].items()))
     report = report_markdown(summary)
-    assert "| | 40.0 m | 80.0 m |" in report and "| SR | 0.500 | 1.000 |" in report
+    assert "| | 40.0 m | 120.0 m |" in report and "| SR | 0.500 | 1.000 |" in report
 
 
 def test_cli_eval_errors_are_one_line(tiny_dataset: Path, tmp_path: Path, capsys) -> None:

@@ -1,6 +1,6 @@
 """START as an agent: a trained checkpoint run step by step, its history kept between steps.
 
-    agent = make_agent("start", checkpoint="checkpoints/start-small.safetensors")
+    agent = make_agent("start")  # the shipped checkpoint; or checkpoint="runs/mine/best.safetensors"
     agent.reset("Radiology")
     action = agent.act(observation)
 
@@ -32,7 +32,8 @@ from signnav.geometry import TURN_ANGLE, Action
 
 FULL_TURN = round(2 * math.pi / TURN_ANGLE)  # turns in place that make a full turn (24 of 15 degrees)
 
-DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[3] / "checkpoints" / "start-small.safetensors"
+# The project's trained ``small`` START, shipped inside the package (see its README.md beside it).
+DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "start-small.safetensors"
 
 
 class StartAgent:

@@ -43,7 +43,7 @@ def report_markdown(summary: dict[str, Any]) -> str:
         )
     bins = summary.get("by_distance")
     if bins:
-        names = list(bins)
+        names = sorted(bins, key=float)  # summary.json's keys are text, sorted as text ("120.0" < "40.0")
         lines += [
             "",
             "## By reference length (the paper's Table II)",
