@@ -120,6 +120,8 @@ def test_another_run_in_the_folder_and_bad_fields_are_one_line(
         (["--set", "teacher_epochs=-1"], "teacher_epochs must be an integer >= 0"),
         (["--model-set", "hidden_size=7"], "model_overrides"),
         (["--config", "huge"], "unknown START preset"),
+        (["--set", 'oracle_overrides={"look_ahead": 1}'], "oracle_overrides: unknown field(s) look_ahead"),
+        (["--set", 'oracle_overrides={"lookahead_m": -1}'], "OracleConfig.lookahead_m must be in"),
     ]:
         code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), *argv, "--quiet"])
         err = capsys.readouterr().err.strip()
@@ -198,3 +200,23 @@ def test_dagger_expert_episodes_limits_the_experts_share_of_a_dagger_epoch(
     assert dagger == ("dagger-1",) * 3 + ("expert",) * 2  # the iteration's 3 and 2 of the expert's 6
     with pytest.raises(SignnavError, match="dagger_expert_episodes"):
         _config(tiny_dataset, tmp_path / "x", dagger_expert_episodes=0)
+
+
+def test_oracle_overrides_set_the_expert_whose_actions_are_learnt(tiny_dataset: Path, tmp_path: Path) -> None:
+    from signnav.sim.oracle import OracleConfig
+    from signnav.training.store import FrameStore
+
+    smooth = {"lookahead_m": 1.0, "heading_slack": 0.1745}
+    config = _config(tiny_dataset, tmp_path / "smooth", oracle_overrides=smooth, stage="teacher")
+    training.train(config)
+    training.train(_config(tiny_dataset, tmp_path / "default", stage="teacher"))
+    stored, default = FrameStore(tmp_path / "smooth" / "frames"), FrameStore(tmp_path / "default" / "frames")
+    assert stored.sim.oracle == OracleConfig(**smooth) and default.sim.oracle == OracleConfig()
+    # the same episodes, labelled by two experts: the smoother one changes action less often
+    changes = [
+        sum(int((s.oracle_actions[1:] != s.oracle_actions[:-1]).sum()) for s in store)
+        for store in (stored, default)
+    ]
+    assert [len(store) for store in (stored, default)] == [6, 6] and changes[0] < changes[1]
+    with pytest.raises(SignnavError, match="another training run"):
+        training.train(_config(tiny_dataset, tmp_path / "smooth", stage="teacher"))

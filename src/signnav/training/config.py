@@ -43,6 +43,13 @@ class TrainConfig:
         model: the START preset ("small" trains on a CPU, "paper" is the paper's size).
         model_overrides: fields of the preset changed (e.g. ``{"history_length": 12}``).
         stage: "all" (teacher forcing, then DAgger), "teacher" or "dagger" (from the run's teacher stage).
+        oracle_overrides: fields of the expert (:class:`~signnav.sim.oracle.OracleConfig`) changed for this
+            run's labels, teacher forcing's and DAgger's (e.g. ``{"lookahead_m": 1.0, "heading_slack":
+            0.1745}``, radians as OracleConfig has them). The default expert follows the reference path
+            closely (0.25 m look-ahead, no heading slack) and so changes action at about 62 % of its steps,
+            zigzagging in 15-degree turns about a path the observations do not show; with a 1 m look-ahead
+            and 10 degrees of slack it changes at about 30 % and takes a fifth fewer steps, its NDTW 0.92
+            instead of 0.97 (32 val_seen episodes; benchmarks/README.md "START").
         init: a START checkpoint whose weights the run starts from instead of random ones (fine-tuning, e.g.
             DAgger alone on a dataset of your own building with ``teacher_epochs=0``); its model config must
             be the run's.
@@ -86,6 +93,7 @@ class TrainConfig:
     out: str
     model: str = "small"
     model_overrides: dict[str, Any] = field(default_factory=dict)
+    oracle_overrides: dict[str, Any] = field(default_factory=dict)
     stage: Stage = "all"
     init: str | None = None
     train_episodes: int | None = None
@@ -152,6 +160,22 @@ class TrainConfig:
 
         check_seed(self.seed)
         self.model_config()  # an unknown or out-of-range model field fails here
+        self.oracle_config()
+
+    def oracle_config(self):
+        """The expert of this run (the default OracleConfig with ``oracle_overrides``)."""
+        from signnav.sim.oracle import OracleConfig
+
+        if not isinstance(self.oracle_overrides, dict):
+            raise SignnavError("oracle_overrides must be a dict of OracleConfig fields")
+        try:
+            return OracleConfig(**self.oracle_overrides)
+        except TypeError:
+            known = ", ".join(f.name for f in fields(OracleConfig))
+            unknown = ", ".join(sorted(set(self.oracle_overrides) - {f.name for f in fields(OracleConfig)}))
+            raise SignnavError(f"oracle_overrides: unknown field(s) {unknown}; fields are {known}") from None
+        except ValueError as error:
+            raise SignnavError(f"oracle_overrides: {error}") from None
 
     def model_config(self):
         """The START config of this run."""

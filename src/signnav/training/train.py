@@ -23,7 +23,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -259,7 +259,8 @@ def _sim(config: TrainConfig):
     from signnav.env.config import sim_config
 
     model = config.model_config()
-    return sim_config(width=model.image_width, height=model.image_height, crop_size=model.hint_size)
+    sim = sim_config(width=model.image_width, height=model.image_height, crop_size=model.hint_size)
+    return replace(sim, oracle=config.oracle_config())
 
 
 def _train_ids(config: TrainConfig) -> list[int]:
