@@ -201,3 +201,21 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert run(tmp_path / "bad2", "look_for_sign=maybe") == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "look_for_sign" in err
+
+
+def test_the_shipped_checkpoint_is_the_default_start_agent(
+    tiny_dataset: Path, tmp_path: Path, capsys
+) -> None:
+    from signnav.agents.start import DEFAULT_CHECKPOINT
+    from signnav.models import load_checkpoint
+
+    model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
+    assert model.config == start_config("small")  # the small preset, trained (DAgger, chosen on val_seen)
+    assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 100
+    assert extra["train"]["data"] == "runs/lsi" and extra["train"]["model"] == "small"
+    out = tmp_path / "default"
+    argv = ["eval", "--agent", "start", "--data", str(tiny_dataset), "--split", "val_seen", "--episodes", "1"]
+    assert main([*argv, "--max-steps", "12", "--out", str(out), "--quiet", "--pictures", "0"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["checkpoint"] == str(DEFAULT_CHECKPOINT) and summary["episodes"] == 1
+    assert json.loads((out / "config.json").read_text())["width"] == 96  # rendered at the model's size

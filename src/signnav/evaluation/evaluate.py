@@ -36,6 +36,8 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
     agent = make_evaluated_agent(config)  # a bad checkpoint fails here, before any work
     if config.width is None:
         config = replace(config, width=int(getattr(agent, "image_width", DEFAULT_WIDTH)))
+    if config.checkpoint is None and getattr(agent, "checkpoint", None) is not None:
+        config = replace(config, checkpoint=str(agent.checkpoint))  # the agent's default weights, named
     dataset = Dataset(config.data)
     episodes = dataset.episodes(config.split)
     if config.episodes is not None and config.episodes < len(episodes):
