@@ -9,8 +9,8 @@ Runs ``signnav eval`` through the library (:func:`signnav.evaluation.evaluate`) 
 each ``--start NAME=CHECKPOINT`` (with agent options ``--agent-set NAME:OPTION=VALUE``), over the same N
 episodes (all of the split by default) with the same seed;
 each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
-and taken up again. Prints the table, with the paper's START figures for the split, and one JSON line per
-run on stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
+and taken up again. Prints the table, with the paper's START figures for the split (on an lsi dataset), and
+one JSON line per run on stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
 """
 
 from __future__ import annotations
@@ -95,7 +95,8 @@ def main() -> None:
         cells = [f"{summary[k]:.3f}" for k in COLUMNS[:-2]]
         cells += [f"{summary['nav_error_m']:.2f}", str(summary["ended_by_max_steps"])]
         lines.append(f"| {name} | {summary['episodes']} | " + " | ".join(cells) + " |")
-    if args.split in PAPER:
+    preset = json.loads((Path(args.data) / "manifest.json").read_text()).get("preset")
+    if args.split in PAPER and preset == "lsi":  # the paper's figures are for its dataset, our lsi preset
         sr, ndtw, sdtw = PAPER[args.split]
         lines.append(f"| paper's START | | {sr:.2f} | {ndtw:.2f} | {sdtw:.2f} | | | | | |")
     print("\n".join(lines))
