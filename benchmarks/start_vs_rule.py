@@ -10,7 +10,8 @@ each ``--start NAME=CHECKPOINT`` (with agent options ``--agent-set NAME:OPTION=V
 episodes (all of the split by default) with the same seed;
 each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
 and taken up again. Prints the table, with the paper's START figures for the split (on an lsi dataset), and
-one JSON line per run on stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
+one JSON line per run on stderr. Each agent sees images of its own size (START its model's, the rule agent
+128 x 128).
 """
 
 from __future__ import annotations
