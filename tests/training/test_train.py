@@ -4,6 +4,8 @@ killed part way that resumes from its last checkpoint to the same weights as one
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -78,6 +80,12 @@ def test_the_whole_plan_runs_and_keeps_the_models_chosen_on_val_seen(
     assert (out / "tensorboard").is_dir()
     # Run again: it is finished, nothing more happens.
     assert training.train(_config(tiny_dataset, out))["updates"] == summary["updates"]
+    # scripts/training_log.py: the loss curve as CSV, one row per update
+    script = Path(__file__).resolve().parents[2] / "scripts" / "training_log.py"
+    done = subprocess.run([sys.executable, str(script), str(out), "--out", str(tmp_path / "loss.csv")])
+    rows = (tmp_path / "loss.csv").read_text().splitlines()
+    assert done.returncode == 0 and rows[0] == "update,loss,lr" and len(rows) == 1 + summary["updates"]
+    assert [int(r.split(",")[0]) for r in rows[1:]] == list(range(1, summary["updates"] + 1))
 
 
 def test_a_killed_run_resumes_to_the_same_result(tiny_dataset: Path, tmp_path: Path, monkeypatch) -> None:
