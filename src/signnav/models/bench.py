@@ -69,7 +69,11 @@ def train_throughput(
     threads: int | None = 1,
 ) -> dict:
     """Frames/s of one training update (forward, backward, AdamW) of ``preset`` on ``threads`` CPU threads
-    (None: as they are) or a GPU ``device``."""
+    (None: as they are) or a GPU ``device``, with the allocator as ``signnav train`` sets it
+    (:mod:`signnav.models.memory`)."""
+    from signnav.models.memory import keep_freed_memory
+
+    keep_freed_memory()
     if threads is not None:
         torch.set_num_threads(threads)
     where = torch.device(device)

@@ -88,8 +88,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
     the first alone collects, chooses on val_seen and writes checkpoints."""
     import numba
 
+    from signnav.models.memory import keep_freed_memory
     from signnav.training.store import FrameStore
 
+    keep_freed_memory()
     torch.set_num_threads(config.threads)
     numba.set_num_threads(1)
     group = Replicas.start()
