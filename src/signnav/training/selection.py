@@ -1,39 +1,91 @@
-"""Choosing the model: a policy's scores on val_seen episodes spread over the split, while it trains."""
+"""Choosing the model: a policy's scores on val_seen episodes spread over the split, while it trains.
+
+The episodes run in ``workers`` processes through the parallel episode map (each chunk one scene, each
+worker one thread of torch and of numba), the policy loaded in each from a checkpoint file of the weights
+being scored; ``workers=1`` runs them here, one thread each as well, so the scores are the same whatever the
+workers. An episode is run as ``signnav eval --agent start`` runs it (the same greedy policy, the same
+episode seed), so the SR and SPL are those of ``signnav eval`` on the same episodes.
+"""
 
 from __future__ import annotations
 
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from signnav.runs.parallel import map_chunks, scene_chunks
 
-def score_policy(model, data: str, split: str, episodes: int, sim, seed: int = 0) -> dict[str, Any]:
-    """SR, SPL and the mean distance left of ``model`` run greedily on ``episodes`` episodes of ``split``."""
-    from signnav.env.config import EnvConfig
-    from signnav.env.signnav_env import SignNavEnv
-    from signnav.models.policy import StartPolicy
-    from signnav.runs.rollout import run_episode
+
+@dataclass(frozen=True)
+class ScoreJob:
+    """A chunk of episodes (one scene) to run with the policy of ``checkpoint`` (picklable)."""
+
+    data: str
+    split: str
+    sim: Any  # SimConfig
+    checkpoint: str
+    seed: int
+    episode_ids: tuple[int, ...]
+
+
+def score_policy(
+    model,
+    data: str,
+    split: str,
+    episodes: int,
+    sim,
+    seed: int = 0,
+    workers: int = 1,
+    scratch: str | os.PathLike[str] | None = None,
+) -> dict[str, Any]:
+    """SR, SPL and the mean distance left of ``model`` run greedily on ``episodes`` episodes of ``split``
+    (spread over it), in ``workers`` processes. The weights are written to a temporary checkpoint in
+    ``scratch`` (a folder; the system's temporary folder by default) for the workers to load."""
+    from signnav.env.data import Dataset
+    from signnav.models import save_checkpoint
 
     if episodes == 0:
         return {"sr": 0.0, "spl": 0.0, "distance_left_m": float("nan"), "episodes": 0}
-    env = SignNavEnv(EnvConfig(data, split, max_scenes=4, sim=sim))  # type: ignore[arg-type]
-    chosen = [
-        env.episode_list[(i * len(env.episode_list)) // episodes]
-        for i in range(min(episodes, len(env.episode_list)))
-    ]
-    policy = StartPolicy(model)
-    successes, spls, left = [], [], []
-    for episode in chosen:
-        rollout = run_episode(env, policy, episode.episode_id, seed=seed)
-        walked = float(np.linalg.norm(np.diff(rollout.positions[:, :2], axis=0), axis=1).sum())
-        geodesic = float(episode.geodesic_distance)
-        successes.append(rollout.success)
-        spls.append(rollout.success * geodesic / max(geodesic, walked))
-        left.append(rollout.distance_to_goal if np.isfinite(rollout.distance_to_goal) else np.nan)
+    listed = Dataset(data).episodes(split)
+    chosen = [listed[(i * len(listed)) // episodes] for i in range(min(episodes, len(listed)))]
+    with tempfile.TemporaryDirectory(dir=scratch, prefix="scoring-") as folder:
+        path = str(Path(folder) / "policy.safetensors")
+        save_checkpoint(path, model)
+        jobs = [ScoreJob(str(data), split, sim, path, int(seed), tuple(ids)) for ids in scene_chunks(chosen)]
+        rows = {row[0]: row[1:] for row in map_chunks(score_chunk, jobs, workers=workers)}
     model.train()
+    successes, spls, left = (np.array([rows[e.episode_id][k] for e in chosen], float) for k in range(3))
     return {
         "sr": round(float(np.mean(successes)), 4),
         "spl": round(float(np.mean(spls)), 4),
         "distance_left_m": round(float(np.nanmean(left)), 3) if not np.all(np.isnan(left)) else float("nan"),
         "episodes": len(chosen),
     }
+
+
+def score_chunk(job: ScoreJob) -> list[tuple[int, float, float, float]]:
+    """(episode id, success, SPL, distance left) of each episode of ``job`` (run in a worker)."""
+    from signnav.env.config import EnvConfig
+    from signnav.env.signnav_env import SignNavEnv
+    from signnav.models import load_checkpoint
+    from signnav.models.policy import StartPolicy
+    from signnav.runs.rollout import run_episode
+
+    env = SignNavEnv(EnvConfig(job.data, job.split, max_scenes=1, sim=job.sim))  # type: ignore[arg-type]
+    by_id = {e.episode_id: e for e in env.episode_list}
+    policy = StartPolicy(load_checkpoint(job.checkpoint)[0])
+    rows = []
+    for episode_id in job.episode_ids:
+        rollout = run_episode(env, policy, episode_id, seed=job.seed)
+        walked = float(np.linalg.norm(np.diff(rollout.positions[:, :2], axis=0), axis=1).sum())
+        geodesic = float(by_id[episode_id].geodesic_distance)
+        left = rollout.distance_to_goal if np.isfinite(rollout.distance_to_goal) else np.nan
+        rows.append(
+            (episode_id, float(rollout.success), rollout.success * geodesic / max(geodesic, walked), left)
+        )
+    env.close()
+    return rows

@@ -397,7 +397,9 @@ def _finish_phase(
     from signnav.models import save_checkpoint
 
     started = time.perf_counter()
-    scores = score_policy(model, config.data, "val_seen", config.val_episodes, _sim(config), config.seed)
+    scores = score_policy(
+        model, config.data, "val_seen", config.val_episodes, _sim(config), config.seed, config.workers, out
+    )
     record = {
         "phase": phase.name,
         "updates": progress["updates"],
