@@ -5,7 +5,11 @@ serves any request over 32 MB with a fresh ``mmap`` and gives it back with ``mun
 update the kernel maps and zero-fills gigabytes of pages again: a quarter of the training process's CPU time
 was system time on the machine this was measured on (benchmarks/README.md "Memory allocator"). With mmap off
 and the heap never trimmed, freed blocks are reused from the heap: no page faults after the first update,
-for some 10-15 % more resident memory.
+for more resident memory: the heap keeps the holes that blocks of other sizes leave, and grows (a training
+process of 5.7 GB grew to 11.4 GB at once and to 15.9 GB over 35 minutes). :func:`release_freed_memory`,
+which ``signnav train`` calls at every checkpoint, hands the free pages back to the kernel (``malloc_trim``)
+while keeping the heap's layout, so the resident memory stays near what one stretch between checkpoints
+needs, and only the first update after it faults its pages in again.
 
 This changes how memory is found, never what is computed. It is set by ``signnav train`` and
 ``signnav bench policy`` on Linux with glibc; elsewhere (macOS, musl) it does nothing.
@@ -43,3 +47,14 @@ def keep_freed_memory() -> bool:
     mallopt.restype = ctypes.c_int
     _kept = bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, _NEVER_TRIM))
     return _kept
+
+
+def release_freed_memory() -> bool:
+    """Give the pages of freed heap memory back to the kernel (glibc's ``malloc_trim(0)``), when
+    :func:`keep_freed_memory` is in effect; returns whether it ran."""
+    if not _kept:
+        return False
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+    libc.malloc_trim.argtypes = [ctypes.c_size_t]
+    libc.malloc_trim(0)
+    return True

@@ -88,7 +88,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
     the first alone collects, chooses on val_seen and writes checkpoints."""
     import numba
 
-    from signnav.models.memory import keep_freed_memory
+    from signnav.models.memory import keep_freed_memory, release_freed_memory
     from signnav.training.store import FrameStore
 
     keep_freed_memory()
@@ -154,8 +154,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
             if writer is not None:
                 writer.add_scalar("train/loss", loss, progress["updates"])
                 writer.add_scalar("train/lr", lr, progress["updates"])
-            if progress["updates"] % config.checkpoint_every == 0 and group.first:
-                checkpoints.save_run(out, model, optimizer, progress)
+            if progress["updates"] % config.checkpoint_every == 0:
+                if group.first:
+                    checkpoints.save_run(out, model, optimizer, progress)
+                release_freed_memory()
             if config.max_updates is not None and done_updates >= config.max_updates:
                 if group.first:
                     checkpoints.save_run(out, model, optimizer, progress)
