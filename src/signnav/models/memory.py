@@ -4,12 +4,12 @@ A training update of ``small`` at 1,024 frames allocates activations of hundreds
 serves any request over 32 MB with a fresh ``mmap`` and gives it back with ``munmap`` when freed, so every
 update the kernel maps and zero-fills gigabytes of pages again: a quarter of the training process's CPU time
 was system time on the machine this was measured on (benchmarks/README.md "Memory allocator"). With mmap off
-and the heap never trimmed, freed blocks are reused from the heap: no page faults after the first update,
+and the heap never trimmed, freed blocks are reused from the heap: few page faults after the first update,
 for more resident memory: the heap keeps the holes that blocks of other sizes leave, and grows (a training
 process of 5.7 GB grew to 11.4 GB at once and to 15.9 GB over 35 minutes). :func:`release_freed_memory`,
-which ``signnav train`` calls at every checkpoint, hands the free pages back to the kernel (``malloc_trim``)
-while keeping the heap's layout, so the resident memory stays near what one stretch between checkpoints
-needs, and only the first update after it faults its pages in again.
+which ``signnav train`` calls every 10 updates, hands the free pages back to the kernel (``malloc_trim``)
+while keeping the heap's layout, so the resident memory stays near what ten updates need, and only the
+first update after it faults its pages in again.
 
 This changes how memory is found, never what is computed. It is set by ``signnav train`` and
 ``signnav bench policy`` on Linux with glibc; elsewhere (macOS, musl) it does nothing.

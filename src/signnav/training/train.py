@@ -37,6 +37,11 @@ from signnav.training.config import DAGGER_FIELDS, HOW_IT_RUNS, TrainConfig
 from signnav.training.replicas import Replicas
 from signnav.training.selection import score_policy
 
+# Updates between handing freed heap pages back to the kernel (signnav.models.memory): the heap, kept, grows
+# by the holes an update's blocks leave; every 10 updates it stays within about a gigabyte of its needs, and
+# only the update after each release faults its pages in again.
+RELEASE_EVERY = 10
+
 
 @dataclass(frozen=True)
 class Phase:
@@ -154,9 +159,9 @@ def train(config: TrainConfig) -> dict[str, Any]:
             if writer is not None:
                 writer.add_scalar("train/loss", loss, progress["updates"])
                 writer.add_scalar("train/lr", lr, progress["updates"])
-            if progress["updates"] % config.checkpoint_every == 0:
-                if group.first:
-                    checkpoints.save_run(out, model, optimizer, progress)
+            if progress["updates"] % config.checkpoint_every == 0 and group.first:
+                checkpoints.save_run(out, model, optimizer, progress)
+            if progress["updates"] % RELEASE_EVERY == 0:
                 release_freed_memory()
             if config.max_updates is not None and done_updates >= config.max_updates:
                 if group.first:
@@ -165,6 +170,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 return {"finished": False, "updates": progress["updates"], "phase": phase.name}
             if batches.index >= budget:
                 break
+        release_freed_memory()  # before the scoring and the next phase's collection, which hold no batches
         if group.first:
             _finish_phase(out, config, phase, model, progress, writer)
         progress["phase"] += 1
