@@ -26,35 +26,33 @@ M_TRIM_THRESHOLD = -1
 M_MMAP_MAX = -4
 _NEVER_TRIM = 2**31 - 1  # mallopt takes an int: 2 GB of free heap top before glibc gives any back
 
-_kept = False
+_libc = None  # glibc, once keep_freed_memory has set it up
 
 
 def keep_freed_memory() -> bool:
     """Ask glibc's malloc to reuse freed memory (no mmap for large blocks, no heap trimming).
 
     Returns whether it is in effect. ``SIGNNAV_MALLOC=system`` leaves the allocator as it is."""
-    global _kept
-    if _kept:
+    global _libc
+    if _libc is not None:
         return True
     if os.environ.get("SIGNNAV_MALLOC", "") == "system" or not sys.platform.startswith("linux"):
         return False
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-        mallopt = libc.mallopt
+        libc.mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
+        libc.malloc_trim.argtypes = [ctypes.c_size_t]
     except (OSError, AttributeError):  # not glibc
         return False
-    mallopt.argtypes = [ctypes.c_int, ctypes.c_int]
-    mallopt.restype = ctypes.c_int
-    _kept = bool(mallopt(M_MMAP_MAX, 0)) and bool(mallopt(M_TRIM_THRESHOLD, _NEVER_TRIM))
-    return _kept
+    if libc.mallopt(M_MMAP_MAX, 0) and libc.mallopt(M_TRIM_THRESHOLD, _NEVER_TRIM):
+        _libc = libc
+    return _libc is not None
 
 
 def release_freed_memory() -> bool:
     """Give the pages of freed heap memory back to the kernel (glibc's ``malloc_trim(0)``), when
     :func:`keep_freed_memory` is in effect; returns whether it ran."""
-    if not _kept:
+    if _libc is None:
         return False
-    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
-    libc.malloc_trim.argtypes = [ctypes.c_size_t]
-    libc.malloc_trim(0)
+    _libc.malloc_trim(0)
     return True

@@ -4,7 +4,8 @@ The episodes run in ``workers`` processes through the parallel episode map (each
 worker one thread of torch and of numba), the policy loaded in each from a checkpoint file of the weights
 being scored; ``workers=1`` runs them here, one thread each as well, so the scores are the same whatever the
 workers. An episode is run as ``signnav eval --agent start`` runs it (the same greedy policy, the same
-episode seed), so the SR and SPL are those of ``signnav eval`` on the same episodes.
+episode seed), so the SR and SPL are those of ``signnav eval`` on the same episodes when it renders as the
+run does (the model's image and crop sizes; the step limit is set by the run's expert).
 """
 
 from __future__ import annotations

@@ -38,8 +38,9 @@ from signnav.training.replicas import Replicas
 from signnav.training.selection import score_policy
 
 # Updates between handing freed heap pages back to the kernel (signnav.models.memory): the heap, kept, grows
-# by the holes an update's blocks leave; every 10 updates it stays within about a gigabyte of its needs, and
-# only the update after each release faults its pages in again.
+# by the holes an update's blocks leave; released every 10 updates, a small run held 7.5 GB where glibc's
+# default held 5.7 (benchmarks/README.md "Memory allocator"), and only the update after each release faults
+# its pages in again.
 RELEASE_EVERY = 10
 
 
