@@ -260,3 +260,36 @@ def test_the_noise_profile_is_recorded_keyed_and_seeded(tiny_dataset: Path, tmp_
     assert [r["path"] for r in _lines(out)] != [r["path"] for r in _lines(tmp_path / "clean")]
     with pytest.raises(SignnavError, match="another evaluation"):  # the profile is part of the run's key
         evaluate(_options(tiny_dataset, out, episodes=3, pictures=0))
+
+
+def test_report_says_per_scene_how_episodes_ended() -> None:
+    def record(scene: str, success: bool, end: str) -> dict:
+        return {
+            "success": success,
+            "ndtw": 0.5,
+            "sdtw": 0.5 * success,
+            "spl": 0.4 * success,
+            "path_length_m": 10.0,
+            "nav_error_m": 0.5 if success else 6.0,
+            "oracle_success": success,
+            "trajectory_error_m": 1.0,
+            "reference_length_m": 9.0,
+            "steps": 40 if end == "stop" else 500,
+            "end": end,
+            "scene_id": scene,
+        }
+
+    records = [
+        record("airport-01", True, "stop"),
+        record("airport-01", False, "stop"),
+        record("airport-01", False, "max_steps"),
+        record("hospital-00", True, "stop"),
+    ]
+    summary = summarize(records)
+    assert summary["ended_by_wrong_stop"] == 1 and summary["ended_by_max_steps"] == 1
+    assert summary["by_scene"]["airport-01"]["ended_by_wrong_stop"] == 1
+    summary.update(agent="x", split="val_seen", data="d", seconds=1.0, episodes_per_minute=1.0)
+    report = report_markdown(summary)
+    assert "1 episodes ended at their step limit, 1 by a STOP away from the goal." in report
+    assert "| airport-01 | 3 | 0.333 | 0.133 | 0.500 | 1 | 1 |" in report
+    assert "| hospital-00 | 1 | 1.000 | 0.400 | 0.500 | 0 | 0 |" in report

@@ -124,4 +124,5 @@ def _means(records: list[dict[str, Any]]) -> dict[str, Any]:
     means["nav_error_infinite"] = int(sum(r.get("nav_error_m") is None for r in records))
     means["reference_length_m"] = mean("reference_length_m")
     means["ended_by_max_steps"] = int(sum(r["end"] == "max_steps" for r in records))
+    means["ended_by_wrong_stop"] = int(sum(r["end"] == "stop" and not r["success"] for r in records))
     return means

@@ -34,7 +34,12 @@ def report_markdown(summary: dict[str, Any]) -> str:
         "",
         f"NDTW and SDTW at d_th = {thresholds['ndtw']:g} m (the success distance, as Ilharco et al.) and at "
         f"{thresholds['ndtw_3m']:g} m (VLN-CE's). Step limit per episode: {_limits(summary)}. "
-        f"{summary.get('ended_by_max_steps', 0)} episodes ended at their step limit.",
+        f"{summary.get('ended_by_max_steps', 0)} episodes ended at their step limit"
+        + (
+            f", {summary['ended_by_wrong_stop']} by a STOP away from the goal."
+            if "ended_by_wrong_stop" in summary
+            else "."
+        ),
     ]
     infinite = summary.get("nav_error_infinite", 0)
     if infinite:
@@ -54,7 +59,27 @@ def report_markdown(summary: dict[str, Any]) -> str:
             "| RMSE (m) | " + " | ".join(_fmt(bins[b]["trajectory_error_m"]) for b in names) + " |",
             "| episodes | " + " | ".join(str(bins[b]["episodes"]) for b in names) + " |",
         ]
+    scenes = summary.get("by_scene")
+    if scenes and len(scenes) > 1:
+        lines += ["", "## By scene", "", *_scene_table(scenes)]
     return "\n".join(lines) + "\n"
+
+
+def _scene_table(scenes: dict[str, dict[str, Any]]) -> list[str]:
+    """SR, SPL, NDTW and how the episodes ended, per scene (where a policy fails is often one kind of
+    building)."""
+    rows = [
+        "| scene | episodes | SR | SPL | NDTW | STOP away from the goal | step limit |",
+        "| --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name in sorted(scenes):
+        s = scenes[name]
+        rows.append(
+            f"| {name} | {s['episodes']} | {_fmt(s.get('sr'))} | {_fmt(s.get('spl'))} | "
+            f"{_fmt(s.get('ndtw'))} | {s.get('ended_by_wrong_stop', '-')} | "
+            f"{s.get('ended_by_max_steps', '-')} |"
+        )
+    return rows
 
 
 def _limits(summary: dict[str, Any]) -> str:
