@@ -7,10 +7,10 @@ Usage: .venv/bin/python benchmarks/teacher_forced_accuracy.py --run runs/start-s
 For each tag of the run's frame store (``expert``: teacher forcing's episodes; ``dagger-i``: iteration i's,
 the learner's own states), ``--episodes`` of its episodes (spread evenly) are run through the model with the
 causal history window it trains with, and the share of steps whose most likely action is the expert's is
-printed: over all steps, with a hint in view or not, where the expert changes action or repeats it, and by
-the expert's action. The expert's actions here are the labels the run learnt from. A low share on the
-``expert`` tag is what the model cannot fit; a lower one on a DAgger tag is what it has not learnt of the
-states it gets itself into.
+printed: over all steps, with a hint in view or not, by how many steps ago a hint was last in view (is the
+history window long enough?), where the expert changes action or repeats it, and by the expert's action. The
+expert's actions here are the labels the run learnt from. A low share on the ``expert`` tag is what the
+model cannot fit; a lower one on a DAgger tag is what it has not learnt of the states it gets itself into.
 """
 
 from __future__ import annotations
@@ -25,6 +25,16 @@ from signnav.training.batches import EpisodeBatches, cut_episode
 from signnav.training.store import FrameStore
 
 NAMES = ("STOP", "FORWARD", "LEFT", "RIGHT")
+
+
+def steps_since_hint(visible: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """(B, T) steps since a hint was last in view in each piece (0 where one is; -1 before the first)."""
+    since = torch.full(visible.shape, -1, dtype=torch.int64)
+    last = torch.full(visible.shape[:1], -1, dtype=torch.int64)
+    for t in range(visible.shape[1]):
+        last = torch.where(visible[:, t] & mask[:, t], torch.full_like(last, t), last)
+        since[:, t] = torch.where(last >= 0, t - last, last)
+    return since
 
 
 def main() -> None:
@@ -59,10 +69,15 @@ def main() -> None:
             scored, label = batch["loss_mask"], batch["actions"]
             right, visible = predicted == label, batch["hint_visible"]
             changes = label != batch["prev_action"]
+            since = steps_since_hint(visible, batch["mask"])
             groups = {
                 "all": scored,
                 "hint in view": scored & visible,
                 "no hint": scored & ~visible,
+                "hint 1-7 steps ago": scored & (since >= 1) & (since < 8),
+                "hint 8-15 steps ago": scored & (since >= 8) & (since < 16),
+                "hint 16+ steps ago": scored & (since >= 16),
+                "no hint yet in the piece": scored & (since < 0),
                 "expert changes action": scored & changes,
                 "expert repeats action": scored & ~changes,
                 **{f"expert {name}": scored & (label == a) for a, name in enumerate(NAMES)},
