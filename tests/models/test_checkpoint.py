@@ -8,7 +8,7 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from signnav.errors import SignnavError
-from signnav.models import StartModel, load_checkpoint, save_checkpoint
+from signnav.models import StartModel, average_checkpoints, load_checkpoint, save_checkpoint
 
 
 @pytest.fixture
@@ -135,3 +135,25 @@ def test_resnet50_hint_weights_from_a_local_file(tmp_path, tiny_config, make_inp
         StartModel(tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "junk.pth")))
     with pytest.raises(SignnavError, match="no such hint weights"):
         StartModel(tiny_config(hint_encoder="resnet50", hint_weights=str(tmp_path / "gone.pth")))
+
+
+def test_average_of_checkpoints_is_the_mean_of_their_weights(tmp_path, tiny_config):
+    torch.manual_seed(0)
+    a, b = StartModel(tiny_config()).eval(), StartModel(tiny_config()).eval()
+    paths = [save_checkpoint(tmp_path / f"{n}.safetensors", m) for n, m in (("a", a), ("b", b))]
+    average, extra = average_checkpoints(paths)
+    for name, tensor in average.state_dict().items():
+        expected = (a.state_dict()[name] + b.state_dict()[name]) / 2
+        assert torch.allclose(tensor, expected), name
+    assert extra["averaged"] == [str(p) for p in paths]
+    assert average.config == a.config and not average.training
+
+
+def test_average_refuses_other_configs_and_a_single_checkpoint(tmp_path, tiny_config):
+    a = save_checkpoint(tmp_path / "a.safetensors", StartModel(tiny_config()))
+    other = save_checkpoint(tmp_path / "b.safetensors", StartModel(tiny_config(history_length=4)))
+    with pytest.raises(SignnavError, match="model config is not that of") as error:
+        average_checkpoints([a, other])
+    assert "\n" not in str(error.value)
+    with pytest.raises(SignnavError, match="at least two"):
+        average_checkpoints([a])

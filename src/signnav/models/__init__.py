@@ -5,7 +5,13 @@ model = StartModel(start_config("small"))
 logits = model(batch_from_observations(episodes, actions))   # (B, T, 4)
 """
 
-from signnav.models.checkpoint import FORMAT_NAME, FORMAT_VERSION, load_checkpoint, save_checkpoint
+from signnav.models.checkpoint import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    average_checkpoints,
+    load_checkpoint,
+    save_checkpoint,
+)
 from signnav.models.configuration_start import PRESETS, StartConfig, start_config
 from signnav.models.inputs import (
     NUM_ACTIONS,
@@ -28,6 +34,7 @@ __all__ = [
     "StartState",
     "action_loss",
     "batch_from_observations",
+    "average_checkpoints",
     "load_checkpoint",
     "previous_actions",
     "save_checkpoint",

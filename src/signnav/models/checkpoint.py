@@ -2,6 +2,7 @@
 
     save_checkpoint("runs/start/step-1000.safetensors", model, {"step": 1000, "val_seen_sr": 0.61})
     model, extra = load_checkpoint("runs/start/step-1000.safetensors")
+    model, extra = average_checkpoints(["runs/start/a.safetensors", "runs/start/b.safetensors"])
 
 The metadata (safetensors' ``__metadata__``, strings only) holds ``format`` ("signnav-start"),
 ``format_version`` ("1"), ``config`` (``StartConfig.to_dict`` as JSON), ``extra`` (the caller's JSON object:
@@ -16,6 +17,8 @@ import json
 import struct
 from pathlib import Path
 from typing import Any
+
+import torch
 
 from signnav.errors import SignnavError
 from signnav.fileio import atomic_write_bytes
@@ -75,6 +78,27 @@ def load_checkpoint(path: str | Path, device: str = "cpu") -> tuple[StartModel, 
     _check_weights(path, model, tensors)
     model.load_state_dict(tensors)
     return model.to(device).eval(), extra
+
+
+def average_checkpoints(paths: list[str | Path]) -> tuple[StartModel, dict[str, Any]]:
+    """The model whose weights are the mean of the checkpoints' (as stochastic weight averaging does, after
+    the fact), in eval mode, and an ``extra`` dict naming them. All must have the same model config;
+    SignnavError otherwise."""
+    if len(paths) < 2:
+        raise SignnavError(f"averaging needs at least two checkpoints, got {len(paths)}")
+    loaded = [(Path(p), load_checkpoint(p)[0]) for p in paths]
+    first_path, average = loaded[0]
+    for path, model in loaded[1:]:
+        if model.config != average.config:
+            raise SignnavError(
+                f"{path}: its model config is not that of {first_path}; only the same model averages"
+            )
+    states = [model.state_dict() for _, model in loaded]
+    with torch.no_grad():
+        for name, tensor in average.state_dict().items():
+            if tensor.is_floating_point():
+                tensor.copy_(sum(state[name] for state in states) / len(states))
+    return average.eval(), {"averaged": [str(p) for p, _ in loaded]}
 
 
 def _one_line(error: BaseException) -> str:
