@@ -32,6 +32,7 @@ import numpy as np
 from signnav.agents.rule.arrows import read_arrow
 from signnav.env.config import sim_config
 from signnav.env.data import Dataset
+from signnav.episodes.format import spread_evenly
 from signnav.models import load_checkpoint
 from signnav.training.data import iter_sequences
 from signnav.training.train import CheckpointPolicy
@@ -52,8 +53,8 @@ def main() -> None:
     config = model.config
     sim = sim_config(width=config.image_width, height=config.image_height, crop_size=config.hint_size)
     episodes = list(Dataset(args.data, max_scenes=1).episodes(args.split))
-    count = min(args.episodes, len(episodes))
-    ids = [episodes[(i * len(episodes)) // count].episode_id for i in range(count)]
+    ids = [e.episode_id for e in spread_evenly(episodes, args.episodes)]
+    count = len(ids)
     sequences = iter_sequences(
         args.data,
         args.split,

@@ -24,6 +24,7 @@ import torch
 from signnav.agents.rule.arrows import read_arrow
 from signnav.env.config import sim_config
 from signnav.env.data import Dataset
+from signnav.episodes.format import spread_evenly
 from signnav.models import load_checkpoint
 from signnav.training.data import collect_expert
 
@@ -59,8 +60,8 @@ def main() -> None:
     config = model.config
     sim = sim_config(width=config.image_width, height=config.image_height, crop_size=config.hint_size)
     episodes = list(Dataset(args.data, max_scenes=1).episodes("val_seen"))
-    count = min(args.episodes, len(episodes))
-    ids = [episodes[(i * len(episodes)) // count].episode_id for i in range(count)]
+    ids = [e.episode_id for e in spread_evenly(episodes, args.episodes)]
+    count = len(ids)
     sequences = collect_expert(args.data, "val_seen", ids, sim, workers=args.workers)
     crops = np.concatenate([s.hint[s.hint_visible.astype(bool)] for s in sequences])
     scenes = np.concatenate([[s.scene_id] * int(s.hint_visible.sum()) for s in sequences])

@@ -12,14 +12,17 @@ from __future__ import annotations
 import gzip
 import io
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
 from signnav.errors import SignnavError
 from signnav.fileio import atomic_write_bytes
+
+T = TypeVar("T")
 
 EPISODES_FORMAT = "signnav-episodes"
 EPISODES_VERSION = 1
@@ -131,3 +134,11 @@ def read_episodes(path: str | Path) -> list[Episode]:
         return [Episode.from_dict(e) for e in payload["episodes"]]
     except (KeyError, TypeError, ValueError) as exc:
         raise SignnavError(f"{path}: malformed episode ({exc})") from None
+
+
+def spread_evenly(items: Sequence[T], count: int) -> list[T]:
+    """``count`` of ``items`` spread evenly over them, in order (all of them when ``count`` is not smaller).
+
+    A split's episodes are grouped by scene, so a subset taken this way samples every scene."""
+    n = min(count, len(items))
+    return [items[(i * len(items)) // n] for i in range(n)]

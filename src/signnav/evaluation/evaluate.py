@@ -18,6 +18,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from signnav.episodes.format import spread_evenly
 from signnav.errors import SignnavError
 from signnav.evaluation.config import EvalConfig
 from signnav.evaluation.records import episode_record, summarize
@@ -40,9 +41,8 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
         config = replace(config, checkpoint=str(agent.checkpoint))  # the agent's default weights, named
     dataset = Dataset(config.data)
     episodes = dataset.episodes(config.split)
-    if config.episodes is not None and config.episodes < len(episodes):
-        # Spread evenly over the split (its episodes are grouped by scene), so a subset samples every scene.
-        episodes = [episodes[(i * len(episodes)) // config.episodes] for i in range(config.episodes)]
+    if config.episodes is not None:
+        episodes = spread_evenly(episodes, config.episodes)
     folder = RunFolder(config)
     done = folder.prepare()
     todo = [e for e in episodes if e.episode_id not in done]

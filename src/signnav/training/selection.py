@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from signnav.episodes.format import spread_evenly
 from signnav.runs.parallel import map_chunks, scene_chunks
 
 
@@ -52,7 +53,7 @@ def score_policy(
     if episodes == 0:
         return {"sr": 0.0, "spl": 0.0, "distance_left_m": float("nan"), "episodes": 0}
     listed = Dataset(data).episodes(split)
-    chosen = [listed[(i * len(listed)) // episodes] for i in range(min(episodes, len(listed)))]
+    chosen = spread_evenly(listed, episodes)
     with tempfile.TemporaryDirectory(dir=scratch, prefix="scoring-") as folder:
         path = str(Path(folder) / "policy.safetensors")
         save_checkpoint(path, model)
