@@ -130,6 +130,7 @@ def test_another_run_in_the_folder_and_bad_fields_are_one_line(
         (["--config", "huge"], "unknown START preset"),
         (["--set", 'oracle_overrides={"look_ahead": 1}'], "oracle_overrides: unknown field(s) look_ahead"),
         (["--set", 'oracle_overrides={"lookahead_m": -1}'], "OracleConfig.lookahead_m must be in"),
+        (["--set", "ema_decay=1.0"], "ema_decay must be in (0, 1)"),
     ]:
         code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), *argv, "--quiet"])
         err = capsys.readouterr().err.strip()
@@ -228,3 +229,47 @@ def test_oracle_overrides_set_the_expert_whose_actions_are_learnt(tiny_dataset: 
     assert [len(store) for store in (stored, default)] == [6, 6] and changes[0] < changes[1]
     with pytest.raises(SignnavError, match="another training run"):
         training.train(_config(tiny_dataset, tmp_path / "smooth", stage="teacher"))
+
+
+def test_ema_decay_scores_keeps_and_resumes_the_moving_average_of_the_weights(
+    tiny_dataset: Path, tmp_path: Path, monkeypatch
+) -> None:
+    decay, seen = 0.6, []
+    real = training._update
+
+    def recording(model, *args, **kwargs):
+        loss = real(model, *args, **kwargs)
+        seen.append({k: v.detach().clone() for k, v in model.state_dict().items()})
+        return loss
+
+    monkeypatch.setattr(training, "_update", recording)
+    whole = tmp_path / "whole"
+    training.train(_config(tiny_dataset, whole, dagger_iterations=0, teacher_epochs=2, ema_decay=decay))
+    averages = [dict(seen[0])]  # the first update's weights, then ema = decay * ema + (1 - decay) * weights
+    for weights in seen[1:]:
+        averages.append({k: decay * averages[-1][k] + (1 - decay) * weights[k] for k in weights})
+    tag = json.loads((whole / "progress.json").read_text())["tag"]
+    assert sorted(p.name for p in whole.glob("ema-*")) == [f"ema-{tag}.safetensors"]  # old ones removed
+    last_average = _weights(whole / f"ema-{tag}.safetensors")
+    assert all(torch.allclose(last_average[k], averages[-1][k], atol=1e-6) for k in last_average)
+    assert not all(torch.equal(last_average[k], v) for k, v in seen[-1].items())
+    kept, extra = load_checkpoint(whole / "teacher.safetensors")  # the average is what was scored and kept
+    kept = kept.state_dict()
+    assert all(torch.allclose(kept[k], averages[extra["updates"] - 1][k], atol=1e-6) for k in kept)
+    # Killed after five updates and resumed: the same average as the run that was not.
+    calls: list[int] = []
+
+    def killed_after_five(*args, **kwargs):
+        if len(calls) == 5:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    pieces = tmp_path / "pieces"
+    monkeypatch.setattr(training, "_update", killed_after_five)
+    with pytest.raises(KeyboardInterrupt):
+        training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2, ema_decay=decay))
+    monkeypatch.setattr(training, "_update", real)
+    training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2, ema_decay=decay))
+    resumed = _weights(pieces / "teacher.safetensors")
+    assert all(torch.equal(kept[k], resumed[k]) for k in kept)

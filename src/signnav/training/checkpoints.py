@@ -1,5 +1,6 @@
 """A training run's checkpoint: the model (safetensors, with its config), the optimiser's tensors
-(safetensors) and the run's progress in JSON (the phase, the batches' position, the update count, RNG states).
+(safetensors), the moving average of the weights when the run keeps one (safetensors), and the run's
+progress in JSON (the phase, the batches' position, the update count, RNG states).
 
 ``last`` is written every ``checkpoint_every`` updates and at the end of every phase; files go through a
 temporary name and the JSON, written last, names the tensors it belongs to, so a run killed while saving
@@ -23,20 +24,33 @@ PROGRESS = "progress.json"
 
 
 def save_run(
-    folder: Path, model: torch.nn.Module, optimizer: torch.optim.Optimizer, progress: dict[str, Any]
+    folder: Path,
+    model: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    progress: dict[str, Any],
+    average: torch.nn.Module | None = None,
 ) -> None:
-    """Write the model, the optimiser and ``progress`` (with RNG states added) as the run's last
-    checkpoint."""
+    """Write the model, the optimiser, the weights' moving ``average`` (a model, when the run keeps one)
+    and ``progress`` (with RNG states added) as the run's last checkpoint."""
     tag = f"{progress['updates']:08d}"
     save_checkpoint(folder / f"last-{tag}.safetensors", model, {"updates": progress["updates"]})
+    if average is not None:
+        save_checkpoint(folder / f"ema-{tag}.safetensors", average, {"updates": progress["updates"]})
     tensors, layout = _optimizer_tensors(optimizer)
     atomic_write_bytes(folder / f"optimizer-{tag}.safetensors", save_tensors(tensors))
     record = {**progress, "tag": tag, "optimizer_layout": layout, "rng": _rng_states()}
     old = _read(folder)
     write_json(folder / PROGRESS, record)
     if old is not None and old.get("tag") != tag:  # the previous checkpoint's files are no longer needed
-        for name in (f"last-{old['tag']}.safetensors", f"optimizer-{old['tag']}.safetensors"):
-            (folder / name).unlink(missing_ok=True)
+        for kind in ("last", "ema", "optimizer"):
+            (folder / f"{kind}-{old['tag']}.safetensors").unlink(missing_ok=True)
+
+
+def load_average(folder: Path, progress: dict[str, Any]) -> dict[str, torch.Tensor] | None:
+    """The weights' moving average saved with the last checkpoint (``progress``), or None if it has none
+    (a run that keeps no average, or one that began keeping it at this resume)."""
+    path = folder / f"ema-{progress['tag']}.safetensors"
+    return load_checkpoint(path)[0].state_dict() if path.exists() else None
 
 
 def load_run(

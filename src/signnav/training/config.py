@@ -78,6 +78,12 @@ class TrainConfig:
             context).
         inflection_coefficient: the weight of a step whose expert action differs from the previous step's;
             None: the inverse frequency of such steps in the training data (Wijmans et al. 2019).
+        ema_decay: keep an exponential moving average of the weights, ``ema = decay * ema + (1 - decay) *
+            weights`` after every update (None: none). When kept, the average is the policy that is scored
+            on val_seen, saved as ``best``/``teacher`` and that collects DAgger's episodes; the weights
+            trained go on as before. 0.995 averages over about the last 200 updates (a DAgger iteration is
+            150 of them with ``dagger_updates=150``): the mean of two DAgger iterations' weights scored
+            above both (benchmarks/README.md "DAgger continued from the shipped checkpoint").
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
@@ -112,6 +118,7 @@ class TrainConfig:
     batch_frames: int = 1024
     max_len: int = 96
     inflection_coefficient: float | None = None
+    ema_decay: float | None = None
     bf16: bool = True
     seed: int = 0
     workers: int = 2
@@ -156,6 +163,12 @@ class TrainConfig:
             raise SignnavError(
                 f"inflection_coefficient must be in [1, 100], got {self.inflection_coefficient}"
             )
+        if self.ema_decay is not None and (
+            isinstance(self.ema_decay, bool)
+            or not isinstance(self.ema_decay, (int, float))
+            or not 0.0 < self.ema_decay < 1.0
+        ):
+            raise SignnavError(f"ema_decay must be in (0, 1) or None, got {self.ema_decay!r}")
         from signnav.datasets.build import check_seed
 
         check_seed(self.seed)

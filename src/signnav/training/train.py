@@ -6,7 +6,8 @@ probability ``dagger_p ** i`` and the policy's otherwise (the expert's action re
 state), added to everything collected before, and ``dagger_epochs`` epochs over the aggregate. After every
 phase the policy runs ``val_episodes`` val_seen episodes; the best checkpoint by SR (then SPL) is kept as
 ``best.safetensors`` (val_unseen is never looked at). The best of the teacher-forcing phases is also kept as
-``teacher.safetensors``, so that both can be compared (the paper's Table IV).
+``teacher.safetensors``, so that both can be compared (the paper's Table IV). With ``ema_decay`` the run keeps
+a moving average of the weights, and the average is what is scored, kept and collects DAgger's episodes.
 
 Run folder::
 
@@ -125,6 +126,8 @@ def train(config: TrainConfig) -> dict[str, Any]:
         }
     else:
         model, optimizer, progress = resumed
+    average = _moving_average(model, config, out, progress if resumed is not None else None)
+    policy = model if average is None else average.module  # what is scored, kept and collects
     teacher_phases = sum(p.kind == "teacher" for p in phases)
     if config.stage == "dagger" and progress["phase"] < teacher_phases:
         raise SignnavError(f"{out}: teacher forcing is not finished; run --stage teacher (or all) first")
@@ -141,7 +144,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 phase,
                 train_ids,
                 out,
-                model,
+                policy,
             )
         group.barrier()
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
@@ -153,6 +156,9 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 break
             lr = learning_rate(progress["stage_updates"], phase, config, stage_total)
             loss = _update(trained, optimizer, batch, lr, config)
+            if average is not None:
+                average.update_parameters(model)
+                progress["averaged"] = int(average.n_averaged)
             progress["updates"] += 1
             progress["stage_updates"] += 1
             progress["batches"] = batches.state_dict()
@@ -161,29 +167,50 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 writer.add_scalar("train/loss", loss, progress["updates"])
                 writer.add_scalar("train/lr", lr, progress["updates"])
             if progress["updates"] % config.checkpoint_every == 0 and group.first:
-                checkpoints.save_run(out, model, optimizer, progress)
+                checkpoints.save_run(out, model, optimizer, progress, _module(average))
             if progress["updates"] % RELEASE_EVERY == 0:
                 release_freed_memory()
             if config.max_updates is not None and done_updates >= config.max_updates:
                 if group.first:
-                    checkpoints.save_run(out, model, optimizer, progress)
+                    checkpoints.save_run(out, model, optimizer, progress, _module(average))
                 group.finish(out, model)
                 return {"finished": False, "updates": progress["updates"], "phase": phase.name}
             if batches.index >= budget:
                 break
         release_freed_memory()  # before the scoring and the next phase's collection, which hold no batches
         if group.first:
-            _finish_phase(out, config, phase, model, progress, writer)
+            _finish_phase(out, config, phase, policy, progress, writer)
         progress["phase"] += 1
         progress["batches"] = None
         if phases[min(progress["phase"], len(phases) - 1)].kind != phase.kind:
             progress["stage_updates"] = 0
         if group.first:
-            checkpoints.save_run(out, model, optimizer, progress)
+            checkpoints.save_run(out, model, optimizer, progress, _module(average))
         group.barrier()
     group.finish(out, model)
     finished = progress["phase"] >= len(phases)
     return {"finished": finished, "updates": progress["updates"], "best": progress.get("best")}
+
+
+def _moving_average(model, config: TrainConfig, out: Path, progress: dict[str, Any] | None):
+    """The moving average of the weights (``torch.optim.swa_utils.AveragedModel``, EMA), restored from the
+    last checkpoint when the run resumes; None when ``ema_decay`` is None."""
+    if config.ema_decay is None:
+        return None
+    from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
+
+    average = AveragedModel(model, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay), use_buffers=True)
+    average.eval()
+    if progress is not None:
+        weights = checkpoints.load_average(out, progress)
+        if weights is not None:
+            average.module.load_state_dict(weights)
+            average.n_averaged.fill_(int(progress.get("averaged", 0)))
+    return average
+
+
+def _module(average) -> torch.nn.Module | None:
+    return None if average is None else average.module
 
 
 def _phase_budget(batches, config: TrainConfig, phase: Phase) -> int:
