@@ -19,6 +19,7 @@ import json
 import numpy as np
 
 from signnav.env.signnav_env import SignNavEnv
+from signnav.episodes.format import spread_evenly
 
 OLD_RULE_IMAGE_PX = 3.0  # HintConfig.min_pixels before the sensor: 3 pixels of the agent's image
 THRESHOLDS = (20.0, 24.0, 28.0, 30.0, 32.0, 36.0, 40.0, 48.0)
@@ -31,7 +32,7 @@ def tallest_reads(
     the oracle driving."""
     env = SignNavEnv(data, split=split, min_sensor_pixels=0.0, sensor_width_px=sensor_width_px)
     ids = [e.episode_id for e in env.episode_list]
-    picked = [ids[(i * len(ids)) // episodes] for i in range(min(episodes, len(ids)))]
+    picked = spread_evenly(ids, episodes)
     camera = env.config.camera
     scale = sensor_width_px / camera.width
     reads = []

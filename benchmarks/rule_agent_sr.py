@@ -22,6 +22,7 @@ from typing import Any
 
 from signnav.agents import make_agent
 from signnav.env.signnav_env import SignNavEnv
+from signnav.episodes.format import spread_evenly
 from signnav.evaluation.records import episode_record, summarize
 from signnav.runs.parallel import map_chunks, scene_chunks
 from signnav.runs.rollout import run_episode
@@ -95,8 +96,7 @@ def main() -> None:
     overrides = dict(args.set)
     make_agent("rule", **overrides)  # a misspelt field fails here, not in a worker
     episodes = SignNavEnv(args.data, split=args.split).episode_list
-    if args.episodes < len(episodes):  # as signnav eval --episodes picks them
-        episodes = [episodes[(i * len(episodes)) // args.episodes] for i in range(args.episodes)]
+    episodes = spread_evenly(episodes, args.episodes)  # as signnav eval --episodes picks them
     jobs = [(args.data, args.split, ids, args.max_steps, overrides) for ids in scene_chunks(episodes)]
     started = time.perf_counter()
     results = sorted(map_chunks(_run, jobs, workers=args.workers), key=lambda r: r["episode_id"])

@@ -20,6 +20,7 @@ import json
 
 import torch
 
+from signnav.episodes.format import spread_evenly
 from signnav.models import StartInputs, load_checkpoint
 from signnav.training.batches import EpisodeBatches, cut_episode
 from signnav.training.store import FrameStore
@@ -55,9 +56,7 @@ def main() -> None:
         entries = sorted((e for e in store.entries if e.tag == tag), key=lambda e: e.episode_id)
         if not entries:
             raise SystemExit(f"teacher_forced_accuracy: no episodes tagged {tag!r} (tags: {store.tags})")
-        chosen = [
-            entries[(i * len(entries)) // args.episodes] for i in range(min(args.episodes, len(entries)))
-        ]
+        chosen = spread_evenly(entries, args.episodes)
         pieces = [p for e in chosen for p in cut_episode(e.index, e.length, 96, context)]
         counts: dict[str, list[int]] = {}
         for start in range(0, len(pieces), 16):
