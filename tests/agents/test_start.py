@@ -201,6 +201,24 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert run(tmp_path / "bad2", "look_for_sign=maybe") == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "look_for_sign" in err
+    assert run(tmp_path / "bad3", "stop_threshold=1.5") == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "stop_threshold must be a probability" in err
+
+
+def test_a_stop_threshold_stops_only_where_the_model_is_that_sure() -> None:
+    from signnav.models.policy import choose
+
+    stop, forward, left = int(Action.STOP), int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
+    probabilities = torch.zeros(3, 4)
+    probabilities[0, [stop, forward]] = torch.tensor([0.55, 0.45])  # STOP most likely, but only 0.55
+    probabilities[1, [stop, left]] = torch.tensor([0.9, 0.1])  # STOP, sure
+    probabilities[2, [stop, forward]] = torch.tensor([0.3, 0.7])  # not STOP
+    logits = probabilities.clamp_min(1e-6).log()
+    assert choose(logits).tolist() == [stop, stop, forward]
+    assert choose(logits, 0.8).tolist() == [forward, stop, forward]
+    assert choose(logits, 0.95).tolist() == [forward, left, forward]
+    assert choose(logits, 0.0).tolist() == choose(logits).tolist()
 
 
 def test_the_shipped_checkpoint_is_the_default_start_agent(

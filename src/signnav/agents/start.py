@@ -18,6 +18,11 @@ heading and turns at once towards the goal it knows; without a sign in view that
 learnt from what the camera sees, and an episode that starts the wrong way often ends far from the goal.
 Turning in place adds steps but no path length, so SPL and DTW are not charged for it. Off by default, as
 the paper's START has no such step.
+
+``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
+most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
+episode, so one premature STOP among a hundred steps fails it, and the learner's commonest failure is a STOP
+away from the goal. Off by default (greedy, as the paper evaluates).
 """
 
 from __future__ import annotations
@@ -47,9 +52,16 @@ class StartAgent:
         threads: int | None = None,
         bf16: bool = False,
         look_for_sign: bool = False,
+        stop_threshold: float | None = None,
     ) -> None:
         if not isinstance(look_for_sign, bool):
             raise SignnavError(f"look_for_sign must be true or false, got {look_for_sign!r}")
+        if stop_threshold is not None and (
+            isinstance(stop_threshold, bool)
+            or not isinstance(stop_threshold, (int, float))
+            or not 0.0 <= stop_threshold <= 1.0
+        ):
+            raise SignnavError(f"stop_threshold must be a probability in [0, 1], got {stop_threshold!r}")
         import torch
 
         from signnav.models import load_checkpoint
@@ -62,7 +74,7 @@ class StartAgent:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
-        self._policy = StartPolicy(self.model, bf16=bf16)
+        self._policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold)
         self.look_for_sign = look_for_sign
         self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
 

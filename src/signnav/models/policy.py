@@ -56,11 +56,30 @@ def inference_model(model: StartModel, bf16: bool = False) -> StartModel:
     return fast.to(memory_format=torch.channels_last)
 
 
-class StartPolicy:
-    """One robot's START policy (the agent protocol of :mod:`signnav.observation`)."""
+def choose(logits: torch.Tensor, stop_threshold: float | None = None) -> torch.Tensor:
+    """The most likely action of each row of ``logits`` (n, 4); with ``stop_threshold``, STOP only where its
+    probability is at least that, the most likely other action where STOP is the most likely but less sure."""
+    chosen = logits.argmax(dim=-1)
+    if stop_threshold is None:
+        return chosen
+    from signnav.geometry import Action
 
-    def __init__(self, model: StartModel, bf16: bool = False) -> None:
+    stop = int(Action.STOP)
+    unsure = (chosen == stop) & (logits.float().softmax(dim=-1)[:, stop] < stop_threshold)
+    if bool(unsure.any()):
+        others = logits.clone()
+        others[:, stop] = -torch.inf
+        chosen = torch.where(unsure, others.argmax(dim=-1), chosen)
+    return chosen
+
+
+class StartPolicy:
+    """One robot's START policy (the agent protocol of :mod:`signnav.observation`); ``stop_threshold``: see
+    :func:`choose`."""
+
+    def __init__(self, model: StartModel, bf16: bool = False, stop_threshold: float | None = None) -> None:
         self.model = inference_model(model, bf16)
+        self.stop_threshold = stop_threshold
         self._state = None
         self._previous = START_ACTION
 
@@ -77,7 +96,7 @@ class StartPolicy:
             logits, self._state = self.model.step(
                 self._state, batch_from_observations(observation, self._previous)
             )
-        self._previous = int(logits[0].argmax())
+        self._previous = int(choose(logits, self.stop_threshold)[0])
         return self._previous
 
 
