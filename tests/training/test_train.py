@@ -144,6 +144,28 @@ def test_dagger_updates_caps_each_dagger_epoch(tiny_dataset: Path, tmp_path: Pat
     assert summary["finished"] and summary["updates"] == teacher_only["updates"] + 2  # one per iteration
 
 
+def test_dagger_step_limit_ends_dagger_episodes_at_that_many_times_the_experts_count(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    from signnav.env.data import Dataset
+    from signnav.sim.agent import MotionConfig
+    from signnav.sim.simulator import oracle_step_count
+    from signnav.training.store import FrameStore
+
+    out = tmp_path / "run"
+    training.train(_config(tiny_dataset, out, dagger_p=0.01, dagger_step_limit=1.0, dagger_updates=1))
+    episodes = {e.episode_id: e for e in Dataset(tiny_dataset).episodes("train")}
+    store = FrameStore(out / "frames")
+    limits = {i: oracle_step_count(episodes[i], MotionConfig()) for i in store.episode_ids("dagger-1")}
+    lengths = {e.episode_id: e.length for e in store.entries if e.tag == "dagger-1"}
+    assert all(lengths[i] <= limits[i] for i in limits), (lengths, limits)
+    # The expert's own episodes are not cut: some run past that count.
+    expert = {e.episode_id: e.length for e in store.entries if e.tag == "expert"}
+    assert any(n > oracle_step_count(episodes[i], MotionConfig()) for i, n in expert.items())
+    with pytest.raises(SignnavError, match="dagger_step_limit must be in"):
+        _config(tiny_dataset, out, dagger_step_limit=0.5)
+
+
 def test_dagger_settings_may_change_until_dagger_begins(tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     training.train(_config(tiny_dataset, out, stage="teacher"))

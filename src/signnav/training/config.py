@@ -30,6 +30,7 @@ DAGGER_FIELDS: tuple[str, ...] = (
     "dagger_updates",
     "dagger_lr_scale",
     "dagger_expert_episodes",
+    "dagger_step_limit",
 )
 
 
@@ -68,6 +69,13 @@ class TrainConfig:
             leave an iteration's own states a tenth of what it trains on; with a subset of an iteration's
             size the expert's data weighs as one iteration's, as in VLN-CE, whose every iteration (the
             first, teacher forcing, included) collects the same number of episodes.
+        dagger_step_limit: a DAgger episode ends after this many times the expert's action count for it
+            (:func:`signnav.sim.simulator.oracle_step_count`), if the policy has not stopped before (None:
+            the simulator's step limit, 500 actions). A policy that is lost walks until the limit, so its
+            collections fill with long walks far from the reference path: in a run without a limit, 417 of
+            an iteration's 800 episodes ran 400 actions or more, 75 % of its steps, and the next policy
+            scored 0.08 on val_seen (benchmarks/README.md "DAgger continued from the shipped checkpoint").
+            With 3, an episode keeps its first mistakes and some of the way back from them.
         lr: AdamW's peak learning rate (teacher forcing; DAgger uses ``dagger_lr_scale`` times it).
         dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
         weight_decay: AdamW's decoupled weight decay.
@@ -110,6 +118,7 @@ class TrainConfig:
     dagger_epochs: int = 1
     dagger_updates: int | None = None
     dagger_expert_episodes: int | None = None
+    dagger_step_limit: float | None = None
     lr: float = 5e-4
     dagger_lr_scale: float = 0.3
     weight_decay: float = 0.05
@@ -159,6 +168,14 @@ class TrainConfig:
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
         if self.weight_decay < 0 or self.grad_clip <= 0:
             raise SignnavError("weight_decay must be >= 0 and grad_clip > 0")
+        if self.dagger_step_limit is not None and (
+            isinstance(self.dagger_step_limit, bool)
+            or not isinstance(self.dagger_step_limit, (int, float))
+            or not 1.0 <= self.dagger_step_limit <= 100.0
+        ):
+            raise SignnavError(
+                f"dagger_step_limit must be in [1, 100] or None, got {self.dagger_step_limit!r}"
+            )
         if self.inflection_coefficient is not None and not 1.0 <= self.inflection_coefficient <= 100.0:
             raise SignnavError(
                 f"inflection_coefficient must be in [1, 100], got {self.inflection_coefficient}"

@@ -351,13 +351,22 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
         config.data,
         "train",
         todo,
-        store.sim,
+        _collection_sim(store.sim, config, phase),
         workers=config.workers,
         seed=config.seed + phase.iteration,
         beta=mixing,
         policy_factory=factory,
     )
     store.add(stream, tag=tag)
+
+
+def _collection_sim(sim, config: TrainConfig, phase: Phase):
+    """The simulator a phase collects with: the store's, and in DAgger with ``dagger_step_limit``, a step
+    limit of that many times the expert's action count (a SimConfig whose limit is the larger of
+    ``max_steps``, here 1, and ``step_limit_factor`` times that count)."""
+    if phase.kind != "dagger" or config.dagger_step_limit is None:
+        return sim
+    return replace(sim, max_steps=1, step_limit_factor=float(config.dagger_step_limit))
 
 
 @dataclass(frozen=True)
