@@ -5,7 +5,7 @@ Usage: .venv/bin/python scripts/average_checkpoints.py runs/start-dagger/policy-
     runs/start-dagger/policy-dagger-4.safetensors --out runs/start-dagger/average-2-3.safetensors
 
 The output's ``extra`` names the inputs. Score it like any checkpoint (``signnav eval --agent start
---agent-set checkpoint=OUT --split val_seen``) before choosing it.
+--checkpoint OUT --split val_seen``) before choosing it.
 """
 
 from __future__ import annotations
