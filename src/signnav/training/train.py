@@ -14,6 +14,7 @@ Run folder::
     RUN/config.json              the TrainConfig and the model's config
     RUN/frames/                  the collected episodes (a FrameStore: collected once, reused when resumed)
     RUN/progress.json            where the run is; last-*.safetensors, optimizer-*.safetensors: its state
+    RUN/ema-*.safetensors        the moving average of the weights, with ``ema_decay``
     RUN/best.safetensors         the model chosen on val_seen; teacher.safetensors: the best before DAgger
     RUN/history.jsonl            each phase's val_seen scores and losses
     RUN/tensorboard/             loss, learning rate, val_seen scores (``tensorboard --logdir RUN``)

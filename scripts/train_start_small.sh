@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Makes the shipped START checkpoint (src/signnav/checkpoints/start-small.safetensors) again, from nothing:
+# the lsi dataset, then the four stages it was made in (src/signnav/checkpoints/README.md says when and how
+# long). Every stage is seeded and resumes from its last checkpoint, so after a stop (or the end of a
+# session) run the script again and it goes on where it was; a finished stage is skipped.
+#
+#   bash scripts/train_start_small.sh            # run folders under runs/
+#   RUNS=/scratch/me bash scripts/train_start_small.sh
+#
+# The result is RUNS/start-ema/best.safetensors; copy it over the shipped file to replace it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+signnav=.venv/bin/signnav
+python=.venv/bin/python
+runs=${RUNS:-runs}
+common=(--data "$runs/lsi" --workers 2 --threads 2)
+
+[ -f "$runs/lsi/manifest.json" ] || "$signnav" dataset build --preset lsi --seed 0 --out "$runs/lsi" --workers 2
+
+# 1. Six epochs of teacher forcing with inflection weighting, then DAgger iterations 1 and 2 (p = 0.75,
+#    the expert's episodes in each DAgger epoch capped at 800): the first shipped checkpoint.
+"$signnav" train --config small "${common[@]}" --out "$runs/start-small" \
+    --set dagger_iterations=2 --set dagger_updates=150 --set dagger_expert_episodes=800
+
+# 2. DAgger continued from it: three iterations, beta = 0.42^i, no expert episodes.
+"$signnav" train --config small --init "$runs/start-small/best.safetensors" "${common[@]}" \
+    --out "$runs/start-dagger" --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=3 \
+    --set dagger_updates=150 --set val_episodes=200
+
+# 3. The mean of the weights after those three iterations (the policies that collected iterations 2 and 3,
+#    and the run's last weights).
+last=$(ls "$runs"/start-dagger/last-*.safetensors)
+[ -f "$runs/start-dagger/average-1-3.safetensors" ] || "$python" scripts/average_checkpoints.py \
+    "$runs/start-dagger/policy-dagger-2.safetensors" "$runs/start-dagger/policy-dagger-3.safetensors" "$last" \
+    --out "$runs/start-dagger/average-1-3.safetensors"
+
+# 4. DAgger from the mean, with a moving average of the weights (what is scored, kept and collects) and
+#    DAgger episodes cut at three times the expert's action count.
+"$signnav" train --config small --init "$runs/start-dagger/average-1-3.safetensors" "${common[@]}" \
+    --out "$runs/start-ema" --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=10 \
+    --set dagger_updates=150 --set val_episodes=200 --set ema_decay=0.995 --set dagger_step_limit=3.0
+echo "done: $runs/start-ema/best.safetensors"
