@@ -35,8 +35,10 @@ last=$(ls "$runs"/start-dagger/last-*.safetensors)
     --out "$runs/start-dagger/average-1-3.safetensors"
 
 # 4. DAgger from the mean, with a moving average of the weights (what is scored, kept and collects) and
-#    DAgger episodes cut at three times the expert's action count.
+#    DAgger episodes cut at three times the expert's action count. The run that made the shipped file went
+#    on to five iterations (val_seen SR 0.525, 0.60, 0.615, 0.49, 0.42) and kept the third: three give the
+#    same best.safetensors.
 "$signnav" train --config small --init "$runs/start-dagger/average-1-3.safetensors" "${common[@]}" \
-    --out "$runs/start-ema" --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=10 \
+    --out "$runs/start-ema" --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=3 \
     --set dagger_updates=150 --set val_episodes=200 --set ema_decay=0.995 --set dagger_step_limit=3.0
 echo "done: $runs/start-ema/best.safetensors"

@@ -229,7 +229,7 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
 
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
     assert model.config == start_config("small")  # the small preset, trained (DAgger, chosen on val_seen)
-    assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 100
+    assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 200
     assert extra["train"]["data"] == "runs/lsi" and extra["train"]["model"] == "small"
     out = tmp_path / "default"
     argv = ["eval", "--agent", "start", "--data", str(tiny_dataset), "--split", "val_seen", "--episodes", "1"]
