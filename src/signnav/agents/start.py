@@ -21,8 +21,9 @@ the paper's START has no such step.
 
 ``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
 most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
-episode, so one premature STOP among a hundred steps fails it, and the learner's commonest failure is a STOP
-away from the goal. Off by default (greedy, as the paper evaluates).
+episode, so one premature STOP among a hundred steps fails it. Off by default (greedy, as the paper
+evaluates); on 200 val_seen episodes it did not help a DAgger checkpoint (SR 0.565 at 0.6 against 0.585):
+the STOPs it removed were a lost policy's, and became step-limit endings (benchmarks/README.md "START").
 """
 
 from __future__ import annotations

@@ -90,8 +90,9 @@ class TrainConfig:
             weights`` after every update (None: none). When kept, the average is the policy that is scored
             on val_seen, saved as ``best``/``teacher`` and that collects DAgger's episodes; the weights
             trained go on as before. 0.995 averages over about the last 200 updates (a DAgger iteration is
-            150 of them with ``dagger_updates=150``): the mean of two DAgger iterations' weights scored
-            above both (benchmarks/README.md "DAgger continued from the shipped checkpoint").
+            150 of them with ``dagger_updates=150``). The mean of two DAgger iterations' weights scored
+            above both, and with 0.995 and ``dagger_step_limit=3`` DAgger rose for three iterations where
+            it had swung (benchmarks/README.md "DAgger continued from the shipped checkpoint").
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
