@@ -56,6 +56,20 @@ def _config(data: Path, out: Path, **changes) -> TrainConfig:
     return TrainConfig(**{**base, **changes})
 
 
+def _killed_after(updates: int, real):
+    """``training._update`` that raises KeyboardInterrupt at the call after ``updates`` of them, as if the
+    process were killed there: nothing after the last checkpoint is kept."""
+    calls: list[int] = []
+
+    def update(*args, **kwargs):
+        if len(calls) == updates:
+            raise KeyboardInterrupt
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    return update
+
+
 def _weights(path: Path) -> dict[str, torch.Tensor]:
     return load_checkpoint(path)[0].state_dict()
 
@@ -91,16 +105,9 @@ def test_the_whole_plan_runs_and_keeps_the_models_chosen_on_val_seen(
 def test_a_killed_run_resumes_to_the_same_result(tiny_dataset: Path, tmp_path: Path, monkeypatch) -> None:
     whole = tmp_path / "whole"
     training.train(_config(tiny_dataset, whole, dagger_iterations=0, teacher_epochs=2))
-    real, calls = training._update, []
-
-    def killed_after_five(*args, **kwargs):
-        if len(calls) == 5:  # as if the process were killed here: nothing after the last checkpoint is kept
-            raise KeyboardInterrupt
-        calls.append(1)
-        return real(*args, **kwargs)
-
+    real = training._update
     pieces = tmp_path / "pieces"
-    monkeypatch.setattr(training, "_update", killed_after_five)
+    monkeypatch.setattr(training, "_update", _killed_after(5, real))
     with pytest.raises(KeyboardInterrupt):
         training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2))
     assert 4 <= json.loads((pieces / "progress.json").read_text())["updates"] <= 5  # the last checkpoint
@@ -279,16 +286,8 @@ def test_ema_decay_scores_keeps_and_resumes_the_moving_average_of_the_weights(
     kept = kept.state_dict()
     assert all(torch.allclose(kept[k], averages[extra["updates"] - 1][k], atol=1e-6) for k in kept)
     # Killed after five updates and resumed: the same average as the run that was not.
-    calls: list[int] = []
-
-    def killed_after_five(*args, **kwargs):
-        if len(calls) == 5:
-            raise KeyboardInterrupt
-        calls.append(1)
-        return real(*args, **kwargs)
-
     pieces = tmp_path / "pieces"
-    monkeypatch.setattr(training, "_update", killed_after_five)
+    monkeypatch.setattr(training, "_update", _killed_after(5, real))
     with pytest.raises(KeyboardInterrupt):
         training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2, ema_decay=decay))
     monkeypatch.setattr(training, "_update", real)

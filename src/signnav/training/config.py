@@ -169,10 +169,8 @@ class TrainConfig:
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
         if self.weight_decay < 0 or self.grad_clip <= 0:
             raise SignnavError("weight_decay must be >= 0 and grad_clip > 0")
-        if self.dagger_step_limit is not None and (
-            isinstance(self.dagger_step_limit, bool)
-            or not isinstance(self.dagger_step_limit, (int, float))
-            or not 1.0 <= self.dagger_step_limit <= 100.0
+        if self.dagger_step_limit is not None and not (
+            _number(self.dagger_step_limit) and 1.0 <= self.dagger_step_limit <= 100.0
         ):
             raise SignnavError(
                 f"dagger_step_limit must be in [1, 100] or None, got {self.dagger_step_limit!r}"
@@ -181,11 +179,7 @@ class TrainConfig:
             raise SignnavError(
                 f"inflection_coefficient must be in [1, 100], got {self.inflection_coefficient}"
             )
-        if self.ema_decay is not None and (
-            isinstance(self.ema_decay, bool)
-            or not isinstance(self.ema_decay, (int, float))
-            or not 0.0 < self.ema_decay < 1.0
-        ):
+        if self.ema_decay is not None and not (_number(self.ema_decay) and 0.0 < self.ema_decay < 1.0):
             raise SignnavError(f"ema_decay must be in (0, 1) or None, got {self.ema_decay!r}")
         from signnav.datasets.build import check_seed
 
@@ -234,6 +228,11 @@ class TrainConfig:
         for name in HOW_IT_RUNS:
             data.pop(name)
         return data
+
+
+def _number(value: Any) -> bool:
+    """Whether ``value`` is an int or a float (not a bool)."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 def _integer(name: str, value: Any, least: int) -> None:
