@@ -240,6 +240,35 @@ def test_dagger_expert_episodes_limits_the_experts_share_of_a_dagger_epoch(
         _config(tiny_dataset, tmp_path / "x", dagger_expert_episodes=0)
 
 
+def test_dagger_from_a_checkpoint_renders_the_experts_share_each_iteration(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    from signnav.training.store import FrameStore
+
+    first = tmp_path / "first"
+    training.train(_config(tiny_dataset, first, stage="teacher"))
+    out = tmp_path / "tuned"
+    config = _config(
+        tiny_dataset,
+        out,
+        init=str(first / "best.safetensors"),
+        teacher_epochs=0,
+        dagger_iterations=2,
+        dagger_updates=1,
+        dagger_expert_episodes=2,
+    )
+    assert training.train(config)["finished"]
+    entries = FrameStore(out / "frames").entries
+    expert = [e.episode_id for e in entries if e.tag == "expert"]
+    # Two new expert episodes an iteration, none twice, all of the run's train episodes.
+    assert len(expert) == 4 and len(set(expert)) == 4
+    assert set(expert) <= set(training._train_ids(config))
+    assert [e.tag for e in entries].count("dagger-1") == 3 and [e.tag for e in entries].count("dagger-2") == 3
+    # Collected with beta 1: the expert's own episodes, as a teacher stage stores them.
+    teacher = {e.episode_id: e.length for e in FrameStore(first / "frames").entries if e.tag == "expert"}
+    assert all(e.length == teacher[e.episode_id] for e in entries if e.tag == "expert")
+
+
 def test_oracle_overrides_set_the_expert_whose_actions_are_learnt(tiny_dataset: Path, tmp_path: Path) -> None:
     from signnav.sim.oracle import OracleConfig
     from signnav.training.store import FrameStore

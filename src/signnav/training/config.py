@@ -68,7 +68,10 @@ class TrainConfig:
             stage holds far more episodes than an iteration adds (8,000 against 800 on lsi), which would
             leave an iteration's own states a tenth of what it trains on; with a subset of an iteration's
             size the expert's data weighs as one iteration's, as in VLN-CE, whose every iteration (the
-            first, teacher forcing, included) collects the same number of episodes.
+            first, teacher forcing, included) collects the same number of episodes. In a run with no
+            teacher forcing (``teacher_epochs=0``, from ``init``), each iteration first renders this many
+            new expert episodes into the run's store (a seeded slice of the train split per iteration), so
+            that DAgger from a checkpoint still trains on the expert's states beside its own.
         dagger_step_limit: a DAgger episode ends after this many times the expert's action count for it
             (:func:`signnav.sim.simulator.oracle_step_count`), if the policy has not stopped before (None:
             the simulator's step limit, 500 actions). A policy that is lost walks until the limit, so its

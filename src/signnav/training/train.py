@@ -329,6 +329,8 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
     elif phase.epoch > 0:
         return
     else:
+        if config.teacher_epochs == 0 and config.dagger_expert_episodes is not None:
+            _collect_expert_share(store, config, phase, train_ids)
         tag, mixing = f"dagger-{phase.iteration}", beta(phase.iteration, config.dagger_p)
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, 17, phase.iteration]))
         ids = sorted(
@@ -359,6 +361,25 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
         policy_factory=factory,
     )
     store.add(stream, tag=tag)
+
+
+def _collect_expert_share(store, config: TrainConfig, phase: Phase, train_ids: list[int]) -> None:
+    """In a run with no teacher forcing (from ``init``), iteration i's ``dagger_expert_episodes`` of the
+    expert's episodes: the i-th slice of one seeded order of the train episodes, so that the aggregate holds
+    the expert's states beside the policy's, as a teacher stage's episodes would."""
+    from signnav.training.data import iter_sequences
+
+    order = np.random.default_rng(np.random.SeedSequence([config.seed, 19])).permutation(train_ids).tolist()
+    n = min(int(config.dagger_expert_episodes), len(order))
+    start = ((phase.iteration - 1) * n) % len(order)
+    ids = sorted((order + order)[start : start + n])
+    have = store.episode_ids("expert")
+    todo = [i for i in ids if i not in have]
+    if todo:
+        stream = iter_sequences(
+            config.data, "train", todo, store.sim, workers=config.workers, seed=config.seed, beta=1.0
+        )
+        store.add(stream, tag="expert")
 
 
 def _collection_sim(sim, config: TrainConfig, phase: Phase):
