@@ -190,6 +190,26 @@ def test_dagger_settings_may_change_until_dagger_begins(tiny_dataset: Path, tmp_
         training.train(_config(tiny_dataset, out, dagger_p=0.75, dagger_updates=1))
 
 
+def test_a_finished_run_extended_by_a_dagger_iteration_matches_one_planned_with_it(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    extended, planned = tmp_path / "extended", tmp_path / "planned"
+    training.train(_config(tiny_dataset, extended, dagger_updates=1))
+    with pytest.raises(SignnavError, match="another training run .*dagger_p"):
+        training.train(_config(tiny_dataset, extended, dagger_updates=1, dagger_iterations=2, dagger_p=0.5))
+    summary = training.train(_config(tiny_dataset, extended, dagger_updates=1, dagger_iterations=2))
+    assert summary["finished"]
+    training.train(_config(tiny_dataset, planned, dagger_updates=1, dagger_iterations=2))
+    phases = [json.loads(line)["phase"] for line in (extended / "history.jsonl").read_text().splitlines()]
+    assert phases == ["teacher-e0", "dagger-1-e0", "dagger-2-e0"]
+    (last,) = (path.name for path in extended.glob("last-*.safetensors"))
+    assert [path.name for path in planned.glob("last-*.safetensors")] == [last]
+    a, b = _weights(extended / last), _weights(planned / last)
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    with pytest.raises(SignnavError, match="iteration 2 has begun; dagger_iterations must be at least 2"):
+        training.train(_config(tiny_dataset, extended, dagger_updates=1, dagger_iterations=1))
+
+
 def test_a_run_can_start_from_a_checkpoints_weights(tiny_dataset: Path, tmp_path: Path, capsys) -> None:
     first = tmp_path / "first"
     training.train(_config(tiny_dataset, first, stage="teacher"))

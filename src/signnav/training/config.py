@@ -56,7 +56,8 @@ class TrainConfig:
             be the run's.
         train_episodes: train episodes used, spread over the split (None: all of them).
         teacher_epochs: passes over the expert's episodes.
-        dagger_iterations: DAgger iterations (the paper: 10).
+        dagger_iterations: DAgger iterations (the paper: 10); a run may be resumed with more (or fewer,
+            not below the iteration it has begun), and computes the same earlier iterations.
         dagger_p: iteration i executes the expert's action with probability ``dagger_p ** i`` (VLN-CE: 0.75).
         dagger_episodes: train episodes run by the policy-and-expert mixture per iteration.
         dagger_epochs: passes over the aggregated data per iteration.

@@ -234,7 +234,8 @@ def _check_run_folder(out: Path, config: TrainConfig) -> None:
     """Refuse a folder that holds another run, or files that are not a run's; record this run's config.
 
     What the run computes must match the folder's run (a field added to TrainConfig since takes its default
-    there); DAgger's fields (``DAGGER_FIELDS``) may still change while its DAgger stage has not begun."""
+    there); DAgger's fields (``DAGGER_FIELDS``) may still change while its DAgger stage has not begun, and
+    ``dagger_iterations`` after it has (not below the iteration begun)."""
     path = out / "config.json"
     record = {"key": config.run_key(), "config": config.to_dict(), "model": config.model_config().to_dict()}
     if path.exists():
@@ -246,9 +247,14 @@ def _check_run_folder(out: Path, config: TrainConfig) -> None:
         )
         if not changed:
             return
-        if not set(changed) <= set(DAGGER_FIELDS) or _dagger_begun(out):
+        if not set(changed) <= set(DAGGER_FIELDS):
+            raise _another_run(out, changed)
+        begun = _dagger_iterations_begun(out)
+        if begun and changed != ["dagger_iterations"]:
+            raise _another_run(out, changed)
+        if begun and config.dagger_iterations < begun:
             raise SignnavError(
-                f"{out}: holds another training run (its {', '.join(changed[:3])} differ); use another folder"
+                f"{out}: DAgger iteration {begun} has begun; dagger_iterations must be at least {begun}"
             )
     elif any(out.iterdir()):
         raise SignnavError(f"{out}: holds files that are not a training run; use another folder")
@@ -283,15 +289,24 @@ def _default_key() -> dict[str, Any]:
     return json.loads(json.dumps(defaults))
 
 
-def _dagger_begun(out: Path) -> bool:
-    """Whether the run in ``out`` has begun DAgger: a policy saved for a collection, or DAgger episodes."""
-    if any(out.glob("policy-dagger-*.safetensors")):
-        return True
+def _another_run(out: Path, changed: list[str]) -> SignnavError:
+    return SignnavError(
+        f"{out}: holds another training run (its {', '.join(changed[:3])} differ); use another folder"
+    )
+
+
+def _dagger_iterations_begun(out: Path) -> int:
+    """The last DAgger iteration the run in ``out`` has begun (a policy saved for its collection, or its
+    episodes in the store); 0 before DAgger. Iterations after it may still be added or taken away: an
+    iteration's beta, episodes and seeds depend on its number alone, so a run extended to more iterations
+    computes the same earlier ones."""
+    tags = [path.name.removeprefix("policy-").removesuffix(".safetensors") for path in out.glob("policy-*")]
     index = out / "frames" / "index.json"
-    if not index.is_file():
-        return False
-    shards = read_json_object(index, "frame store index").get("shards") or []
-    return any(str(shard.get("tag", "")).startswith("dagger") for shard in shards)
+    if index.is_file():
+        shards = read_json_object(index, "frame store index").get("shards") or []
+        tags += [str(shard.get("tag", "")) for shard in shards]
+    numbers = [tag.removeprefix("dagger-") for tag in tags if tag.startswith("dagger-")]
+    return max((int(n) for n in numbers if n.isdigit()), default=0)
 
 
 def _sim(config: TrainConfig):
