@@ -194,3 +194,33 @@ def test_dataset_build_with_labels(capsys, tmp_path: Path) -> None:
     # Faces that carry names are sized for text, wider than arrow-only faces.
     assert min(f["width"] for f in scene["sign_faces"] if f["mount"] == "wall") > 0.5
     assert not (out / "pictures").exists()
+
+
+def test_sigterm_stops_a_command_with_one_line_saying_how_to_resume(
+    capsys, monkeypatch, tiny_dataset: Path, tmp_path: Path
+) -> None:
+    import os
+    import signal
+
+    import signnav.evaluation
+
+    def evaluate(config):  # a long job that the scheduler stops part way
+        os.kill(os.getpid(), signal.SIGTERM)
+        raise AssertionError("SIGTERM did not stop the command")
+
+    before = signal.getsignal(signal.SIGTERM)
+    monkeypatch.setattr(signnav.evaluation, "evaluate", evaluate)
+    argv = [
+        "eval",
+        "--agent",
+        "rule",
+        "--data",
+        str(tiny_dataset),
+        "--split",
+        "val_seen",
+        "--out",
+        str(tmp_path),
+    ]
+    assert main(argv) == 143
+    assert capsys.readouterr().err == "signnav: stopped (SIGTERM); run the same command again to resume\n"
+    assert signal.getsignal(signal.SIGTERM) is before  # the process's own handler is back

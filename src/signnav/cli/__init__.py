@@ -21,14 +21,40 @@ def main(argv: Sequence[str] | None = None) -> int:
     from signnav.errors import SignnavError
 
     warnings.showwarning = _one_line_warning
+    stopped: list[int] = []
+    previous = _stop_on_sigterm(stopped)
     try:
         return int(args.run(args) or 0)
     except SignnavError as exc:
         print(f"signnav: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("signnav: interrupted; run the same command again to resume", file=sys.stderr)
-        return 130
+        what = "stopped (SIGTERM)" if stopped else "interrupted"
+        print(f"signnav: {what}; run the same command again to resume", file=sys.stderr)
+        return 143 if stopped else 130
+    finally:
+        if previous is not None:
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _stop_on_sigterm(stopped: list[int]):
+    """Make SIGTERM (what a cluster's scheduler or ``kill`` sends before it kills) stop the command as
+    Ctrl-C does: the worker pools are shut down and the one-line message says how to resume, instead of the
+    process vanishing. Checkpoints and outputs are written to a temporary file and renamed, so stopping
+    anywhere leaves nothing half-written. Returns the handler it replaced (None outside the main thread)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def stop(signum, frame) -> None:
+        stopped.append(signum)
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, stop)
 
 
 def _parser() -> argparse.ArgumentParser:
