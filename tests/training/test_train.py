@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -261,7 +262,7 @@ def test_dagger_expert_episodes_limits_the_experts_share_of_a_dagger_epoch(
 
 
 def test_dagger_from_a_checkpoint_renders_the_experts_share_each_iteration(
-    tiny_dataset: Path, tmp_path: Path
+    tiny_dataset: Path, tmp_path: Path, monkeypatch
 ) -> None:
     from signnav.training.store import FrameStore
 
@@ -287,6 +288,21 @@ def test_dagger_from_a_checkpoint_renders_the_experts_share_each_iteration(
     # Collected with beta 1: the expert's own episodes, as a teacher stage stores them.
     teacher = {e.episode_id: e.length for e in FrameStore(first / "frames").entries if e.tag == "expert"}
     assert all(e.length == teacher[e.episode_id] for e in entries if e.tag == "expert")
+    # A run killed once the expert's share is stored has begun DAgger: its DAgger settings are fixed.
+    killed = replace(config, out=str(tmp_path / "killed"))
+    original = FrameStore.add
+
+    def add_then_killed(self, sequences, tag="expert"):
+        original(self, sequences, tag=tag)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(FrameStore, "add", add_then_killed)
+    with pytest.raises(KeyboardInterrupt):
+        training.train(killed)
+    monkeypatch.undo()
+    assert {e.tag for e in FrameStore(tmp_path / "killed" / "frames").entries} == {"expert"}
+    with pytest.raises(SignnavError, match="another training run .*dagger_expert_episodes"):
+        training.train(replace(killed, dagger_expert_episodes=3))
 
 
 def test_oracle_overrides_set_the_expert_whose_actions_are_learnt(tiny_dataset: Path, tmp_path: Path) -> None:

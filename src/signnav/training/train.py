@@ -249,7 +249,7 @@ def _check_run_folder(out: Path, config: TrainConfig) -> None:
             return
         if not set(changed) <= set(DAGGER_FIELDS):
             raise _another_run(out, changed)
-        begun = _dagger_iterations_begun(out)
+        begun = _dagger_iterations_begun(out, teacher_forcing=config.teacher_epochs > 0)
         if begun and changed != ["dagger_iterations"]:
             raise _another_run(out, changed)
         if begun and config.dagger_iterations < begun:
@@ -295,18 +295,19 @@ def _another_run(out: Path, changed: list[str]) -> SignnavError:
     )
 
 
-def _dagger_iterations_begun(out: Path) -> int:
+def _dagger_iterations_begun(out: Path, teacher_forcing: bool = True) -> int:
     """The last DAgger iteration the run in ``out`` has begun (a policy saved for its collection, or its
-    episodes in the store); 0 before DAgger. Iterations after it may still be added or taken away: an
-    iteration's beta, episodes and seeds depend on its number alone, so a run extended to more iterations
-    computes the same earlier ones."""
+    episodes in the store; in a run with no teacher forcing, the expert's share of iteration 1 too); 0
+    before DAgger. Iterations after it may still be added or taken away: an iteration's beta, episodes and
+    seeds depend on its number alone, so a run extended to more iterations computes the same earlier ones."""
     tags = [path.name.removeprefix("policy-").removesuffix(".safetensors") for path in out.glob("policy-*")]
     index = out / "frames" / "index.json"
     if index.is_file():
         shards = read_json_object(index, "frame store index").get("shards") or []
         tags += [str(shard.get("tag", "")) for shard in shards]
     numbers = [tag.removeprefix("dagger-") for tag in tags if tag.startswith("dagger-")]
-    return max((int(n) for n in numbers if n.isdigit()), default=0)
+    begun = max((int(n) for n in numbers if n.isdigit()), default=0)
+    return max(begun, 1) if not teacher_forcing and "expert" in tags else begun
 
 
 def _sim(config: TrainConfig):
