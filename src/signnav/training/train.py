@@ -295,7 +295,7 @@ def _another_run(out: Path, changed: list[str]) -> SignnavError:
     )
 
 
-def _dagger_iterations_begun(out: Path, teacher_forcing: bool = True) -> int:
+def _dagger_iterations_begun(out: Path, teacher_forcing: bool) -> int:
     """The last DAgger iteration the run in ``out`` has begun (a policy saved for its collection, or its
     episodes in the store; in a run with no teacher forcing, the expert's share of iteration 1 too); 0
     before DAgger. Iterations after it may still be added or taken away: an iteration's beta, episodes and
@@ -341,23 +341,41 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
     from signnav.training.dagger import beta
 
     if phase.kind == "teacher":
-        tag, ids, mixing = "expert", train_ids, 1.0
+        collections = [("expert", train_ids, 1.0)]
     elif phase.epoch > 0:
         return
     else:
+        collections = []
         if config.teacher_epochs == 0 and config.dagger_expert_episodes is not None:
-            _collect_expert_share(store, config, phase, train_ids)
-        tag, mixing = f"dagger-{phase.iteration}", beta(phase.iteration, config.dagger_p)
+            collections.append(("expert", _expert_share(config, phase, train_ids), 1.0))
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, 17, phase.iteration]))
         ids = sorted(
             rng.choice(train_ids, size=min(config.dagger_episodes, len(train_ids)), replace=False).tolist()
         )
-    have = store.episode_ids(tag)
-    todo = [i for i in ids if i not in have]
-    if not todo:
-        return
+        collections.append((f"dagger-{phase.iteration}", ids, beta(phase.iteration, config.dagger_p)))
+    for tag, ids, mixing in collections:
+        have = store.episode_ids(tag)
+        todo = [i for i in ids if i not in have]
+        if todo:
+            _render(store, config, phase, tag, todo, mixing, out, model)
+
+
+def _expert_share(config: TrainConfig, phase: Phase, train_ids: list[int]) -> list[int]:
+    """In a run with no teacher forcing (from ``init``), the expert's episodes that join DAgger iteration
+    i's aggregate: the i-th slice of ``dagger_expert_episodes`` of one seeded order of the train episodes,
+    so that the aggregate holds the expert's states beside the policy's, as a teacher stage's would."""
+    order = np.random.default_rng(np.random.SeedSequence([config.seed, 19])).permutation(train_ids).tolist()
+    n = min(config.dagger_expert_episodes, len(order))
+    start = ((phase.iteration - 1) * n) % len(order)
+    return sorted((order + order)[start : start + n])
+
+
+def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: float, out: Path, model) -> None:
+    """Run the episodes ``ids`` (the expert's for the "expert" tag, else beta ``mixing`` of the policy
+    ``model``) and add them to the store under ``tag``."""
     from signnav.training.data import iter_sequences
 
+    expert = tag == "expert"
     factory = None
     if mixing < 1.0:
         from signnav.models import save_checkpoint
@@ -369,33 +387,14 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
     stream = iter_sequences(
         config.data,
         "train",
-        todo,
-        _collection_sim(store.sim, config, phase),
+        ids,
+        store.sim if expert else _collection_sim(store.sim, config, phase),
         workers=config.workers,
-        seed=config.seed + phase.iteration,
+        seed=config.seed if expert else config.seed + phase.iteration,
         beta=mixing,
         policy_factory=factory,
     )
     store.add(stream, tag=tag)
-
-
-def _collect_expert_share(store, config: TrainConfig, phase: Phase, train_ids: list[int]) -> None:
-    """In a run with no teacher forcing (from ``init``), iteration i's ``dagger_expert_episodes`` of the
-    expert's episodes: the i-th slice of one seeded order of the train episodes, so that the aggregate holds
-    the expert's states beside the policy's, as a teacher stage's episodes would."""
-    from signnav.training.data import iter_sequences
-
-    order = np.random.default_rng(np.random.SeedSequence([config.seed, 19])).permutation(train_ids).tolist()
-    n = min(int(config.dagger_expert_episodes), len(order))
-    start = ((phase.iteration - 1) * n) % len(order)
-    ids = sorted((order + order)[start : start + n])
-    have = store.episode_ids("expert")
-    todo = [i for i in ids if i not in have]
-    if todo:
-        stream = iter_sequences(
-            config.data, "train", todo, store.sim, workers=config.workers, seed=config.seed, beta=1.0
-        )
-        store.add(stream, tag="expert")
 
 
 def _collection_sim(sim, config: TrainConfig, phase: Phase):
