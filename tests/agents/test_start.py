@@ -180,6 +180,34 @@ def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> No
     assert [looking.act(blank) for _ in range(3)] == [plain.act(blank) for _ in range(3)]
 
 
+def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: Path) -> None:
+    from signnav.agents import make_agent
+
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a model that always wants to drive on, turning left as its second choice
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = tmp_path / "forward.safetensors"
+    save_checkpoint(path, model)
+    rng = np.random.default_rng(1)
+    wall, moved, further = _observation(0, rng), _observation(0, rng), _observation(0, rng)
+    plain = make_agent("start", checkpoint=str(path))
+    unstick = make_agent("start", checkpoint=str(path), unstick=True)
+    for agent in (plain, unstick):
+        agent.reset("Ward 1")
+    forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
+    frames = [wall, wall, wall, wall, wall, moved, further, further]
+    assert [plain.act(f) for f in frames] == [forward] * len(frames)
+    # Forward, held (the same depth): turn left (the policy's next choice), try forward there, held again:
+    # turn on, try forward, it moved: the policy has it again; forward held once more: turn away again.
+    got = [unstick.act(f) for f in frames]
+    assert got == [forward, left, forward, left, forward, forward, forward, left]
+    unstick.reset("Ward 1")  # a new episode forgets the held headings
+    assert [unstick.act(f) for f in (wall, moved)] == [forward, forward]
+    with pytest.raises(Exception, match="unstick must be true or false"):
+        make_agent("start", checkpoint=str(path), unstick="yes")
+
+
 def test_eval_passes_agent_options_and_refuses_unknown_ones(
     tiny_dataset: Path, tmp_path: Path, checkpoint, capsys
 ) -> None:

@@ -24,6 +24,11 @@ most likely action but less sure than that, the agent takes the most likely othe
 episode, so one premature STOP among a hundred steps fails it. Off by default (greedy, as the paper
 evaluates); on 200 val_seen episodes it did not help a DAgger checkpoint (SR 0.565 at 0.6 against 0.585):
 the STOPs it removed were a lost policy's, and became step-limit endings (benchmarks/README.md "START").
+
+``unstick=True`` never steps forward twice into the same wall: where the last forward step left the depth
+image as it was (the agent did not move), the agent takes the model's most likely other action. The expert
+never drives into a wall, so the model has not learnt to leave one; a robot's base would stop it there too.
+Off by default.
 """
 
 from __future__ import annotations
@@ -54,9 +59,11 @@ class StartAgent:
         bf16: bool = False,
         look_for_sign: bool = False,
         stop_threshold: float | None = None,
+        unstick: bool = False,
     ) -> None:
-        if not isinstance(look_for_sign, bool):
-            raise SignnavError(f"look_for_sign must be true or false, got {look_for_sign!r}")
+        for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick)):
+            if not isinstance(value, bool):
+                raise SignnavError(f"{name} must be true or false, got {value!r}")
         if stop_threshold is not None and (
             isinstance(stop_threshold, bool)
             or not isinstance(stop_threshold, (int, float))
@@ -75,7 +82,7 @@ class StartAgent:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
-        self._policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold)
+        self._policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick)
         self.look_for_sign = look_for_sign
         self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
 

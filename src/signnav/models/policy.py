@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from signnav.geometry import TURN_ANGLE, Action
 from signnav.models.inputs import START_ACTION, batch_from_observations
 from signnav.models.modeling_start import StartModel
 
@@ -73,19 +74,84 @@ def choose(logits: torch.Tensor, stop_threshold: float | None = None) -> torch.T
     return chosen
 
 
+HEADINGS = round(2 * np.pi / TURN_ANGLE)  # headings a robot can face at one place (24 of 15 degrees)
+
+
+class WallReflex:
+    """What a robot's base does when it drives into something: it stops trying that heading, and turns away.
+
+    It keeps, in the agent's own frame (turns counted), the headings at which a forward step has not moved
+    the agent since the last one that did: a forward step *held* it where the depth image after it is the
+    same as before (compared on every fourth pixel, as the rule agent does). When the policy asks for a
+    forward step at a held heading, the reflex takes over: it turns the way the policy prefers (its
+    TURN_LEFT or TURN_RIGHT logit, whichever is higher) until it faces a heading not yet held there, tries a
+    forward step, and hands back to the policy once a step has moved the agent. The policy still sees every
+    frame and the action taken. Without it the ``small`` START, which learnt from an expert that never drives
+    into a wall, ends most of its failed episodes in a loop at one (forward into it, a turn, forward, the
+    turn back).
+    """
+
+    def __init__(self) -> None:
+        self.reset()
+
+    def reset(self) -> None:
+        self.heading = 0  # turns made, modulo HEADINGS
+        self.held: set[int] = set()
+        self.turning = 0  # +1 turning left, -1 right, while the reflex has the robot; 0 when the policy has it
+        self.last_depth: np.ndarray | None = None
+
+    def observe(self, depth: np.ndarray, previous: int) -> None:
+        """The depth image after action ``previous``."""
+        coarse = np.asarray(depth, dtype=np.float32)[::4, ::4].copy()
+        if previous == int(Action.MOVE_FORWARD) and self.last_depth is not None:
+            if bool(np.abs(coarse - self.last_depth).max() < 1e-4):
+                self.held.add(self.heading)
+            else:
+                self.held.clear()
+                self.turning = 0
+        self.last_depth = coarse
+
+    def act(self, wanted: int, logits: torch.Tensor) -> int:
+        """The action to take where the policy wants ``wanted`` (its logits (4,) beside)."""
+        forward, left, right = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT), int(Action.TURN_RIGHT)
+        if len(self.held) >= HEADINGS:  # held every way round: nothing to learn here, let the policy have it
+            self.held.clear()
+            self.turning = 0
+        if not self.turning and wanted == forward and self.heading in self.held:
+            self.turning = 1 if float(logits[left]) >= float(logits[right]) else -1
+        if self.turning:
+            action = forward if self.heading not in self.held else (left if self.turning > 0 else right)
+        else:
+            action = wanted
+        if action == left:
+            self.heading = (self.heading + 1) % HEADINGS
+        elif action == right:
+            self.heading = (self.heading - 1) % HEADINGS
+        return action
+
+
 class StartPolicy:
     """One robot's START policy (the agent protocol of :mod:`signnav.observation`); ``stop_threshold``: see
-    :func:`choose`."""
+    :func:`choose`; ``unstick=True`` adds a :class:`WallReflex`."""
 
-    def __init__(self, model: StartModel, bf16: bool = False, stop_threshold: float | None = None) -> None:
+    def __init__(
+        self,
+        model: StartModel,
+        bf16: bool = False,
+        stop_threshold: float | None = None,
+        unstick: bool = False,
+    ) -> None:
         self.model = inference_model(model, bf16)
         self.stop_threshold = stop_threshold
+        self.reflex = WallReflex() if unstick else None
         self._state = None
         self._previous = START_ACTION
 
     def reset(self, destination: str, seed: int | None = None) -> None:
         self._state = self.model.new_state(1)
         self._previous = START_ACTION
+        if self.reflex is not None:
+            self.reflex.reset()
 
     def act(self, observation: dict[str, Any]) -> int:
         if self._state is None:
@@ -96,8 +162,12 @@ class StartPolicy:
             logits, self._state = self.model.step(
                 self._state, batch_from_observations(observation, self._previous)
             )
-        self._previous = int(choose(logits, self.stop_threshold)[0])
-        return self._previous
+        action = int(choose(logits, self.stop_threshold)[0])
+        if self.reflex is not None:
+            self.reflex.observe(observation["depth"], self._previous)
+            action = self.reflex.act(action, logits[0])
+        self._previous = action
+        return action
 
 
 class BatchStartPolicy:
