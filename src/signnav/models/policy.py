@@ -97,7 +97,7 @@ class WallReflex:
     def reset(self) -> None:
         self.heading = 0  # turns made, modulo HEADINGS
         self.held: set[int] = set()
-        self.turning = 0  # +1 turning left, -1 right, while the reflex has the robot; 0 when the policy has it
+        self.turning = 0  # +1 turning left, -1 right, while the reflex has the robot; 0: the policy has it
         self.last_depth: np.ndarray | None = None
 
     def observe(self, depth: np.ndarray, previous: int) -> None:
