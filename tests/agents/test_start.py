@@ -165,8 +165,8 @@ def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> No
 
     rng = np.random.default_rng(0)
     frames = [_observation(0, rng) for _ in range(3)] + [_observation(1, rng) for _ in range(4)]
-    looking = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True)
-    plain = make_agent("start", checkpoint=str(checkpoint))
+    looking = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True, unstick=False)
+    plain = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False)
     looking.reset("Ward 1")
     plain.reset("Ward 1")
     assert [looking.act(f) for f in frames[:3]] == [int(Action.TURN_LEFT)] * 3
@@ -191,8 +191,8 @@ def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: 
     save_checkpoint(path, model)
     rng = np.random.default_rng(1)
     wall, moved, further = _observation(0, rng), _observation(0, rng), _observation(0, rng)
-    plain = make_agent("start", checkpoint=str(path))
-    unstick = make_agent("start", checkpoint=str(path), unstick=True)
+    plain = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=False)
+    unstick = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=True)
     for agent in (plain, unstick):
         agent.reset("Ward 1")
     forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
@@ -252,9 +252,12 @@ def test_a_stop_threshold_stops_only_where_the_model_is_that_sure() -> None:
 def test_the_shipped_checkpoint_is_the_default_start_agent(
     tiny_dataset: Path, tmp_path: Path, capsys
 ) -> None:
+    from signnav.agents import make_agent
     from signnav.agents.start import DEFAULT_CHECKPOINT
     from signnav.models import load_checkpoint
 
+    agent = make_agent("start")  # a robot's behaviours around the model are on unless turned off
+    assert agent.look_for_sign and agent._policy.reflex is not None
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
     assert model.config == start_config("small")  # the small preset, trained (DAgger, chosen on val_seen)
     assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 200

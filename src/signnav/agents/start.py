@@ -11,24 +11,28 @@ most likely action (greedy), as the paper's evaluation does. The environment mus
 image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
 to it. ``bf16=True`` runs a copy of the model with bfloat16 weights (see :mod:`signnav.models.policy`).
 
-``look_for_sign=True`` adds what a person does first in a building they do not know: at the start of an
+Two behaviours of a robot around the model are on by default, as a deployed robot would have them
+(``look_for_sign=False, unstick=False`` gives the bare model, the paper's START); each chosen on 400 val_seen
+episodes with the shipped checkpoint (benchmarks/README.md "The wall reflex"):
+
+``look_for_sign=True`` does what a person does first in a building they do not know: at the start of an
 episode the agent turns left in place until a hint is in view (at most a full turn), and only then hands the
 episode to the model, with an empty history. The model learnt from the expert, which starts at a random
 heading and turns at once towards the goal it knows; without a sign in view that first choice cannot be
 learnt from what the camera sees, and an episode that starts the wrong way often ends far from the goal.
-Turning in place adds steps but no path length, so SPL and DTW are not charged for it. Off by default, as
-the paper's START has no such step.
+Turning in place adds steps but no path length, so SPL and DTW are not charged for it.
+
+``unstick=True`` adds a wall reflex (:class:`~signnav.models.policy.WallReflex`): where a forward step did
+not move the agent (the depth image stayed the same), it does not drive into that heading again from there,
+and turns away, the way the model prefers, until a forward step moves it. The expert never drives into a
+wall, so the model has not learnt to leave one; without the reflex most of its failed episodes end in a loop
+at a wall (forward, a turn, forward, the turn back) until the step limit.
 
 ``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
 most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
 episode, so one premature STOP among a hundred steps fails it. Off by default (greedy, as the paper
 evaluates); on 200 val_seen episodes it did not help a DAgger checkpoint (SR 0.565 at 0.6 against 0.585):
 the STOPs it removed were a lost policy's, and became step-limit endings (benchmarks/README.md "START").
-
-``unstick=True`` never steps forward twice into the same wall: where the last forward step left the depth
-image as it was (the agent did not move), the agent takes the model's most likely other action. The expert
-never drives into a wall, so the model has not learnt to leave one; a robot's base would stop it there too.
-Off by default.
 """
 
 from __future__ import annotations
@@ -57,9 +61,9 @@ class StartAgent:
         checkpoint: str | os.PathLike[str] | None = None,
         threads: int | None = None,
         bf16: bool = False,
-        look_for_sign: bool = False,
+        look_for_sign: bool = True,
         stop_threshold: float | None = None,
-        unstick: bool = False,
+        unstick: bool = True,
     ) -> None:
         for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick)):
             if not isinstance(value, bool):
