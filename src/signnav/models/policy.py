@@ -114,7 +114,7 @@ class WallReflex:
     def act(self, wanted: int, logits: torch.Tensor) -> int:
         """The action to take where the policy wants ``wanted`` (its logits (4,) beside)."""
         forward, left, right = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT), int(Action.TURN_RIGHT)
-        if len(self.held) >= HEADINGS:  # held every way round: nothing to learn here, let the policy have it
+        if len(self.held) >= HEADINGS:  # held every way round (boxed in): the policy has the robot back
             self.held.clear()
             self.turning = 0
         if not self.turning and wanted == forward and self.heading in self.held:

@@ -3,9 +3,10 @@
 The episodes run in ``workers`` processes through the parallel episode map (each chunk one scene, each
 worker one thread of torch and of numba), the policy loaded in each from a checkpoint file of the weights
 being scored; ``workers=1`` runs them here, one thread each as well, so the scores are the same whatever the
-workers. An episode is run as ``signnav eval --agent start`` runs it (the same greedy policy, the same
-episode seed), so the SR and SPL are those of ``signnav eval`` on the same episodes when it renders as the
-run does (the model's image and crop sizes; the step limit is set by the run's expert).
+workers. An episode is run as ``signnav eval --agent start --agent-set look_for_sign=false --agent-set
+unstick=false`` runs it (the bare greedy policy, without the agent's search and wall reflex; the same episode
+seed), so the SR and SPL are those of that ``signnav eval`` on the same episodes when it renders as the run
+does (the model's image and crop sizes; the step limit is set by the run's expert).
 """
 
 from __future__ import annotations
