@@ -53,3 +53,39 @@ def test_bf16_policy_leaves_the_callers_model_as_it_was(tiny_config, make_model)
     model = make_model(tiny_config())
     policy = StartPolicy(model, bf16=True)
     assert policy.model.dtype == torch.bfloat16 and model.dtype == torch.float32
+
+
+def test_the_batched_reflex_acts_as_each_robots_own(tiny_config, make_inputs) -> None:
+    """With ``unstick``, agent i of the batch takes what a robot's StartPolicy would take from the same frames
+    and actions, also where another hand (DAgger's expert) chose the action taken; a wall shows in the
+    depth staying the same after a forward step."""
+    from signnav.models import StartModel
+
+    config = tiny_config()
+    torch.manual_seed(0)
+    model = StartModel(config).eval()
+    with torch.no_grad():  # drives on where it can; its second choice differs per frame
+        model.head[-1].bias.copy_(torch.tensor([-50.0, 5.0, 0.0, 0.0]))
+    inputs = make_inputs(config, 2, 10)
+    walls = [0, 1, 2, 3, 3, 3, 4, 5, 5, 5]  # agent 0's depth frames: stuck at 3 and 5
+    fleet = BatchStartPolicy(model, unstick=True)
+    fleet.reset(2)
+    robots = [StartPolicy(model, unstick=True) for _ in range(2)]
+    for robot in robots:
+        robot.reset("Radiology")
+    previous, taken = np.array([4, 4]), []
+    for t in range(10):
+        steps = [_observations(inputs, t, i) for i in range(2)]
+        steps[0]["depth"] = _observations(inputs, walls[t], 0)["depth"]
+        actions = fleet.act({k: np.stack([s[k] for s in steps]) for k in steps[0]}, previous)
+        for i, robot in enumerate(robots):
+            robot._previous = int(previous[i])  # the action taken, as the batch was told
+            assert robot.act(steps[i]) == actions[i]
+        taken.append(actions.copy())
+        previous = actions.copy()
+        previous[1] = 1  # agent 1's steps are the expert's: always forward, never held (its depth changes)
+    first = [int(a[0]) for a in taken]
+    # Held at frame 3: it turns, then tries forward at the new heading, which moves it; held at 5 again.
+    assert first[:4] == [1, 1, 1, 1] and first[4] in (2, 3) and first[5:8] == [1, 1, 1]
+    assert first[8] in (2, 3) and first[9] == 1
+    assert [int(a[1]) for a in taken] == [1] * 10

@@ -359,3 +359,30 @@ def test_ema_decay_scores_keeps_and_resumes_the_moving_average_of_the_weights(
     training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2, ema_decay=decay))
     resumed = _weights(pieces / "teacher.safetensors")
     assert all(torch.equal(kept[k], resumed[k]) for k in kept)
+
+
+def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
+    tiny_dataset: Path, tmp_path: Path, monkeypatch, capsys
+) -> None:
+    from signnav.models import policy
+
+    seen: list[str] = []
+    real_observe = policy.WallReflex.observe
+    real_act = policy.StartPolicy.act
+
+    def observe(self, depth, previous):
+        seen.append("collection" if not getattr(self, "_robot", False) else "scoring")
+        return real_observe(self, depth, previous)
+
+    def robot_act(self, observation):
+        self.reflex._robot = True
+        return real_act(self, observation)
+
+    monkeypatch.setattr(policy.WallReflex, "observe", observe)
+    monkeypatch.setattr(policy.StartPolicy, "act", robot_act)
+    config = _config(tiny_dataset, tmp_path / "run", unstick=True, dagger_p=0.01, dagger_updates=1)
+    assert training.train(config)["finished"]
+    assert "collection" in seen and "scoring" in seen  # the workers are this process (workers=1)
+    code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), "--set", "unstick=2"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "unstick must be true or false" in err and "\n" not in err

@@ -101,9 +101,13 @@ class WallReflex:
         self.last_depth: np.ndarray | None = None
 
     def observe(self, depth: np.ndarray, previous: int) -> None:
-        """The depth image after action ``previous``."""
+        """The depth image after action ``previous`` (the one taken, whoever chose it)."""
         coarse = np.asarray(depth, dtype=np.float32)[::4, ::4].copy()
-        if previous == int(Action.MOVE_FORWARD) and self.last_depth is not None:
+        if previous == int(Action.TURN_LEFT):
+            self.heading = (self.heading + 1) % HEADINGS
+        elif previous == int(Action.TURN_RIGHT):
+            self.heading = (self.heading - 1) % HEADINGS
+        elif previous == int(Action.MOVE_FORWARD) and self.last_depth is not None:
             if bool(np.abs(coarse - self.last_depth).max() < 1e-4):
                 self.held.add(self.heading)
             else:
@@ -119,15 +123,9 @@ class WallReflex:
             self.turning = 0
         if not self.turning and wanted == forward and self.heading in self.held:
             self.turning = 1 if float(logits[left]) >= float(logits[right]) else -1
-        if self.turning:
-            action = forward if self.heading not in self.held else (left if self.turning > 0 else right)
-        else:
-            action = wanted
-        if action == left:
-            self.heading = (self.heading + 1) % HEADINGS
-        elif action == right:
-            self.heading = (self.heading - 1) % HEADINGS
-        return action
+        if not self.turning:
+            return wanted
+        return forward if self.heading not in self.held else (left if self.turning > 0 else right)
 
 
 class StartPolicy:
@@ -171,14 +169,18 @@ class StartPolicy:
 
 
 class BatchStartPolicy:
-    """n agents' START policy, stepped together: ``reset(n)`` then ``act(batch, previous_actions)``."""
+    """n agents' START policy, stepped together: ``reset(n)`` then ``act(batch, previous_actions)``;
+    ``unstick=True`` gives each agent a :class:`WallReflex` (fed the actions taken, whoever chose them)."""
 
-    def __init__(self, model: StartModel, bf16: bool = False) -> None:
+    def __init__(self, model: StartModel, bf16: bool = False, unstick: bool = False) -> None:
         self.model = inference_model(model, bf16)
+        self.unstick = unstick
         self._state = None
+        self._reflexes: list[WallReflex] = []
 
     def reset(self, n_envs: int) -> None:
         self._state = self.model.new_state(n_envs)
+        self._reflexes = [WallReflex() for _ in range(n_envs)] if self.unstick else []
 
     def act(self, observations: dict[str, Any], previous_actions: np.ndarray) -> np.ndarray:
         if self._state is None:
@@ -188,4 +190,8 @@ class BatchStartPolicy:
         inputs = batch_from_observations(observations, np.asarray(previous_actions, dtype=np.int64))
         with torch.inference_mode():
             logits, self._state = self.model.step(self._state, inputs)
-        return logits.argmax(dim=-1).numpy().astype(np.int64)
+        actions = logits.argmax(dim=-1).numpy().astype(np.int64)
+        for i, reflex in enumerate(self._reflexes):
+            reflex.observe(observations["depth"][i], int(previous_actions[i]))
+            actions[i] = reflex.act(int(actions[i]), logits[i])
+        return actions

@@ -97,6 +97,10 @@ class TrainConfig:
             150 of them with ``dagger_updates=150``). The mean of two DAgger iterations' weights scored
             above both, and with 0.995 and ``dagger_step_limit=3`` DAgger rose for three iterations where
             it had swung (benchmarks/README.md "DAgger continued from the shipped checkpoint").
+        unstick: run the wall reflex (:class:`~signnav.models.policy.WallReflex`, the START agent's
+            ``unstick``) wherever the policy drives: in DAgger's collection and in the val_seen scoring, so
+            that the policy visits, and is chosen on, the states the deployed agent does (not the loops at a
+            wall of a model that never learnt to leave one). False: the bare model, as the paper's.
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
@@ -133,6 +137,7 @@ class TrainConfig:
     max_len: int = 96
     inflection_coefficient: float | None = None
     ema_decay: float | None = None
+    unstick: bool = False
     bf16: bool = True
     seed: int = 0
     workers: int = 2
@@ -171,6 +176,8 @@ class TrainConfig:
         for name, low, high in (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0)):
             if not low <= getattr(self, name) <= high:
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
+        if not isinstance(self.unstick, bool):
+            raise SignnavError(f"unstick must be true or false, got {self.unstick!r}")
         if self.weight_decay < 0 or self.grad_clip <= 0:
             raise SignnavError("weight_decay must be >= 0 and grad_clip > 0")
         if self.dagger_step_limit is not None and not (

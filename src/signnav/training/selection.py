@@ -4,9 +4,10 @@ The episodes run in ``workers`` processes through the parallel episode map (each
 worker one thread of torch and of numba), the policy loaded in each from a checkpoint file of the weights
 being scored; ``workers=1`` runs them here, one thread each as well, so the scores are the same whatever the
 workers. An episode is run as ``signnav eval --agent start --agent-set look_for_sign=false --agent-set
-unstick=false`` runs it (the bare greedy policy, without the agent's search and wall reflex; the same episode
-seed), so the SR and SPL are those of that ``signnav eval`` on the same episodes when it renders as the run
-does (the model's image and crop sizes; the step limit is set by the run's expert).
+unstick=false`` runs it (the bare greedy policy, without the agent's search for a sign; with ``unstick``, as
+``unstick=true`` does; the same episode seed), so the SR and SPL are those of that ``signnav eval`` on the
+same episodes when it renders as the run does (the model's image and crop sizes; the step limit is set by
+the run's expert).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class ScoreJob:
     checkpoint: str
     seed: int
     episode_ids: tuple[int, ...]
+    unstick: bool = False
 
 
 def score_policy(
@@ -44,10 +46,12 @@ def score_policy(
     seed: int = 0,
     workers: int = 1,
     scratch: str | os.PathLike[str] | None = None,
+    unstick: bool = False,
 ) -> dict[str, Any]:
     """SR, SPL and the mean distance left of ``model`` run greedily on ``episodes`` episodes of ``split``
     (spread over it), in ``workers`` processes. The weights are written to a temporary checkpoint in
-    ``scratch`` (a folder; the system's temporary folder by default) for the workers to load."""
+    ``scratch`` (a folder; the system's temporary folder by default) for the workers to load. ``unstick``:
+    with the wall reflex (:class:`~signnav.models.policy.WallReflex`)."""
     from signnav.env.data import Dataset
     from signnav.models import save_checkpoint
 
@@ -58,7 +62,10 @@ def score_policy(
     with tempfile.TemporaryDirectory(dir=scratch, prefix="scoring-") as folder:
         path = str(Path(folder) / "policy.safetensors")
         save_checkpoint(path, model)
-        jobs = [ScoreJob(str(data), split, sim, path, int(seed), tuple(ids)) for ids in scene_chunks(chosen)]
+        jobs = [
+            ScoreJob(str(data), split, sim, path, int(seed), tuple(ids), bool(unstick))
+            for ids in scene_chunks(chosen)
+        ]
         rows = {row[0]: row[1:] for row in map_chunks(score_chunk, jobs, workers=workers)}
     model.train()
     successes, spls, left = (np.array([rows[e.episode_id][k] for e in chosen], float) for k in range(3))
@@ -80,7 +87,7 @@ def score_chunk(job: ScoreJob) -> list[tuple[int, float, float, float]]:
 
     env = SignNavEnv(EnvConfig(job.data, job.split, max_scenes=1, sim=job.sim))  # type: ignore[arg-type]
     by_id = {e.episode_id: e for e in env.episode_list}
-    policy = StartPolicy(load_checkpoint(job.checkpoint)[0])
+    policy = StartPolicy(load_checkpoint(job.checkpoint)[0], unstick=job.unstick)
     rows = []
     for episode_id in job.episode_ids:
         rollout = run_episode(env, policy, episode_id, seed=job.seed)

@@ -383,7 +383,7 @@ def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: flo
         policy_path = out / f"policy-{tag}.safetensors"
         if not policy_path.exists():  # the policy of this iteration: the weights as it starts
             save_checkpoint(policy_path, model)
-        factory = CheckpointPolicy(str(policy_path))
+        factory = CheckpointPolicy(str(policy_path), config.unstick)
     stream = iter_sequences(
         config.data,
         "train",
@@ -408,15 +408,17 @@ def _collection_sim(sim, config: TrainConfig, phase: Phase):
 
 @dataclass(frozen=True)
 class CheckpointPolicy:
-    """Makes, in a worker, the batched START policy of a checkpoint (picklable)."""
+    """Makes, in a worker, the batched START policy of a checkpoint (picklable); ``unstick``: with the wall
+    reflex."""
 
     path: str
+    unstick: bool = False
 
     def __call__(self):
         from signnav.models import load_checkpoint
         from signnav.models.policy import BatchStartPolicy
 
-        return BatchStartPolicy(load_checkpoint(self.path)[0])
+        return BatchStartPolicy(load_checkpoint(self.path)[0], unstick=self.unstick)
 
 
 def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any]):
@@ -480,7 +482,15 @@ def _finish_phase(
 
     started = time.perf_counter()
     scores = score_policy(
-        model, config.data, "val_seen", config.val_episodes, _sim(config), config.seed, config.workers, out
+        model,
+        config.data,
+        "val_seen",
+        config.val_episodes,
+        _sim(config),
+        config.seed,
+        config.workers,
+        out,
+        unstick=config.unstick,
     )
     record = {
         "phase": phase.name,
