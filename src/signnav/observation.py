@@ -102,6 +102,18 @@ def unstack(batch: Observation) -> list[Observation]:
     return [{key: np.asarray(batch[key][i], DTYPES[key]) for key in OBSERVATION_KEYS} for i in range(count)]
 
 
+def depth_thumbnail(depth: np.ndarray) -> np.ndarray:
+    """Every fourth pixel of a depth image, (H, W) or (H, W, 1), as float32: what :func:`held_still`
+    compares."""
+    return np.asarray(depth, dtype=np.float32)[::4, ::4].copy()
+
+
+def held_still(thumbnail: np.ndarray, last: np.ndarray | None) -> bool:
+    """Whether the depth did not change from the last step's thumbnail to this one: after a forward step,
+    something (a wall met head on, a corner, an obstacle beside the agent) held it where it stood."""
+    return last is not None and bool(np.abs(thumbnail - last).max() < 1e-4)
+
+
 @runtime_checkable
 class Agent(Protocol):
     """What every (non-privileged) agent does. Actions: 0 STOP, 1 MOVE_FORWARD, 2 TURN_LEFT, 3 TURN_RIGHT."""

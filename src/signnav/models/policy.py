@@ -21,6 +21,7 @@ import torch
 from signnav.geometry import TURN_ANGLE, Action
 from signnav.models.inputs import START_ACTION, batch_from_observations
 from signnav.models.modeling_start import StartModel
+from signnav.observation import depth_thumbnail, held_still
 
 
 def fit_hint(observations: dict[str, Any], size: int) -> dict[str, Any]:
@@ -82,8 +83,8 @@ class WallReflex:
 
     It keeps, in the agent's own frame (turns counted), the headings at which a forward step has not moved
     the agent since the last one that did: a forward step *held* it where the depth image after it is the
-    same as before (compared on every fourth pixel, as the rule agent does). When the policy asks for a
-    forward step at a held heading, the reflex takes over: it turns the way the policy prefers (its
+    same as before (:func:`~signnav.observation.held_still`, as the rule agent detects it). When the policy
+    asks for a forward step at a held heading, the reflex takes over: it turns the way the policy prefers (its
     TURN_LEFT or TURN_RIGHT logit, whichever is higher) until it faces a heading not yet held there, tries a
     forward step, and hands back to the policy once a step has moved the agent. The policy still sees every
     frame and the action taken. Without it the ``small`` START, which learnt from an expert that never drives
@@ -102,13 +103,13 @@ class WallReflex:
 
     def observe(self, depth: np.ndarray, previous: int) -> None:
         """The depth image after action ``previous`` (the one taken, whoever chose it)."""
-        coarse = np.asarray(depth, dtype=np.float32)[::4, ::4].copy()
+        coarse = depth_thumbnail(depth)
         if previous == int(Action.TURN_LEFT):
             self.heading = (self.heading + 1) % HEADINGS
         elif previous == int(Action.TURN_RIGHT):
             self.heading = (self.heading - 1) % HEADINGS
         elif previous == int(Action.MOVE_FORWARD) and self.last_depth is not None:
-            if bool(np.abs(coarse - self.last_depth).max() < 1e-4):
+            if held_still(coarse, self.last_depth):
                 self.held.add(self.heading)
             else:
                 self.held.clear()

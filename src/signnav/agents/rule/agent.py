@@ -22,6 +22,7 @@ from signnav.agents.rule.geometry import (
 )
 from signnav.agents.rule.memory import BINS, WALL_POINTS, WALL_SCANS, Directive, Memory, Sighting
 from signnav.geometry import FORWARD_STEP_M, TURN_ANGLE, Action
+from signnav.observation import depth_thumbnail, held_still
 
 VIEW_BINS = (-2, -1, 0, 1, 2)  # the heading bins (relative) whose free distance one depth image measures
 
@@ -50,8 +51,8 @@ class RuleAgent:
             self._geometry = DepthGeometry(depth.shape[0], depth.shape[1], self.config)
         memory = self.memory
         scan = self._geometry.scan(depth)
-        coarse = depth[::4, ::4]
-        stuck = memory.last_depth is not None and bool(np.abs(coarse - memory.last_depth).max() < 1e-4)
+        coarse = depth_thumbnail(depth)
+        stuck = held_still(coarse, memory.last_depth)
         self._integrate(stuck)
         walls = self._geometry.scan(depth, low=1.0, every=max(1, depth.shape[1] // WALL_POINTS))[:WALL_POINTS]
         every = max(1, depth.shape[1] // WALL_POINTS)
