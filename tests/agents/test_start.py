@@ -204,6 +204,15 @@ def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: 
     assert got == [forward, left, forward, left, forward, forward, forward, left]
     unstick.reset("Ward 1")  # a new episode forgets the held headings
     assert [unstick.act(f) for f in (wall, moved)] == [forward, forward]
+    # An action overridden by a safety layer: told the robot turned instead, the same frame is no wall.
+    unstick.reset("Ward 1")
+    assert unstick.act(wall) == forward
+    unstick.executed(left)
+    assert unstick.act(wall) == forward
+    unstick.reset("Ward 1")
+    assert [unstick.act(wall), unstick.act(wall)] == [forward, left]  # not told: held, so it turns
+    with pytest.raises(Exception, match="START agent: 7 is not a valid Action"):
+        unstick.executed(7)
     with pytest.raises(Exception, match="unstick must be true or false"):
         make_agent("start", checkpoint=str(path), unstick="yes")
 
@@ -257,7 +266,7 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
     from signnav.models import load_checkpoint
 
     agent = make_agent("start")  # a robot's behaviours around the model are on unless turned off
-    assert agent.look_for_sign and agent._policy.reflex is not None
+    assert agent.look_for_sign and agent.unstick
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
     assert model.config == start_config("small")  # the small preset, trained (DAgger, chosen on val_seen)
     assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 200

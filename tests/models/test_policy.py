@@ -79,7 +79,8 @@ def test_the_batched_reflex_acts_as_each_robots_own(tiny_config, make_inputs) ->
         steps[0]["depth"] = _observations(inputs, walls[t], 0)["depth"]
         actions = fleet.act({k: np.stack([s[k] for s in steps]) for k in steps[0]}, previous)
         for i, robot in enumerate(robots):
-            robot._previous = int(previous[i])  # the action taken, as the batch was told
+            if t:
+                robot.executed(int(previous[i]))  # the action taken, as the batch was told
             assert robot.act(steps[i]) == actions[i]
         taken.append(actions.copy())
         previous = actions.copy()

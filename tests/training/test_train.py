@@ -9,6 +9,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 torch = pytest.importorskip("torch")  # the learning stage's extra
@@ -361,28 +362,54 @@ def test_ema_decay_scores_keeps_and_resumes_the_moving_average_of_the_weights(
     assert all(torch.equal(kept[k], resumed[k]) for k in kept)
 
 
+def _held_forward_pairs(sequence) -> int:
+    """Two forward steps running, neither of which moved the agent (the depth the same after each)."""
+    from signnav.geometry import Action
+    from signnav.observation import depth_thumbnail, held_still
+
+    thumbs = [depth_thumbnail(d[..., 0].astype(np.float32)) for d in sequence.depth]
+    held = [
+        int(a) == int(Action.MOVE_FORWARD) and held_still(thumbs[t + 1], thumbs[t])
+        for t, a in enumerate(sequence.actions[:-1])
+    ]
+    return sum(a and b for a, b in zip(held[:-1], held[1:], strict=True))
+
+
 def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
-    tiny_dataset: Path, tmp_path: Path, monkeypatch, capsys
+    tiny_dataset: Path, tmp_path: Path, capsys
 ) -> None:
-    from signnav.models import policy
+    from signnav.models import StartModel, save_checkpoint, start_config
+    from signnav.training.store import FrameStore
 
-    seen: list[str] = []
-    real_observe = policy.WallReflex.observe
-    real_act = policy.StartPolicy.act
-
-    def observe(self, depth, previous):
-        seen.append("collection" if not getattr(self, "_robot", False) else "scoring")
-        return real_observe(self, depth, previous)
-
-    def robot_act(self, observation):
-        self.reflex._robot = True
-        return real_act(self, observation)
-
-    monkeypatch.setattr(policy.WallReflex, "observe", observe)
-    monkeypatch.setattr(policy.StartPolicy, "act", robot_act)
-    config = _config(tiny_dataset, tmp_path / "run", unstick=True, dagger_p=0.01, dagger_updates=1)
-    assert training.train(config)["finished"]
-    assert "collection" in seen and "scoring" in seen  # the workers are this process (workers=1)
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a policy that always drives on, turning left as its second choice
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    init = tmp_path / "forward.safetensors"
+    save_checkpoint(init, model)
+    runs = {}
+    for unstick in (False, True):
+        out = tmp_path / f"unstick-{unstick}"
+        config = _config(
+            tiny_dataset,
+            out,
+            init=str(init),
+            teacher_epochs=0,
+            unstick=unstick,
+            dagger_p=0.0,
+            dagger_updates=1,
+            lr=1e-7,
+            dagger_step_limit=2.0,
+        )
+        assert training.train(config)["finished"]
+        store = FrameStore(out / "frames")
+        collected = [store[e.index] for e in store.entries if e.tag == "dagger-1"]
+        scores = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
+        runs[unstick] = (sum(_held_forward_pairs(s) for s in collected), scores[-1])
+    # DAgger's own episodes: the bare policy presses on into a wall; the reflex never drives into one twice.
+    assert runs[False][0] > 0 and runs[True][0] == 0
+    # The val_seen scoring runs the reflex too: the same weights end their episodes elsewhere.
+    assert runs[False][1]["distance_left_m"] != runs[True][1]["distance_left_m"]
     code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), "--set", "unstick=2"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "unstick must be true or false" in err and "\n" not in err

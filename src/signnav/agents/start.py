@@ -88,6 +88,7 @@ class StartAgent:
         self.checkpoint = str(path)
         self._policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick)
         self.look_for_sign = look_for_sign
+        self.unstick = unstick
         self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
 
     @property
@@ -110,5 +111,16 @@ class StartAgent:
             self._search_turns = 0
         try:
             return self._policy.act(observation)
+        except (RuntimeError, ValueError) as error:
+            raise SignnavError(f"START agent: {error}") from None
+
+    def executed(self, action: int) -> None:
+        """Tell the agent that ``action``, not the one :meth:`act` returned, was carried out (a safety layer
+        or an operator overrode it), so that the model's history and the wall reflex count the action
+        taken. While the agent is still looking for a sign the model has no history yet: nothing to tell."""
+        if self._search_turns > 0:
+            return
+        try:
+            self._policy.executed(action)
         except (RuntimeError, ValueError) as error:
             raise SignnavError(f"START agent: {error}") from None

@@ -168,6 +168,13 @@ class StartPolicy:
         self._previous = action
         return action
 
+    def executed(self, action: int) -> None:
+        """Tell the policy that ``action``, not the one :meth:`act` returned, was carried out (a safety layer
+        or a person overrode it): the model's next state and the reflex count the action taken."""
+        if self._state is None:
+            raise RuntimeError("executed() before reset()")
+        self._previous = int(Action(action))
+
 
 class BatchStartPolicy:
     """n agents' START policy, stepped together: ``reset(n)`` then ``act(batch, previous_actions)``;
