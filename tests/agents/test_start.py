@@ -277,3 +277,18 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
     summary = json.loads(capsys.readouterr().out)
     assert summary["checkpoint"] == str(DEFAULT_CHECKPOINT) and summary["episodes"] == 1
     assert json.loads((out / "config.json").read_text())["width"] == 96  # rendered at the model's size
+
+
+def test_a_bf16_agent_keeps_one_copy_of_the_model(checkpoint) -> None:
+    from signnav.agents import make_agent
+
+    rng = np.random.default_rng(0)
+    frames = [_observation(t % 2, rng) for t in range(6)]
+    plain = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False)
+    fast = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False, bf16=True)
+    assert plain.model.dtype == torch.float32 and fast.model.dtype == torch.bfloat16
+    assert plain.image_width == fast.image_width == 32
+    for agent in (plain, fast):
+        agent.reset("Ward 1")
+    actions = [(plain.act(f), fast.act(f)) for f in frames]
+    assert all(a in range(4) and b in range(4) for a, b in actions)

@@ -87,6 +87,7 @@ class StartAgent:
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
         self._policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick)
+        self.model = self._policy.model  # the network it runs: with bf16 the copy, the float32 one let go
         self.look_for_sign = look_for_sign
         self.unstick = unstick
         self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
