@@ -179,3 +179,34 @@ def test_a_tag_limit_keeps_a_seeded_subset_of_that_tag_and_all_of_the_others(
     assert episodes(whole) == [*range(len(LENGTHS)), 100, 101, 102]
     with pytest.raises(ValueError, match="tag_limits"):
         EpisodeBatches(mixed, 24, 8, seed=5, tag_limits={"expert": 0})
+
+
+@pytest.mark.parametrize("prefetch", [False, True])
+def test_replicas_share_each_round_and_load_only_their_own_batch(store, monkeypatch, prefetch) -> None:
+    plain = episode_batches(
+        store, batch_frames=20, rng=np.random.default_rng(5), max_len=8, context=2, epochs=2
+    )
+    expected = list(plain)
+    per_epoch = plain.batches_in_epoch(0)
+    loaded: list[int] = []
+    real_load = EpisodeBatches.load
+
+    def load(self, pieces):
+        loaded.append(self.rank)
+        return real_load(self, pieces)
+
+    monkeypatch.setattr(EpisodeBatches, "load", load)
+    state = {**plain.state_dict(), "epoch": 0, "index": 0}
+    replicas = [EpisodeBatches.from_state(store, state, prefetch, replica=(r, 3)) for r in range(3)]
+    rounds = [list(r) for r in replicas]
+    whole = [plain.batches_in_epoch(e) // 3 for e in (0, 1)]
+    assert per_epoch % 3 and plain.batches_in_epoch(1) == per_epoch  # so a partial round is left
+    assert [len(r) for r in rounds] == [sum(whole)] * 3  # a last, partial round of an epoch is left out
+    assert loaded.count(0) == loaded.count(1) == loaded.count(2) == sum(whole)  # no other replica's batch
+    wanted = [e * per_epoch + 3 * k for e in (0, 1) for k in range(whole[e])]  # each round's first batch
+    for rank, got in enumerate(rounds):
+        for batch, first in zip(got, wanted, strict=True):
+            assert all(torch.equal(batch[key], expected[first + rank][key]) for key in batch)
+    assert {(r.epoch, r.index) for r in replicas} == {(1, 3 * whole[1])}  # the same position in all
+    with pytest.raises(ValueError, match="replica"):
+        EpisodeBatches.from_state(store, state, replica=(3, 3))

@@ -112,6 +112,11 @@ class EpisodeBatches:
             order; not part of the state).
         tag_limits: at most this many sequences of each tag named (e.g. ``{"expert": 800}``), a random
             subset drawn from ``seed``, the same in every epoch; tags not named are taken whole.
+        replica: (rank, world) of a DDP run: the batches go in rounds of ``world``, and this process loads
+            and gives only batch ``rank`` of each whole round (a last, partial round of an epoch is left out,
+            so that every replica makes the same number of updates); the position then advances by a round,
+            the same in every replica. Not part of the state: a run may resume on another number of
+            processes. (0, 1): every batch.
     """
 
     def __init__(
@@ -127,9 +132,14 @@ class EpisodeBatches:
         index: int = 0,
         prefetch: bool = False,
         tag_limits: dict[str, int] | None = None,
+        replica: tuple[int, int] = (0, 1),
     ) -> None:
         if batch_frames < 1:
             raise ValueError(f"batch_frames must be >= 1, got {batch_frames}")
+        rank, world = (int(v) for v in replica)
+        if not 0 <= rank < world:
+            raise ValueError(f"replica must be (rank, world) with 0 <= rank < world, got {replica}")
+        self.rank, self.world = rank, world
         if len(store) == 0:
             raise SignnavError(f"{store.folder}: the frame store is empty")
         self.store, self.batch_frames, self.max_len, self.context = store, batch_frames, max_len, context
@@ -148,7 +158,13 @@ class EpisodeBatches:
         self._ahead = None
 
     @classmethod
-    def from_state(cls, store: FrameStore, state: dict[str, Any], prefetch: bool = False) -> EpisodeBatches:
+    def from_state(
+        cls,
+        store: FrameStore,
+        state: dict[str, Any],
+        prefetch: bool = False,
+        replica: tuple[int, int] = (0, 1),
+    ) -> EpisodeBatches:
         """The iterator at the position ``state`` (:meth:`state_dict`) left off, over the same store."""
         if state.get("sequences") != len(store):
             raise SignnavError(
@@ -157,7 +173,8 @@ class EpisodeBatches:
             )
         keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
         limits = state.get("tag_limits")  # (absent from states saved before tag limits existed)
-        return cls(store, **{key: state[key] for key in keys}, prefetch=prefetch, tag_limits=limits)
+        fields = {key: state[key] for key in keys}
+        return cls(store, **fields, prefetch=prefetch, tag_limits=limits, replica=replica)
 
     def state_dict(self) -> dict[str, Any]:
         """What restores this iterator to its next batch (JSON-able)."""
@@ -185,17 +202,26 @@ class EpisodeBatches:
         if position is None:
             raise StopIteration
         self.epoch, self.index = position
-        batch = self._take(position)
-        self.index += 1
+        batch = self._take(self._mine(position))
+        self.index += self.world
         if self.prefetch:
-            self._read_ahead(self._position(self.epoch, self.index))
+            ahead = self._position(self.epoch, self.index)
+            self._read_ahead(None if ahead is None else self._mine(ahead))
         return batch
 
+    def _mine(self, position: tuple[int, int]) -> tuple[int, int]:
+        """This replica's batch of the round that starts at ``position``."""
+        return position[0], position[1] + self.rank
+
     def _position(self, epoch: int, index: int) -> tuple[int, int] | None:
-        """The (epoch, index) of the batch at or after this position; None past the last epoch."""
+        """The (epoch, index) of the next whole round of ``world`` batches at or after this position (with
+        one replica, the next batch); None past the last epoch."""
         while self.epochs is None or epoch < self.epochs:
-            if index < len(self._epoch(epoch)):
+            count = len(self._epoch(epoch))
+            if index + self.world <= count:
                 return epoch, index
+            if count < self.world and self.epochs is None:
+                raise SignnavError(f"an epoch has {count} batches, fewer than the {self.world} replicas")
             epoch, index = epoch + 1, 0
         return None
 

@@ -10,8 +10,9 @@ from signnav.fileio import write_json
 
 
 class Replicas:
-    """The processes of a DDP run (one when not under ``torchrun``): which is first, a barrier, each one's
-    share of the batches, and, at the end, a digest of each replica's weights (``RUN/replicas/``)."""
+    """The processes of a DDP run (one when not under ``torchrun``): which is first, a barrier, and, at the
+    end, a digest of each replica's weights (``RUN/replicas/``). Each one's share of the batches is
+    :class:`~signnav.training.batches.EpisodeBatches`' ``replica``."""
 
     def __init__(self, rank: int, world: int) -> None:
         self.rank, self.world = rank, world
@@ -46,19 +47,6 @@ class Replicas:
 
         # A batch without any (or with only) visible hints leaves the hint CNN or the no-hint vector unused.
         return DistributedDataParallel(model, find_unused_parameters=True)
-
-    def rounds(self, batches):
-        """This process's batch of each whole round of ``world`` batches (a last, partial round is left out,
-        so that every replica makes the same number of updates)."""
-        if self.world == 1:
-            yield from batches
-            return
-        round_: list = []
-        for batch in batches:
-            round_.append(batch)
-            if len(round_) == self.world:
-                yield round_[self.rank]
-                round_ = []
 
     def finish(self, out: Path, model: torch.nn.Module) -> None:
         if self.world == 1:

@@ -149,10 +149,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
             )
         group.barrier()
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
-        batches = _batches(store, config, phase, progress)
+        batches = _batches(store, config, phase, progress, (group.rank, group.world))
         stage_total = _stage_updates(store, config, phase)
         budget = _phase_budget(batches, config, phase)
-        for batch in _bar(group.rounds(batches), budget, batches, phase, config.progress and group.first):
+        for batch in _bar(batches, budget, phase, config.progress and group.first):
             if batches.index > budget:  # this replica's round went past the phase's budget
                 break
             lr = learning_rate(progress["stage_updates"], phase, config, stage_total)
@@ -222,12 +222,20 @@ def _phase_budget(batches, config: TrainConfig, phase: Phase) -> int:
     return total
 
 
-def _bar(rounds, total: int, batches, phase: Phase, show: bool):
+def _bar(batches, total: int, phase: Phase, show: bool):
     if not show:
-        return rounds
+        return batches
     from tqdm import tqdm
 
-    return tqdm(rounds, total=total, initial=batches.index, desc=phase.name, unit="batch", dynamic_ncols=True)
+    world = batches.world  # a replica makes one update a round of that many batches
+    return tqdm(
+        batches,
+        total=total // world,
+        initial=batches.index // world,
+        desc=phase.name,
+        unit="update",
+        dynamic_ncols=True,
+    )
 
 
 def _check_run_folder(out: Path, config: TrainConfig) -> None:
@@ -421,11 +429,11 @@ class CheckpointPolicy:
         return BatchStartPolicy(load_checkpoint(self.path)[0], unstick=self.unstick)
 
 
-def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any]):
+def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any], replica: tuple[int, int]):
     from signnav.training.batches import EpisodeBatches
 
     if progress.get("batches") is not None:
-        return EpisodeBatches.from_state(store, progress["batches"], prefetch=True)
+        return EpisodeBatches.from_state(store, progress["batches"], prefetch=True, replica=replica)
     context = config.model_config().history_length - 1
     seed = int(np.random.SeedSequence([config.seed, 23, phase.iteration, phase.epoch]).generate_state(1)[0])
     limits = None
@@ -441,6 +449,7 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any])
         epochs=1,
         prefetch=True,
         tag_limits=limits,
+        replica=replica,
     )
 
 
