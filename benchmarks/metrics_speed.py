@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from signnav.evaluation.metrics import dtw
+from signnav.metrics import dtw
 
 
 def main() -> None:

@@ -1,6 +1,7 @@
 """Where an agent's NDTW comes from: its direct successes, its detours, its failures.
 
-Usage: .venv/bin/python benchmarks/ndtw_breakdown.py --eval runs/eval/A [--eval runs/eval/B ...] [--direct 1.2]
+Usage: .venv/bin/python benchmarks/ndtw_breakdown.py --eval runs/eval/A [--eval runs/eval/B ...] \
+    [--direct 1.2]
 
 NDTW at the 1 m threshold, exp(-DTW / (reference length x 1 m)), is near 1 for a path that keeps within a
 few decimetres of the reference and near 0 for one that strays a few metres from it for a while, however it

@@ -16,8 +16,8 @@ from dataclasses import replace
 
 import numpy as np
 
+from signnav import metrics
 from signnav.env.data import Dataset
-from signnav.evaluation import metrics
 from signnav.sim.simulator import SimConfig, Simulator
 
 

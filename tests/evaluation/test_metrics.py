@@ -11,7 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
-from signnav.evaluation.metrics import (
+from signnav.metrics import (
     clean_path,
     dtw,
     navigation_error,

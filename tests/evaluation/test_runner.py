@@ -92,7 +92,7 @@ def test_random_agent_draws_the_experts_action_frequencies_reproducibly(
 def test_the_runner_reports_dtw_at_both_thresholds_and_per_episode_limits(
     tiny_dataset: Path, tmp_path: Path
 ) -> None:
-    from signnav.evaluation import metrics
+    from signnav import metrics
     from signnav.sim.simulator import SimConfig, episode_step_limit
 
     out = tmp_path / "rule"

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
-from signnav.evaluation.metrics import clean_path, ndtw
 from signnav.geometry import Action, Pose2, wrap_angle
+from signnav.metrics import clean_path, ndtw
 from signnav.navigation.paths import geodesic_field
 from signnav.navigation.tiled_field import TiledField
 from signnav.sim.agent import step

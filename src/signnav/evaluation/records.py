@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from signnav import metrics
 from signnav.episodes.format import Episode
-from signnav.evaluation import metrics
 
 DTW_THRESHOLDS_M = {"": 1.0, "_3m": 3.0}  # key suffix -> d_th (m)
 SUMMARY_KEYS = (

@@ -20,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from signnav import metrics
 from signnav.episodes.format import spread_evenly
 from signnav.runs.parallel import map_chunks, scene_chunks
 
@@ -91,11 +92,9 @@ def score_chunk(job: ScoreJob) -> list[tuple[int, float, float, float]]:
     rows = []
     for episode_id in job.episode_ids:
         rollout = run_episode(env, policy, episode_id, seed=job.seed)
-        walked = float(np.linalg.norm(np.diff(rollout.positions[:, :2], axis=0), axis=1).sum())
-        geodesic = float(by_id[episode_id].geodesic_distance)
+        walked = metrics.path_length(metrics.clean_path(rollout.positions[:, :2]))
+        spl = metrics.spl(bool(rollout.success), float(by_id[episode_id].geodesic_distance), walked)
         left = rollout.distance_to_goal if np.isfinite(rollout.distance_to_goal) else np.nan
-        rows.append(
-            (episode_id, float(rollout.success), rollout.success * geodesic / max(geodesic, walked), left)
-        )
+        rows.append((episode_id, float(rollout.success), spl, left))
     env.close()
     return rows
