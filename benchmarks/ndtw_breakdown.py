@@ -3,11 +3,12 @@
 Usage: .venv/bin/python benchmarks/ndtw_breakdown.py --eval runs/eval/A [--eval runs/eval/B ...] \
     [--direct 1.2]
 
-NDTW at the 1 m threshold, exp(-DTW / (reference length x 1 m)), is near 1 for a path that keeps within a
-few decimetres of the reference and near 0 for one that strays a few metres from it for a while, however it
-ends. So an agent's mean NDTW is, nearly, the share of its episodes that go straight to the goal times how
-closely those track the reference. For each `signnav eval` folder (its ``episodes.jsonl``) this prints one
-JSON line: SR and NDTW (at 1 m and 3 m), and the episodes sorted into
+NDTW at the 1 m threshold, exp(-DTW / (|R| x 1 m)) with |R| the reference's points (about four a metre), is
+near 1 for a path that keeps within a few decimetres of the reference and near 0 for one that strays a few
+metres from it for a while, however it ends. So an agent's mean NDTW is, nearly, the share of its episodes
+that go straight to the goal times how closely those track the reference. For each `signnav eval` folder
+(its ``episodes.jsonl``) this prints one JSON line: SR and NDTW (at 1 m and 3 m), and the episodes sorted
+into
 
 - ``direct``: a success whose path is at most ``--direct`` times the reference's length;
 - ``detour``: a success with a longer path;
@@ -52,7 +53,12 @@ def summarise(folder: Path, direct: float) -> dict:
     path = folder / "episodes.jsonl"
     if not path.is_file():
         raise SystemExit(f"{folder}: no episodes.jsonl here (a `signnav eval --out` folder)")
-    rows = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines() if line.strip()]
+    rows = []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        try:
+            rows.append(json.loads(line))
+        except json.JSONDecodeError:  # the last line of a run that was stopped while writing it
+            continue
     if not rows:
         raise SystemExit(f"{path}: no episodes")
     by_kind: dict[str, list[dict]] = {}

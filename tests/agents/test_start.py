@@ -217,6 +217,34 @@ def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: 
         make_agent("start", checkpoint=str(path), unstick="yes")
 
 
+def test_an_action_carried_out_during_the_search_for_a_sign_is_not_the_models(checkpoint) -> None:
+    from signnav.agents import make_agent
+    from signnav.agents.start import FULL_TURN
+
+    agent = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True)
+    told: list[int] = []
+    real = agent.policy.executed
+    agent.policy.executed = lambda action: (told.append(action), real(action))
+    rng = np.random.default_rng(0)
+    blank, sign = _observation(0, rng), _observation(1, rng)
+    agent.reset("Ward 1")
+    for _ in range(FULL_TURN):  # the whole search, no sign: every turn is the search's
+        assert agent.act(blank) == int(Action.TURN_LEFT)
+        agent.executed(int(Action.TURN_RIGHT))
+    assert told == []  # the model's history starts with its own first step
+    agent.act(blank)
+    agent.executed(int(Action.TURN_RIGHT))
+    assert told == [int(Action.TURN_RIGHT)]
+    agent.reset("Ward 1")
+    agent.act(sign)  # a sign in the first frame: the model has the episode at once
+    agent.executed(int(Action.MOVE_FORWARD))
+    assert told == [int(Action.TURN_RIGHT), int(Action.MOVE_FORWARD)]
+    agent.reset("Ward 1")
+    agent.act(blank)  # a search turn
+    with pytest.raises(Exception, match="START agent: 9 is not a valid Action"):
+        agent.executed(9)
+
+
 def test_eval_passes_agent_options_and_refuses_unknown_ones(
     tiny_dataset: Path, tmp_path: Path, checkpoint, capsys
 ) -> None:
@@ -266,7 +294,7 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
     from signnav.models import load_checkpoint
 
     agent = make_agent("start")  # a robot's behaviours around the model are on unless turned off
-    assert agent.look_for_sign and agent.unstick
+    assert agent.look_for_sign and agent.policy.reflex is not None
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
     assert model.config == start_config("small")  # the small preset, trained (DAgger, chosen on val_seen)
     assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 200
@@ -279,16 +307,31 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
     assert json.loads((out / "config.json").read_text())["width"] == 96  # rendered at the model's size
 
 
-def test_a_bf16_agent_keeps_one_copy_of_the_model(checkpoint) -> None:
+def test_a_bf16_agent_keeps_one_copy_of_the_model(checkpoint, monkeypatch) -> None:
+    import gc
+    import weakref
+
+    import signnav.models
     from signnav.agents import make_agent
 
+    loaded = []
+    real = signnav.models.load_checkpoint
+
+    def load(path):
+        model, extra = real(path)
+        loaded.append(weakref.ref(model))
+        return model, extra
+
+    monkeypatch.setattr(signnav.models, "load_checkpoint", load)
     rng = np.random.default_rng(0)
-    frames = [_observation(t % 2, rng) for t in range(6)]
+    frames = [_observation(t % 2, rng) for t in range(8)]
     plain = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False)
     fast = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False, bf16=True)
+    gc.collect()
+    assert loaded[0]() is plain.model and loaded[1]() is None  # the float32 model it loaded is gone
     assert plain.model.dtype == torch.float32 and fast.model.dtype == torch.bfloat16
     assert plain.image_width == fast.image_width == 32
     for agent in (plain, fast):
         agent.reset("Ward 1")
-    actions = [(plain.act(f), fast.act(f)) for f in frames]
-    assert all(a in range(4) and b in range(4) for a, b in actions)
+    agree = [plain.act(f) == fast.act(f) for f in frames]
+    assert sum(agree) >= 6  # bfloat16 logits differ in the third digit: a near tie may flip

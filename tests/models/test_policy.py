@@ -49,6 +49,30 @@ def test_policies_take_the_models_greedy_actions(tiny_config, make_inputs, make_
     assert agree == 1.0 if not bf16 else agree >= 0.75
 
 
+def test_the_action_carried_out_is_what_the_model_sees_next(tiny_config, make_inputs, make_model) -> None:
+    """``executed(action)`` (a safety layer overrode the policy): the model's next input is that action."""
+    config = tiny_config()
+    model = make_model(config)
+    inputs = make_inputs(config, 1, 12)
+    robot = StartPolicy(model)
+    robot.reset("Radiology")
+    chosen, carried_out = [], []
+    for t in range(12):
+        chosen.append(robot.act(_observations(inputs, t, 0)))
+        carried_out.append((chosen[-1] + 1 + t % 3) % 4)  # never the one chosen
+        robot.executed(carried_out[-1])
+
+    def replay(previous: list[int]) -> list[int]:
+        prev = torch.as_tensor([[4, *previous[:-1]]])
+        with torch.inference_mode():
+            return model(type(inputs)(**{**inputs.__dict__, "prev_action": prev}))[0].argmax(-1).tolist()
+
+    assert replay(carried_out) == chosen
+    assert replay(chosen) != chosen  # the actions it chose would have led elsewhere: the test can tell
+    with pytest.raises(ValueError):
+        robot.executed(7)
+
+
 def test_bf16_policy_leaves_the_callers_model_as_it_was(tiny_config, make_model) -> None:
     model = make_model(tiny_config())
     policy = StartPolicy(model, bf16=True)

@@ -409,7 +409,8 @@ def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
     # DAgger's own episodes: the bare policy presses on into a wall; the reflex never drives into one twice.
     assert runs[False][0] > 0 and runs[True][0] == 0
     # The val_seen scoring runs the reflex too: the same weights end their episodes elsewhere.
-    assert runs[False][1]["distance_left_m"] != runs[True][1]["distance_left_m"]
+    left = [runs[unstick][1]["distance_left_m"] for unstick in (False, True)]
+    assert all(np.isfinite(left)) and left[0] != left[1]
     code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), "--set", "unstick=2"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "unstick must be true or false" in err and "\n" not in err

@@ -86,11 +86,12 @@ class StartAgent:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
-        self._policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick)
-        self.model = self._policy.model  # the network it runs: with bf16 the copy, the float32 one let go
+        self.policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick)
+        self.model = self.policy.model  # the network it runs: with bf16 the copy, the float32 one let go
         self.look_for_sign = look_for_sign
         self.unstick = unstick
         self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
+        self._searched = False  # the last action was a search turn, not the model's
 
     @property
     def image_width(self) -> int:
@@ -101,27 +102,34 @@ class StartAgent:
         return int(self.model.config.image_height)
 
     def reset(self, destination: str, seed: int | None = None) -> None:
-        self._policy.reset(destination, seed)
+        self.policy.reset(destination, seed)
         self._search_turns = FULL_TURN if self.look_for_sign else 0
+        self._searched = False
 
     def act(self, observation: dict[str, Any]) -> int:
         if self._search_turns > 0:  # the model has not seen a frame yet: its history starts here
             if not int(observation["hint_visible"]):
                 self._search_turns -= 1
+                self._searched = True
                 return int(Action.TURN_LEFT)
             self._search_turns = 0
+        self._searched = False
         try:
-            return self._policy.act(observation)
+            return self.policy.act(observation)
         except (RuntimeError, ValueError) as error:
             raise SignnavError(f"START agent: {error}") from None
 
     def executed(self, action: int) -> None:
         """Tell the agent that ``action``, not the one :meth:`act` returned, was carried out (a safety layer
         or an operator overrode it), so that the model's history and the wall reflex count the action
-        taken. While the agent is still looking for a sign the model has no history yet: nothing to tell."""
-        if self._search_turns > 0:
+        taken. After a turn of the search for a sign the model has no history yet: nothing to tell."""
+        try:
+            Action(action)
+        except ValueError as error:
+            raise SignnavError(f"START agent: {error}") from None
+        if self._searched:
             return
         try:
-            self._policy.executed(action)
+            self.policy.executed(action)
         except (RuntimeError, ValueError) as error:
             raise SignnavError(f"START agent: {error}") from None

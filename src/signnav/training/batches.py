@@ -106,7 +106,8 @@ class EpisodeBatches:
     :func:`episode_batches` or :meth:`from_state`.
 
     Attributes:
-        epoch, index: the position: the next batch is batch ``index`` of epoch ``epoch``.
+        epoch, index: the position: the next batch is batch ``index`` of epoch ``epoch`` (with replicas,
+            the next round starts there, and this replica's batch of it is ``index + rank``).
         coefficient: the inflection coefficient used.
         prefetch: load the next batch in a thread while this one is used (the same batches, in the same
             order; not part of the state).

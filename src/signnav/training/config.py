@@ -61,7 +61,8 @@ class TrainConfig:
         dagger_p: iteration i executes the expert's action with probability ``dagger_p ** i`` (VLN-CE: 0.75).
         dagger_episodes: train episodes run by the policy-and-expert mixture per iteration.
         dagger_epochs: passes over the aggregated data per iteration.
-        dagger_updates: at most this many updates per DAgger epoch (None: the whole pass). An epoch's
+        dagger_updates: at most this many updates per DAgger epoch (None: the whole pass; under DDP an
+            update takes a round of one batch a replica). An epoch's
             batches are in random order, so its first updates train on a uniform sample of the aggregate:
             a budget that does not grow with the aggregate as a whole pass does.
         dagger_expert_episodes: at most this many of the expert's (teacher forcing's) episodes join each

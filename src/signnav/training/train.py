@@ -150,7 +150,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
         group.barrier()
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
         batches = _batches(store, config, phase, progress, (group.rank, group.world))
-        stage_total = _stage_updates(store, config, phase)
+        stage_total = _stage_updates(store, config, phase, group.world)
         budget = _phase_budget(batches, config, phase)
         for batch in _bar(batches, budget, phase, config.progress and group.first):
             if batches.index > budget:  # this replica's round went past the phase's budget
@@ -215,10 +215,11 @@ def _module(average) -> torch.nn.Module | None:
 
 
 def _phase_budget(batches, config: TrainConfig, phase: Phase) -> int:
-    """The batches of the phase's epoch that it trains on: all of them, or ``dagger_updates`` in DAgger."""
+    """The batches of the phase's epoch that it trains on: all of them, or in DAgger those of
+    ``dagger_updates`` updates (a round of ``world`` batches an update under DDP)."""
     total = batches.batches_in_epoch(batches.epoch)
     if phase.kind == "dagger" and config.dagger_updates is not None:
-        return min(total, config.dagger_updates)
+        return min(total, config.dagger_updates * batches.world)
     return total
 
 
@@ -453,14 +454,16 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any],
     )
 
 
-def _stage_updates(store, config: TrainConfig, phase: Phase) -> int:
+def _stage_updates(store, config: TrainConfig, phase: Phase, world: int = 1) -> int:
+    """The updates of the teacher-forcing stage (a replica's, under DDP: one a round of ``world`` batches),
+    over which the learning rate decays."""
     from signnav.training.batches import EpisodeBatches
 
     if phase.kind != "teacher":
         return 1
     context = config.model_config().history_length - 1
     batches = EpisodeBatches(store, config.batch_frames, config.max_len, 0, context, 1.0, epochs=1)
-    return batches.batches_in_epoch(0) * config.teacher_epochs
+    return batches.batches_in_epoch(0) // world * config.teacher_epochs
 
 
 def _update(model, optimizer, batch: dict[str, torch.Tensor], lr: float, config: TrainConfig) -> float:
