@@ -125,11 +125,7 @@ class StartAgent:
         taken. After a turn of the search for a sign the model has no history yet: nothing to tell."""
         try:
             Action(action)
-        except ValueError as error:
-            raise SignnavError(f"START agent: {error}") from None
-        if self._searched:
-            return
-        try:
-            self.policy.executed(action)
+            if not self._searched:
+                self.policy.executed(action)
         except (RuntimeError, ValueError) as error:
             raise SignnavError(f"START agent: {error}") from None

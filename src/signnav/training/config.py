@@ -62,9 +62,9 @@ class TrainConfig:
         dagger_episodes: train episodes run by the policy-and-expert mixture per iteration.
         dagger_epochs: passes over the aggregated data per iteration.
         dagger_updates: at most this many updates per DAgger epoch (None: the whole pass; under DDP an
-            update takes a round of one batch a replica). An epoch's
-            batches are in random order, so its first updates train on a uniform sample of the aggregate:
-            a budget that does not grow with the aggregate as a whole pass does.
+            update takes a round of one batch a replica). An epoch's batches are in random order, so its
+            first updates train on a uniform sample of the aggregate: a budget that does not grow with the
+            aggregate as a whole pass does.
         dagger_expert_episodes: at most this many of the expert's (teacher forcing's) episodes join each
             DAgger epoch's aggregate, a new random subset every iteration (None: all of them). The teacher
             stage holds far more episodes than an iteration adds (8,000 against 800 on lsi), which would
