@@ -210,3 +210,16 @@ def test_replicas_share_each_round_and_load_only_their_own_batch(store, monkeypa
     assert {(r.epoch, r.index) for r in replicas} == {(1, 3 * whole[1])}  # the same position in all
     with pytest.raises(ValueError, match="replica"):
         EpisodeBatches.from_state(store, state, replica=(3, 3))
+
+
+def test_an_epoch_with_fewer_batches_than_replicas_is_an_error_not_zero_updates(store) -> None:
+    plain = episode_batches(
+        store, batch_frames=20, rng=np.random.default_rng(5), max_len=8, context=2, epochs=1
+    )
+    count = plain.batches_in_epoch(0)
+    state = {**plain.state_dict(), "epoch": 0, "index": 0}
+    with pytest.raises(
+        SignnavError, match=f"an epoch has {count} batches, fewer than the {count + 1} replicas"
+    ):
+        list(EpisodeBatches.from_state(store, state, replica=(0, count + 1)))
+    assert len(list(EpisodeBatches.from_state(store, state, replica=(0, count)))) == 1  # one whole round

@@ -221,7 +221,7 @@ class EpisodeBatches:
             count = len(self._epoch(epoch))
             if index + self.world <= count:
                 return epoch, index
-            if count < self.world and self.epochs is None:
+            if count < self.world:  # no whole round, in this epoch or any other: say so, not zero updates
                 raise SignnavError(f"an epoch has {count} batches, fewer than the {self.world} replicas")
             epoch, index = epoch + 1, 0
         return None
