@@ -19,6 +19,23 @@ def test_weighted_cross_entropy_by_hand():
     )
 
 
+def test_a_second_right_action_costs_minus_log_of_either_and_pulls_both_up():
+    logits = torch.log(torch.tensor([[[0.5, 0.25, 0.125, 0.125], [0.1, 0.6, 0.2, 0.1], [0.25] * 4]]))
+    actions = torch.tensor([[0, 2, 1]])
+    alternatives = torch.tensor([[0, 1, 3]])  # the same at the first step: plain cross-entropy there
+    mask = torch.tensor([[True, True, False]])
+    expected = (-math.log(0.5) - math.log(0.2 + 0.6)) / 2
+    loss = action_loss(logits, actions, mask=mask, alternatives=alternatives)
+    assert math.isclose(loss.item(), expected, rel_tol=1e-6)
+    assert loss.item() < action_loss(logits, actions, mask=mask).item()
+    assert torch.equal(  # alternatives equal to the actions: the plain loss, to the bit
+        action_loss(logits, actions, mask=mask, alternatives=actions), action_loss(logits, actions, mask=mask)
+    )
+    step = logits[0, 1].clone().requires_grad_(True)
+    action_loss(step.view(1, 1, 4), actions[:, 1:2], alternatives=alternatives[:, 1:2]).backward()
+    assert step.grad[1] < 0 and step.grad[2] < 0 and step.grad[0] > 0 and step.grad[3] > 0
+
+
 def test_every_trainable_parameter_gets_a_gradient(tiny_config, make_inputs):
     config = tiny_config()
     model = StartModel(config)

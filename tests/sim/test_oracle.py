@@ -181,6 +181,8 @@ def test_a_tiled_field_and_a_full_one_give_the_same_actions(small_building_world
         ("heading_slack", math.pi),
         ("progress_slack", -0.01),
         ("collision_penalty", -1.0),
+        ("alternative_slack", -0.1),
+        ("alternative_slack", math.pi),
     ],
 )
 def test_bad_oracle_config_names_the_field(field: str, value: float) -> None:
@@ -210,3 +212,39 @@ def test_field_cache_keeps_within_its_memory_bound(small_building_world) -> None
     assert len(cache) == 2 and cache.nbytes <= 2 * one
     again = cache.field("s", grid, places[2])  # the most recent is kept, and not computed again
     assert again is cache.field("s", grid, places[2]) and not again.tiles.flags.writeable
+
+
+def test_the_second_opinion_keeps_going_where_the_expert_zigzags_and_is_as_good(
+    small_building_world, episodes, fields
+) -> None:
+    """Along the expert's own episodes, its second opinion (15 degrees of heading slack) differs only by going
+    forward where the expert turns, and taking it there and then following the expert costs no extra action
+    in most such states (what lets training count either as right)."""
+    world = small_building_world
+    differ = as_good = agree = 0
+    for episode in episodes:
+        oracle = _oracle(world, episode, fields)
+        strict = Oracle(
+            world.grid,
+            episode.goal.position,
+            episode.reference_path,
+            OracleConfig(alternative_slack=0.0),
+            field=oracle.field,
+        )
+        _, _, expert = rollout(oracle, Pose2(*episode.start_position[:2], episode.start_heading))
+        pose = Pose2(*episode.start_position[:2], episode.start_heading)
+        for t, action in enumerate(expert):
+            assert oracle.action(pose) == action and strict.alternative(pose) == action
+            other = oracle.alternative(pose)
+            if other == action:
+                agree += 1
+            else:
+                differ += 1
+                assert action in (Action.TURN_LEFT, Action.TURN_RIGHT) and other == Action.MOVE_FORWARD
+                _, _, rest = rollout(oracle, step(world.grid, pose, other).pose)
+                as_good += 1 + len(rest) <= len(expert) - t
+            if action == Action.STOP:
+                break
+            pose = step(world.grid, pose, action).pose
+    assert differ > 0.1 * (differ + agree)  # the default expert's turns are often a choice
+    assert as_good >= 0.75 * differ  # 78 of 95 here

@@ -29,7 +29,7 @@ def make_sequence() -> Callable[..., EpisodeSequence]:
         rng = np.random.default_rng(episode_id if seed is None else seed)
         s = SYNTHETIC_SIZE
         actions = rng.integers(0, 4, length).astype(np.uint8)
-        return EpisodeSequence(
+        sequence = dict(
             episode_id=episode_id,
             scene_id=scene_id,
             rgb=rng.integers(0, 256, (length, s, s, 3), dtype=np.uint8),
@@ -41,5 +41,8 @@ def make_sequence() -> Callable[..., EpisodeSequence]:
             actions=actions,
             previous_actions=np.concatenate([[START_ACTION], actions[:-1]]).astype(np.uint8),
         )
+        second = rng.integers(0, 4, length).astype(np.uint8)  # drawn last: the arrays above are unchanged
+        alternatives = np.where(rng.random(length) < 0.3, second, sequence["oracle_actions"]).astype(np.uint8)
+        return EpisodeSequence(**sequence, oracle_alternatives=alternatives)
 
     return make

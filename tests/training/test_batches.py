@@ -74,6 +74,7 @@ def test_a_batch_holds_the_stored_steps_with_their_weights(store) -> None:
                 batch["depth"][i, :n, 0].numpy(), sequence.depth[steps, ..., 0].astype(np.float32)
             )
             assert np.array_equal(batch["actions"][i, :n].numpy(), sequence.oracle_actions[steps])
+            assert np.array_equal(batch["alternatives"][i, :n].numpy(), sequence.oracle_alternatives[steps])
             assert np.array_equal(batch["prev_action"][i, :n].numpy(), sequence.previous_actions[steps])
             context = 0 if start == 0 else 3
             assert batch["loss_mask"][i].tolist() == [False] * context + [True] * (n - context) + [False] * (

@@ -50,8 +50,21 @@ def test_sequences_hold_what_the_environment_shows_along_the_oracle(
                     shown = shown.astype(np.float16).astype(np.float32)
                 assert np.array_equal(stored, shown), (sequence.episode_id, t, key)
             assert sequence.oracle_actions[t] == info["oracle_action"]
+            assert sequence.oracle_alternatives[t] == env.sim.oracle_alternative()
             observation, _, terminated, truncated, info = env.step(int(sequence.actions[t]))
             assert (terminated or truncated) == (t == len(sequence) - 1)
+
+
+def test_the_experts_second_opinion_goes_forward_where_it_turns(expert) -> None:
+    """Where the two differ, the expert turns and its second opinion (15 degrees of heading slack) keeps the
+    heading; they differ at some steps of every few episodes."""
+    differ = 0
+    for sequence in expert:
+        where = sequence.oracle_alternatives != sequence.oracle_actions
+        assert set(sequence.oracle_actions[where].tolist()) <= {2, 3}
+        assert set(sequence.oracle_alternatives[where].tolist()) <= {1}
+        differ += int(where.sum())
+    assert differ > 0
 
 
 def test_teacher_forcing_executes_the_oracle_and_records_the_previous_action(expert) -> None:

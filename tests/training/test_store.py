@@ -119,3 +119,27 @@ def test_describe_counts_bytes_per_frame(tmp_path, tiny_dataset, synthetic_sim, 
     assert description["bytes"] == files and description["bytes_per_frame"] == pytest.approx(
         files / 16, abs=0.1
     )
+
+
+def test_a_store_written_before_second_opinions_reads_the_experts_action_there(
+    tmp_path, tiny_dataset, synthetic_sim, make_sequence
+) -> None:
+    """A shard from before ``oracle_alternatives`` was recorded (no such members, no flag in the index)
+    still reads, its second opinions the expert's own actions; the store says it lacks them."""
+    sequences = [make_sequence(i, 6) for i in range(3)]
+    assert any(not np.array_equal(s.oracle_alternatives, s.oracle_actions) for s in sequences)
+    store = FrameStore(tmp_path, data=tiny_dataset, split="train", sim=synthetic_sim)
+    store.add(sequences)
+    assert store.alternatives_recorded
+    shard = tmp_path / "shards" / store.entries[0].shard
+    with np.load(shard) as old:
+        kept = {name: old[name] for name in old.files if not name.endswith(".oracle_alternatives")}
+    np.savez(shard, **kept)
+    index = json.loads((tmp_path / "index.json").read_text())
+    del index["shards"][0]["alternatives"]
+    (tmp_path / "index.json").write_text(json.dumps(index))
+    again = FrameStore(tmp_path)
+    assert not again.alternatives_recorded
+    for stored, original in zip(again, sequences, strict=True):
+        assert np.array_equal(stored.oracle_alternatives, original.oracle_actions)
+        assert np.array_equal(stored.rgb, original.rgb) and np.array_equal(stored.actions, original.actions)

@@ -326,6 +326,36 @@ def test_oracle_overrides_set_the_expert_whose_actions_are_learnt(tiny_dataset: 
         training.train(_config(tiny_dataset, tmp_path / "smooth", stage="teacher"))
 
 
+def test_alternative_labels_train_on_the_experts_second_opinion_too(
+    tiny_dataset: Path, tmp_path: Path, monkeypatch
+) -> None:
+    import signnav.models
+
+    passed: list = []
+    real = signnav.models.action_loss
+
+    def loss(logits, actions, weights, mask, alternatives=None):
+        passed.append((actions.clone(), None if alternatives is None else alternatives.clone(), mask.clone()))
+        return real(logits, actions, weights, mask, alternatives)
+
+    monkeypatch.setattr(signnav.models, "action_loss", loss)
+    training.train(_config(tiny_dataset, tmp_path / "plain", stage="teacher", max_updates=2))
+    assert len(passed) == 2 and all(alternatives is None for _, alternatives, _ in passed)
+    passed.clear()
+    run = tmp_path / "either"
+    training.train(_config(tiny_dataset, run, stage="teacher", alternative_labels=True, max_updates=2))
+    assert len(passed) == 2 and all(alternatives is not None for _, alternatives, _ in passed)
+    differ = sum(int(((a != b) & m).sum()) for a, b, m in passed)
+    assert differ > 0  # the second opinions are not the actions everywhere
+    # A store from before second opinions were recorded cannot train with them: one line, not a silent CE.
+    index = json.loads((run / "frames" / "index.json").read_text())
+    for shard in index["shards"]:
+        shard.pop("alternatives")
+    (run / "frames" / "index.json").write_text(json.dumps(index))
+    with pytest.raises(SignnavError, match="collected before the expert's second opinion was recorded"):
+        training.train(_config(tiny_dataset, run, stage="teacher", alternative_labels=True))
+
+
 def test_ema_decay_scores_keeps_and_resumes_the_moving_average_of_the_weights(
     tiny_dataset: Path, tmp_path: Path, monkeypatch
 ) -> None:

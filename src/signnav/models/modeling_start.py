@@ -285,20 +285,36 @@ class StartModel(nn.Module):
 
 
 def action_loss(
-    logits: Tensor, actions: Tensor, weights: Tensor | None = None, mask: Tensor | None = None
+    logits: Tensor,
+    actions: Tensor,
+    weights: Tensor | None = None,
+    mask: Tensor | None = None,
+    alternatives: Tensor | None = None,
 ) -> Tensor:
     """Weighted cross-entropy: sum_t w_t CE(logits_t, a*_t) / sum_t w_t over the real steps of the batch.
+
+    With ``alternatives`` (a second action a'_t counted as right, the expert's second opinion), a step where
+    a'_t differs from a*_t costs -log(p(a*_t) + p(a'_t)) instead: either answer is right, and the model is
+    not pushed towards the expert's arbitrary pick between two equally good actions.
 
     Args:
         logits: (B, T, 4), as ``StartModel.forward`` gives them (computed in float32 whatever their dtype).
         actions: (B, T) int64 teacher actions; any value on padded steps.
         weights: (B, T) per-step weights (inflection weighting is the trainer's); None weighs all steps 1.
         mask: (B, T) bool, True on real steps; None takes all as real.
+        alternatives: (B, T) int64 second right actions, or None (plain cross-entropy).
     """
     mask = torch.ones_like(actions, dtype=torch.bool) if mask is None else mask.bool()
     weights = torch.ones_like(logits[..., 0], dtype=torch.float32) if weights is None else weights.float()
     targets = actions.masked_fill(~mask, 0)
     ce = F.cross_entropy(logits.float().flatten(0, 1), targets.flatten(), reduction="none").view_as(targets)
+    if alternatives is not None:
+        others = alternatives.masked_fill(~mask, 0)
+        log_p = F.log_softmax(logits.float(), dim=-1)
+        either = -torch.logaddexp(
+            log_p.gather(-1, targets[..., None])[..., 0], log_p.gather(-1, others[..., None])[..., 0]
+        )
+        ce = torch.where(others == targets, ce, either)
     weights = torch.where(mask, weights, torch.zeros_like(weights))
     ce = torch.where(mask, ce, torch.zeros_like(ce))
     return (ce * weights).sum() / weights.sum().clamp_min(1e-12)

@@ -57,6 +57,13 @@ class OracleConfig:
             before the oracle turns (off the path).
         collision_penalty: metres of progress a move that touches a wall is counted short (off the path), so
             that the expert keeps clear of walls where it can.
+        alternative_slack: the heading slack (radians) of the expert's second opinion,
+            :meth:`Oracle.alternative`: the same rules with this slack (or ``heading_slack``, if larger).
+            With 15-degree turns the default expert's turn is often one of two equally good actions (turning
+            now or a step later), and the second opinion is the other one: on lsi train episodes branched at
+            every step, the pair of the two lies within the actions as good as the expert's (the same
+            success, no more steps, NDTW within 0.02) at 97 % of the steps and covers them at 94 % with 15
+            degrees (``benchmarks/label_ambiguity.py``). Training may count either as right.
     """
 
     stop_distance: float = 0.25
@@ -65,6 +72,7 @@ class OracleConfig:
     heading_slack: float = 0.0
     progress_slack: float = 0.02
     collision_penalty: float = 0.1
+    alternative_slack: float = math.radians(15.0)
 
     def __post_init__(self) -> None:
         if not 0.0 < self.stop_distance <= 5.0:
@@ -83,6 +91,10 @@ class OracleConfig:
             raise ValueError(f"OracleConfig.progress_slack must be >= 0 m, got {self.progress_slack}")
         if self.collision_penalty < 0:
             raise ValueError(f"OracleConfig.collision_penalty must be >= 0 m, got {self.collision_penalty}")
+        if not 0.0 <= self.alternative_slack < math.pi:
+            raise ValueError(
+                f"OracleConfig.alternative_slack must be in [0, pi) radians, got {self.alternative_slack}"
+            )
 
 
 class OracleRules(NamedTuple):
@@ -167,6 +179,9 @@ class Oracle:
             self.config.progress_slack,
             self.config.collision_penalty,
         )
+        self._alternative_rules = self._rules._replace(
+            heading_slack=max(self.config.heading_slack, self.config.alternative_slack)
+        )
         self._path = None if reference_path is None else _polyline(reference_path)
 
     def distance_to_goal(self, xy: np.ndarray) -> float:
@@ -177,12 +192,20 @@ class Oracle:
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
+        return self._decide(pose, self._rules)
+
+    def alternative(self, pose: Pose2) -> Action:
+        """The expert's second opinion at ``pose``: its action with ``config.alternative_slack`` of heading
+        slack (see :class:`OracleConfig`); :meth:`action`'s where the two agree, as off the path."""
+        return self._decide(pose, self._alternative_rules)
+
+    def _decide(self, pose: Pose2, rules: OracleRules) -> Action:
         path = self._path
         code = _decide(
             motion_grid(self.grid),
             self.field.index,
             self.field.tiles,
-            self._rules,
+            rules,
             _NO_PATH if path is None else path,
             path is not None,
             float(pose.x),

@@ -275,6 +275,12 @@ class Simulator:
         assert self._oracle is not None
         return int(self._oracle.action(self.pose))
 
+    def oracle_alternative(self) -> int:
+        """The expert's second opinion at the current pose (:meth:`~signnav.sim.oracle.Oracle.alternative`):
+        an action as good as :meth:`oracle_action`'s at most steps where the two differ."""
+        assert self._oracle is not None
+        return int(self._oracle.alternative(self.pose))
+
     def succeeded(self) -> bool:
         """STOP was called within the goal radius (Euclidean, as the paper's SR)."""
         assert self.episode is not None

@@ -26,6 +26,7 @@ key                 shape                dtype    what
                                                   (4 at an episode's start)
 ``mask``            (B, T)               bool     real steps (context included); False on padding
 ``actions``         (B, T)               int64    the oracle's actions: the targets (0 on padding)
+``alternatives``    (B, T)               int64    the oracle's second opinions (``actions`` where none)
 ``loss_mask``       (B, T)               bool     the steps whose loss counts (``mask`` without the context)
 ``weights``         (B, T)               float32  inflection weights on ``loss_mask``, 0 elsewhere
 ``episode_id``      (B,)                 int64
@@ -268,6 +269,7 @@ class EpisodeBatches:
             "prev_action": np.zeros((b, t), np.int64),
             "mask": np.zeros((b, t), bool),
             "actions": np.zeros((b, t), np.int64),
+            "alternatives": np.zeros((b, t), np.int64),
             "loss_mask": np.zeros((b, t), bool),
             "weights": np.zeros((b, t), np.float32),
             "episode_id": np.zeros(b, np.int64),
@@ -283,6 +285,7 @@ class EpisodeBatches:
             out["prev_action"][i, :n] = sequence.previous_actions[steps]
             out["mask"][i, :n] = True
             out["actions"][i, :n] = sequence.oracle_actions[steps]
+            out["alternatives"][i, :n] = sequence.oracle_alternatives[steps]
             out["loss_mask"][i, piece.loss_start - piece.start : n] = True
             weights = inflection_weights(sequence.oracle_actions, self.coefficient)[steps]
             out["weights"][i, :n] = np.where(out["loss_mask"][i, :n], weights, 0.0)

@@ -102,6 +102,14 @@ class TrainConfig:
             ``unstick``) wherever the policy drives: in DAgger's collection and in the val_seen scoring, so
             that the policy visits, and is chosen on, the states the deployed agent does (not the loops at a
             wall of a model that never learnt to leave one). False: the bare model, as the paper's.
+        alternative_labels: count the expert's second opinion (:meth:`~signnav.sim.oracle.Oracle.alternative`,
+            recorded at every step of the run's store) as right too: a step where it differs from the
+            expert's action costs -log(p(a*) + p(a')) (:func:`~signnav.models.action_loss`). The default
+            expert's turns are often one of two equally good actions (turn now or a step later): in 40 lsi
+            train episodes branched at every step, 69-73 % of its LEFT and RIGHT labels had another action as
+            good, and a teacher-forced model's accuracy on them was 0.74 against the expert's pick and 0.95
+            counting any as-good action (``benchmarks/label_ambiguity.py``). False: the expert's action
+            alone, as the paper's training.
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
@@ -139,6 +147,7 @@ class TrainConfig:
     inflection_coefficient: float | None = None
     ema_decay: float | None = None
     unstick: bool = False
+    alternative_labels: bool = False
     bf16: bool = True
     seed: int = 0
     workers: int = 2
@@ -177,8 +186,9 @@ class TrainConfig:
         for name, low, high in (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0)):
             if not low <= getattr(self, name) <= high:
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
-        if not isinstance(self.unstick, bool):
-            raise SignnavError(f"unstick must be true or false, got {self.unstick!r}")
+        for name in ("unstick", "alternative_labels"):
+            if not isinstance(getattr(self, name), bool):
+                raise SignnavError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.weight_decay < 0 or self.grad_clip <= 0:
             raise SignnavError("weight_decay must be >= 0 and grad_clip > 0")
         if self.dagger_step_limit is not None and not (

@@ -45,7 +45,7 @@ STORED_DTYPES: dict[str, np.dtype] = {
     "hint_box": np.dtype(np.float32),
     "hint_visible": np.dtype(np.uint8),
 }
-ACTION_KEYS: tuple[str, ...] = ("oracle_actions", "actions", "previous_actions")
+ACTION_KEYS: tuple[str, ...] = ("oracle_actions", "actions", "previous_actions", "oracle_alternatives")
 
 
 @dataclass(frozen=True, eq=False)
@@ -62,6 +62,9 @@ class EpisodeSequence:
         oracle_actions: (T,) uint8, the expert's action at each step's state (the target).
         actions: (T,) uint8, the action executed at each step.
         previous_actions: (T,) uint8, the action executed before each step; ``START_ACTION`` first.
+        oracle_alternatives: (T,) uint8, the expert's second opinion at each step's state
+            (:meth:`~signnav.sim.oracle.Oracle.alternative`), which training may also count as right; the
+            same as ``oracle_actions`` if not given (sequences collected before it was recorded).
     """
 
     episode_id: int
@@ -74,8 +77,11 @@ class EpisodeSequence:
     oracle_actions: np.ndarray
     actions: np.ndarray
     previous_actions: np.ndarray
+    oracle_alternatives: np.ndarray | None = None
 
     def __post_init__(self) -> None:
+        if self.oracle_alternatives is None:
+            object.__setattr__(self, "oracle_alternatives", np.array(self.oracle_actions, copy=True))
         length = len(self.actions)
         for key in (*OBSERVATION_KEYS, *ACTION_KEYS):
             value = getattr(self, key)
@@ -243,6 +249,7 @@ def _run_lockstep(
         live = np.flatnonzero(running)
         observations = _observe([sims[i] for i in live], assets)
         oracle = np.array([sims[i].oracle_action() for i in live], dtype=np.int64)
+        alternative = [sims[i].oracle_alternative() for i in live]
         executed = oracle
         if policy is not None:
             shown = _show(shown, observations, live, n)
@@ -251,7 +258,11 @@ def _run_lockstep(
             executed = np.where(draws < beta, oracle, chosen)
         for k, i in enumerate(live):
             recorders[i].add(
-                {key: v[k] for key, v in observations.items()}, oracle[k], executed[k], previous[i]
+                {key: v[k] for key, v in observations.items()},
+                oracle[k],
+                alternative[k],
+                executed[k],
+                previous[i],
             )
             outcome = sims[i].step(int(executed[k]))
             previous[i] = executed[k]
@@ -311,10 +322,13 @@ class _Recorder:
     def __init__(self) -> None:
         self.steps: dict[str, list[Any]] = {key: [] for key in (*OBSERVATION_KEYS, *ACTION_KEYS)}
 
-    def add(self, observation: Observation, oracle: int, executed: int, previous: int) -> None:
+    def add(
+        self, observation: Observation, oracle: int, alternative: int, executed: int, previous: int
+    ) -> None:
         for key in OBSERVATION_KEYS:
             self.steps[key].append(observation[key])
         self.steps["oracle_actions"].append(oracle)
+        self.steps["oracle_alternatives"].append(alternative)
         self.steps["actions"].append(executed)
         self.steps["previous_actions"].append(previous)
 

@@ -9,7 +9,8 @@ for its k-th sequence and each of the sequence's arrays (:attr:`EpisodeSequence.
 episode decompresses only its own members. Shards and then the index are written atomically
 (:func:`signnav.fileio.atomic_write_bytes`): a store that was stopped while adding holds every shard its index
 names, and adding again picks up from there (a half-written shard that the index does not name is written
-over). One writer at a time.
+over). One writer at a time. Shards written before the expert's second opinion was recorded (their index entry
+has no ``"alternatives": true``) have no ``oracle_alternatives`` members; they read as the expert's action.
 
 Each sequence is stored under a ``tag`` (``"expert"``, ``"dagger-1"``, ...): an episode appears at most
 once per tag, so the aggregated data of DAgger's iterations can live in one store.
@@ -142,6 +143,12 @@ class FrameStore:
         """The tags in the store, in the order they were first added."""
         return list(dict.fromkeys(e.tag for e in self._entries))
 
+    @property
+    def alternatives_recorded(self) -> bool:
+        """Whether every shard holds the expert's second opinion (``oracle_alternatives``); shards written
+        before signnav recorded it read it as the expert's own action."""
+        return all(shard.get("alternatives", False) for shard in self._index["shards"])
+
     def episode_ids(self, tag: str) -> set[int]:
         """The episodes stored under ``tag`` (what is left to collect after an interrupted ``add``)."""
         return {e.episode_id for e in self._entries if e.tag == tag}
@@ -153,7 +160,9 @@ class FrameStore:
         """Stored sequence ``index``, read from its shard (only its own members)."""
         entry = self._entries[index]
         with self._open(entry.shard) as shard:
-            arrays = {key: shard[f"{entry.slot}.{key}"] for key in ARRAY_KEYS}
+            members = set(shard.files)  # an older shard has no oracle_alternatives
+            names = {key: f"{entry.slot}.{key}" for key in ARRAY_KEYS}
+            arrays = {key: shard[name] for key, name in names.items() if name in members}
         return EpisodeSequence(entry.episode_id, entry.scene_id, **arrays)
 
     def __iter__(self) -> Iterator[EpisodeSequence]:
@@ -214,7 +223,8 @@ class FrameStore:
         members = {f"{k}.{key}": value for k, s in enumerate(sequences) for key, value in s.arrays.items()}
         atomic_write_bytes(self.folder / "shards" / name, _npz_bytes(members))
         episodes = [[int(s.episode_id), s.scene_id, len(s)] for s in sequences]
-        self._index["shards"].append({"file": name, "tag": tag, "episodes": episodes})
+        shard = {"file": name, "tag": tag, "episodes": episodes, "alternatives": True}
+        self._index["shards"].append(shard)
         write_json(self.index_path, self._index)
         self._entries = _entries(self._index["shards"])
         return len(sequences)

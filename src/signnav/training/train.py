@@ -149,6 +149,11 @@ def train(config: TrainConfig) -> dict[str, Any]:
             )
         group.barrier()
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
+        if config.alternative_labels and not store.alternatives_recorded:
+            raise SignnavError(
+                f"{out / 'frames'}: collected before the expert's second opinion was recorded; "
+                "train with alternative_labels=false, or in a new run folder"
+            )
         batches = _batches(store, config, phase, progress, (group.rank, group.world))
         stage_total = _stage_updates(store, config, phase, group.world)
         budget = _phase_budget(batches, config, phase)
@@ -478,7 +483,8 @@ def _update(model, optimizer, batch: dict[str, torch.Tensor], lr: float, config:
         group["lr"] = lr
     with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
         logits = model(inputs)
-    loss = action_loss(logits.float(), batch["actions"], batch["weights"], batch["loss_mask"])
+    alternatives = batch["alternatives"] if config.alternative_labels else None
+    loss = action_loss(logits.float(), batch["actions"], batch["weights"], batch["loss_mask"], alternatives)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(model.parameters(), config.grad_clip)
