@@ -62,8 +62,8 @@ class OracleConfig:
             With 15-degree turns the default expert's turn is often one of two equally good actions (turning
             now or a step later), and the second opinion is the other one: on lsi train episodes branched at
             every step, the pair of the two lies within the actions as good as the expert's (the same
-            success, no more steps, NDTW within 0.02) at 97 % of the steps and covers them at 94 % with 15
-            degrees (``benchmarks/label_ambiguity.py``). Training may count either as right.
+            success, no more steps, NDTW within 0.02) at 96 % of the steps and covers them at 95 % with 15
+            degrees (40 episodes, ``benchmarks/label_ambiguity.py``). Training may count either as right.
     """
 
     stop_distance: float = 0.25

@@ -106,7 +106,7 @@ class TrainConfig:
             recorded at every step of the run's store) as right too: a step where it differs from the
             expert's action costs -log(p(a*) + p(a')) (:func:`~signnav.models.action_loss`). The default
             expert's turns are often one of two equally good actions (turn now or a step later): in 40 lsi
-            train episodes branched at every step, 69-73 % of its LEFT and RIGHT labels had another action as
+            train episodes branched at every step, 68-73 % of its LEFT and RIGHT labels had another action as
             good, and a teacher-forced model's accuracy on them was 0.74 against the expert's pick and 0.95
             counting any as-good action (``benchmarks/label_ambiguity.py``). False: the expert's action
             alone, as the paper's training.
