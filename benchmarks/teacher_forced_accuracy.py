@@ -7,8 +7,10 @@ Usage: .venv/bin/python benchmarks/teacher_forced_accuracy.py --run runs/start-s
 For each tag of the run's frame store (``expert``: teacher forcing's episodes; ``dagger-i``: iteration i's,
 the learner's own states), ``--episodes`` of its episodes (spread evenly) are run through the model with the
 causal history window it trains with, and the share of steps whose most likely action is the expert's is
-printed: over all steps, with a hint in view or not, by how many steps ago a hint was last in view (is the
-history window long enough?), where the expert changes action or repeats it, and by the expert's action. The
+printed (``either``: counting the expert's second opinion, ``oracle_alternatives``, as right too, where
+the store has it): over all steps, with a hint in view or not, by how many steps ago a hint was last in view
+(is the history window long enough?), where the expert changes action or repeats it, and by the expert's
+action. The
 expert's actions here are the labels the run learnt from. A low share on the ``expert`` tag is what the
 model cannot fit; a lower one on a DAgger tag is what it has not learnt of the states it gets itself into.
 """
@@ -67,6 +69,7 @@ def main() -> None:
                 predicted = model(inputs).float().argmax(-1)
             scored, label = batch["loss_mask"], batch["actions"]
             right, visible = predicted == label, batch["hint_visible"]
+            either = right | (predicted == batch["alternatives"])
             changes = label != batch["prev_action"]
             since = steps_since_hint(visible, batch["mask"])
             groups = {
@@ -82,10 +85,14 @@ def main() -> None:
                 **{f"expert {name}": scored & (label == a) for a, name in enumerate(NAMES)},
             }
             for name, where in groups.items():
-                total = counts.setdefault(name, [0, 0])
+                total = counts.setdefault(name, [0, 0, 0])
                 total[0] += int((right & where).sum())
-                total[1] += int(where.sum())
-        row = {name: {"accuracy": round(r / max(n, 1), 3), "steps": n} for name, (r, n) in counts.items()}
+                total[1] += int((either & where).sum())
+                total[2] += int(where.sum())
+        row = {
+            name: {"accuracy": round(r / max(n, 1), 3), "either": round(e / max(n, 1), 3), "steps": n}
+            for name, (r, e, n) in counts.items()
+        }
         print(json.dumps({"tag": tag, "episodes": len(chosen), "checkpoint": args.checkpoint, **row}))
 
 
