@@ -2,18 +2,19 @@
 as good as the expert's: the expert's episodes of a training run, branched at every step.
 
 Usage: .venv/bin/python benchmarks/label_ambiguity.py --run runs/start-k16 --data runs/lsi \
-    --checkpoint runs/start-k16/teacher.safetensors --episodes 40 [--steps 2] [--ndtw 0.02]
+    --checkpoint runs/start-k16/teacher.safetensors --episodes 40 [--tag dagger-3] [--steps 0] [--ndtw 0.02]
 
-For ``--episodes`` of the run's expert episodes (its frame store's ``expert`` tag, spread evenly), the stored
-actions are replayed in the simulator (the run's own ``SimConfig``, noise-free) to recover the pose of every
+For ``--episodes`` of the run's expert episodes (its frame store's ``expert`` tag, spread evenly; ``--tag
+dagger-i`` for a DAgger iteration's, the states the policy got itself into), the stored executed actions are
+replayed in the simulator (the run's own ``SimConfig``, noise-free) to recover the pose of every
 step. At each step, each action STOP, FORWARD, LEFT and RIGHT is tried in place of the expert's, and the
-expert then finishes the episode from there (poses only, nothing is rendered). An action is **as good** as
-the expert's when the episode so finished succeeds, takes at most ``--steps`` more actions than the expert's
-own episode (none by default: a turn the expert then has to undo costs two) and has an NDTW (1 m, as
-``signnav eval``) at most ``--ndtw`` below it. The checkpoint, if given, is run teacher forced over the same
-frames, its history window as in training. ``--proxy-slack D`` also checks a cheap stand-in for the good
-actions, the expert's action and that of the same expert with D degrees of heading slack: how often that pair
-lies within the good actions, and how often it covers them.
+expert then finishes the episode from there (poses only, nothing is rendered). An action is **as good** as the
+expert's when the episode so finished succeeds, takes at most ``--steps`` more actions than with the expert's
+own action there (none by default: a turn the expert then has to undo costs two) and has an NDTW (1 m, as
+``signnav eval``, of the whole path) at most ``--ndtw`` below it. The checkpoint, if given, is run teacher
+forced over the same frames, its history window as in training. ``--proxy-slack D`` also checks a cheap
+stand-in for the good actions, the expert's action and that of the same expert with D degrees of heading
+slack: how often that pair lies within the good actions, and how often it covers them.
 
 Prints one JSON line: the share of the expert's steps with more than one good action (labels that are a
 choice, not a fact of the state), the model's accuracy against the expert's action, and its accuracy when any
@@ -78,6 +79,7 @@ def main() -> None:
     parser.add_argument("--data", required=True, help="the run's dataset folder")
     parser.add_argument("--checkpoint", help="a model to score against the labels (optional)")
     parser.add_argument("--episodes", type=int, default=40)
+    parser.add_argument("--tag", default="expert", help="expert, or dagger-i (the policy's states)")
     parser.add_argument("--steps", type=int, default=0, help="extra actions a good action may cost")
     parser.add_argument("--ndtw", type=float, default=0.02, help="NDTW a good action may cost")
     parser.add_argument(
@@ -101,7 +103,9 @@ def main() -> None:
         model.eval()
         context = model.config.history_length - 1
     loader = EpisodeBatches(store, 1024, 1024, 0, context, coefficient=1.0, epochs=1)
-    entries = sorted((e for e in store.entries if e.tag == "expert"), key=lambda e: e.episode_id)
+    entries = sorted((e for e in store.entries if e.tag == args.tag), key=lambda e: e.episode_id)
+    if not entries:
+        raise SystemExit(f"label_ambiguity: no episodes tagged {args.tag!r} (tags: {store.tags})")
     chosen = sorted(spread_evenly(entries, args.episodes), key=lambda e: (e.scene_id, e.episode_id))
     fields = GoalFieldCache()
     proxies: dict[float, list[int]] = {}
@@ -138,7 +142,7 @@ def main() -> None:
         pose = Pose2(x, y, float(episode.start_heading))
         path = [np.array([pose.x, pose.y])]
         replay_ok = True
-        expert = None
+        executed = store[entry.index].actions.tolist()  # the expert's own, or (DAgger) the mixture's
         for t, label in enumerate(labels):
             if int(oracle.action(pose)) != label:
                 replay_ok = False  # the replay has left the stored episode (not expected without noise)
@@ -147,8 +151,6 @@ def main() -> None:
                 a: outcome(episode, *finish(assets.grid, oracle, sim.motion, pose, path, a, limit, t))
                 for a in range(4)
             }
-            if expert is None:
-                expert = results[label]
             best_ok, best_ndtw, best_steps = results[label]
             good = {
                 a
@@ -166,10 +168,10 @@ def main() -> None:
             row[1] += len(good) > 1
             row[2] += predicted[t] == label
             row[3] += predicted[t] == label or predicted[t] in good
-            if label == STOP:
+            if executed[t] == STOP:
                 break
-            result = move(assets.grid, pose, label, sim.motion)
-            if label == 1 and np.any(result.pose.position != path[-1]):
+            result = move(assets.grid, pose, executed[t], sim.motion)
+            if executed[t] == 1 and np.any(result.pose.position != path[-1]):
                 path.append(result.pose.position)
             pose = result.pose
         tally["replayed_as_stored"] += replay_ok
@@ -190,6 +192,7 @@ def main() -> None:
             {
                 "run": args.run,
                 "checkpoint": args.checkpoint,
+                "tag": args.tag,
                 "episodes": len(chosen),
                 "replayed_as_stored": tally["replayed_as_stored"],
                 "steps": tally["steps"],
