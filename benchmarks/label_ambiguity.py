@@ -13,8 +13,8 @@ expert's when the episode so finished succeeds, takes at most ``--steps`` more a
 own action there (none by default: a turn the expert then has to undo costs two) and has an NDTW (1 m, as
 ``signnav eval``, of the whole path) at most ``--ndtw`` below it. The checkpoint, if given, is run teacher
 forced over the same frames, its history window as in training. ``--proxy-slack D`` also checks a cheap
-stand-in for the good actions, the expert's action and that of the same expert with D degrees of heading
-slack: how often that pair lies within the good actions, and how often it covers them.
+stand-in for the good actions, the expert's action and its second opinion (``Oracle.alternative``) with D
+degrees of slack: how often that pair lies within the good actions, and how often it covers them.
 
 Prints one JSON line: the share of the expert's steps with more than one good action (labels that are a
 choice, not a fact of the state), the model's accuracy against the expert's action, and its accuracy when any
@@ -87,7 +87,7 @@ def main() -> None:
         type=float,
         action="append",
         default=[],
-        help="degrees: also score the set {the expert's action, that of the expert with this heading slack}",
+        help="degrees: also score the pair of the expert's action and its second opinion with this slack",
     )
     parser.add_argument("--threads", type=int, default=1)
     args = parser.parse_args()
@@ -122,7 +122,7 @@ def main() -> None:
                 assets.grid,
                 goal,
                 episode.reference_path,
-                replace(sim.oracle, heading_slack=math.radians(d)),
+                replace(sim.oracle, alternative_slack=math.radians(d)),
                 sim.motion,
                 field=field,
             )
@@ -158,7 +158,7 @@ def main() -> None:
                 if ok and steps <= best_steps + args.steps and ndtw >= best_ndtw - args.ndtw
             } | ({label} if best_ok else set())
             for d, other in relaxed.items():
-                proxy = {label, int(other.action(pose))}
+                proxy = {label, int(other.alternative(pose))}
                 counts = proxies.setdefault(d, [0, 0, 0])  # steps, proxy within good, good within proxy
                 counts[0] += 1
                 counts[1] += proxy <= good

@@ -10,9 +10,9 @@ causal history window it trains with, and the share of steps whose most likely a
 printed (``either``: counting the expert's second opinion, ``oracle_alternatives``, as right too, where
 the store has it): over all steps, with a hint in view or not, by how many steps ago a hint was last in view
 (is the history window long enough?), where the expert changes action or repeats it, and by the expert's
-action. The
-expert's actions here are the labels the run learnt from. A low share on the ``expert`` tag is what the
-model cannot fit; a lower one on a DAgger tag is what it has not learnt of the states it gets itself into.
+action. The expert's actions here are the labels the run learnt from. A low share on the ``expert`` tag is
+what the model cannot fit; a lower one on a DAgger tag is what it has not learnt of the states it gets itself
+into.
 """
 
 from __future__ import annotations

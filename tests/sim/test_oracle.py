@@ -217,9 +217,9 @@ def test_field_cache_keeps_within_its_memory_bound(small_building_world) -> None
 def test_the_second_opinion_keeps_going_where_the_expert_zigzags_and_is_as_good(
     small_building_world, episodes, fields
 ) -> None:
-    """Along the expert's own episodes, its second opinion (15 degrees of heading slack) differs only by going
-    forward where the expert turns, and taking it there and then following the expert costs no extra action
-    in most such states (what lets training count either as right)."""
+    """Along the expert's own episodes here, its second opinion (15 degrees of heading slack) differs only by
+    going forward where the expert turns, and taking it there and then following the expert costs no extra
+    action in most such states (what lets training count either as right)."""
     world = small_building_world
     differ = as_good = agree = 0
     for episode in episodes:

@@ -222,5 +222,5 @@ def test_an_epoch_with_fewer_batches_than_replicas_is_an_error_not_zero_updates(
     with pytest.raises(
         SignnavError, match=f"an epoch has {count} batches, fewer than the {count + 1} replicas"
     ):
-        list(EpisodeBatches.from_state(store, state, replica=(0, count + 1)))
+        EpisodeBatches.from_state(store, state, replica=(0, count + 1))  # up front, before any update
     assert len(list(EpisodeBatches.from_state(store, state, replica=(0, count)))) == 1  # one whole round

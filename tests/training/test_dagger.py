@@ -76,11 +76,13 @@ def test_beta_zero_executes_the_policy_and_labels_with_the_oracle(tiny_dataset, 
         episode = env.episode_list[env.index_of(sequence.episode_id)]
         _, info = env.reset(seed=episode_seed(5, episode), options={"episode_id": episode.episode_id})
         assert len(sequence) == info["max_steps"] == 40  # turning on the spot: truncated at the limit
-        labels = []
+        labels, seconds = [], []
         for action in sequence.actions:
             labels.append(info["oracle_action"])
+            seconds.append(env.sim.oracle_alternative())  # the second opinion, at the policy's states too
             _, _, _, truncated, info = env.step(int(action))
         assert truncated and np.array_equal(sequence.oracle_actions, labels)
+        assert np.array_equal(sequence.oracle_alternatives, seconds)
         assert len(set(labels)) > 1  # the oracle turns back towards the goal at some point
     (policy,) = factory.made  # one chunk: the episodes are of one scene
     assert policy.resets == [3]

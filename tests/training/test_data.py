@@ -56,8 +56,8 @@ def test_sequences_hold_what_the_environment_shows_along_the_oracle(
 
 
 def test_the_experts_second_opinion_goes_forward_where_it_turns(expert) -> None:
-    """Where the two differ, the expert turns and its second opinion (15 degrees of heading slack) keeps the
-    heading; they differ at some steps of every few episodes."""
+    """On these episodes, where the two differ, the expert turns and its second opinion (15 degrees of heading
+    slack) keeps the heading (where straight on were blocked it could be the other turn); they do differ."""
     differ = 0
     for sequence in expert:
         where = sequence.oracle_alternatives != sequence.oracle_actions

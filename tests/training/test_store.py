@@ -137,8 +137,9 @@ def test_a_store_written_before_second_opinions_reads_the_experts_action_there(
     np.savez(shard, **kept)
     index = json.loads((tmp_path / "index.json").read_text())
     del index["shards"][0]["alternatives"]
+    del index["sim"]["oracle"]["alternative_slack"]  # its SimConfig had no such field either
     (tmp_path / "index.json").write_text(json.dumps(index))
-    again = FrameStore(tmp_path)
+    again = FrameStore(tmp_path, data=tiny_dataset, split="train", sim=synthetic_sim)  # resumes
     assert not again.alternatives_recorded
     for stored, original in zip(again, sequences, strict=True):
         assert np.array_equal(stored.oracle_alternatives, original.oracle_actions)

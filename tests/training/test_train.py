@@ -347,12 +347,17 @@ def test_alternative_labels_train_on_the_experts_second_opinion_too(
     assert len(passed) == 2 and all(alternatives is not None for _, alternatives, _ in passed)
     differ = sum(int(((a != b) & m).sum()) for a, b, m in passed)
     assert differ > 0  # the second opinions are not the actions everywhere
-    # A store from before second opinions were recorded cannot train with them: one line, not a silent CE.
-    index = json.loads((run / "frames" / "index.json").read_text())
-    for shard in index["shards"]:
-        shard.pop("alternatives")
-    (run / "frames" / "index.json").write_text(json.dumps(index))
-    with pytest.raises(SignnavError, match="collected before the expert's second opinion was recorded"):
+    # Stores from before second opinions were recorded (no flags, no alternative_slack in their SimConfig):
+    # a run without alternative_labels resumes on one; a run with them stops with one line, not a silent CE.
+    for folder in (tmp_path / "plain", run):
+        index = json.loads((folder / "frames" / "index.json").read_text())
+        for shard in index["shards"]:
+            shard.pop("alternatives")
+        del index["sim"]["oracle"]["alternative_slack"]
+        (folder / "frames" / "index.json").write_text(json.dumps(index))
+    resumed = training.train(_config(tiny_dataset, tmp_path / "plain", stage="teacher", max_updates=1))
+    assert resumed["updates"] == 3
+    with pytest.raises(SignnavError, match="collected before signnav recorded the expert's second opinion"):
         training.train(_config(tiny_dataset, run, stage="teacher", alternative_labels=True))
 
 

@@ -158,6 +158,17 @@ class EpisodeBatches:
         self.prefetch = prefetch
         self._pool = None
         self._ahead = None
+        for e in range(self.epoch, self.epochs if self.epochs is not None and world > 1 else self.epoch):
+            self._whole_round(e)  # with a known end, too little data for the replicas fails here, up front
+
+    def _whole_round(self, epoch: int) -> int:
+        """Epoch ``epoch``'s batch count (each epoch packs its own shuffle, so the count varies a little);
+        SignnavError if it cannot make one round of ``world`` batches, one a replica: a DDP run with this
+        little data and this many replicas would make no update in that epoch without saying so."""
+        count = len(self._epoch(epoch))
+        if count < self.world:
+            raise SignnavError(f"an epoch has {count} batches, fewer than the {self.world} replicas")
+        return count
 
     @classmethod
     def from_state(
@@ -219,11 +230,8 @@ class EpisodeBatches:
         """The (epoch, index) of the next whole round of ``world`` batches at or after this position (with
         one replica, the next batch); None past the last epoch."""
         while self.epochs is None or epoch < self.epochs:
-            count = len(self._epoch(epoch))
-            if index + self.world <= count:
+            if index + self.world <= self._whole_round(epoch):
                 return epoch, index
-            if count < self.world:  # no whole round, in this epoch or any other: say so, not zero updates
-                raise SignnavError(f"an epoch has {count} batches, fewer than the {self.world} replicas")
             epoch, index = epoch + 1, 0
         return None
 

@@ -255,8 +255,9 @@ class FrameStore:
             )
         if split != self.split:
             raise SignnavError(f"{self.folder}: the store holds split {self.split!r}, not {split!r}")
-        if _sim_to_dict(sim) != self._index["sim"]:
-            differ = _differences(self._index["sim"], _sim_to_dict(sim))
+        stored = _sim_to_dict(_sim_from_dict(self._index["sim"]))  # a field added since counts at its default
+        if _sim_to_dict(sim) != stored:
+            differ = _differences(stored, _sim_to_dict(sim))
             raise SignnavError(f"{self.folder}: the store was rendered with another SimConfig ({differ})")
 
     def _open(self, shard: str):

@@ -133,6 +133,14 @@ def train(config: TrainConfig) -> dict[str, Any]:
     if config.stage == "dagger" and progress["phase"] < teacher_phases:
         raise SignnavError(f"{out}: teacher forcing is not finished; run --stage teacher (or all) first")
     end = teacher_phases if config.stage == "teacher" else len(phases)
+    if config.alternative_labels and (out / "frames" / "index.json").is_file():
+        from signnav.training.store import FrameStore
+
+        if not FrameStore(out / "frames").alternatives_recorded:
+            raise SignnavError(
+                f"{out / 'frames'}: episodes collected before signnav recorded the expert's second opinion, "
+                "so alternative_labels has nothing to learn from; start a new run folder"
+            )
     trained = group.wrap(model)
     writer = _tensorboard(out) if group.first else None
     done_updates = 0
@@ -149,11 +157,6 @@ def train(config: TrainConfig) -> dict[str, Any]:
             )
         group.barrier()
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
-        if config.alternative_labels and not store.alternatives_recorded:
-            raise SignnavError(
-                f"{out / 'frames'}: collected before the expert's second opinion was recorded; "
-                "train with alternative_labels=false, or in a new run folder"
-            )
         batches = _batches(store, config, phase, progress, (group.rank, group.world))
         stage_total = _stage_updates(store, config, phase, group.world)
         budget = _phase_budget(batches, config, phase)
