@@ -108,9 +108,10 @@ class TrainConfig:
             expert's turns are often one of two equally good actions (turn now or a step later): in 40 lsi
             train episodes branched at every step, 68-73 % of its LEFT and RIGHT labels had another action as
             good, and a teacher-forced model's accuracy on them was 0.74 against the expert's pick and 0.95
-            counting any as-good action (``benchmarks/label_ambiguity.py``). For a run from nothing: in
-            DAgger from a checkpoint trained without it, on the same data, it lowered val_seen SR after one
-            iteration (0.53 against 0.6225, 400 episodes). False: the expert's action alone, as the paper's.
+            counting any as-good action (``benchmarks/label_ambiguity.py``). It has not helped: in DAgger
+            from a checkpoint trained without it, on the same data, val_seen SR after one iteration was 0.53
+            against 0.6225 (400 episodes); from nothing, 0.04 against 0.24 after two teacher epochs (100).
+            False: the expert's action alone, as the paper's.
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
