@@ -97,6 +97,15 @@ def test_weights_that_do_not_fit_the_config(saved, tiny_config):
     _raises_one_line(path, "tensor state_action.0.weight is missing")
 
 
+def test_a_config_from_before_a_field_was_added_takes_its_default(saved):
+    model, path = saved
+    config = json.loads(_metadata(path)["config"])
+    del config["use_prev_action"]  # as in a checkpoint written before the field existed
+    _rewrite(path, {"config": json.dumps(config)})
+    loaded, _ = load_checkpoint(path)
+    assert loaded.config.use_prev_action and loaded.config == model.config
+
+
 def test_newer_format_version(saved):
     _, path = saved
     _rewrite(path, {"format_version": "99"})

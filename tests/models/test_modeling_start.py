@@ -116,6 +116,7 @@ def test_ablations_change_the_parameters(make_model, tiny_config, make_inputs):
     for overrides, gone in [
         ({"use_spatial": False}, {"patch_embed", "spatial_pos", "spatial_blocks", "spatial_norm"}),
         ({"use_temporal": False}, {"temporal_blocks", "temporal_pos", "temporal_norm", "state_action"}),
+        ({"use_prev_action": False}, {"state_action"}),
     ]:
         config = tiny_config(**overrides)
         model = make_model(config)
@@ -136,6 +137,20 @@ def test_without_temporal_transformer_the_action_is_from_the_current_frame(
         torch.testing.assert_close(model(inputs)[:, 3], model(changed)[:, 3], rtol=0, atol=1e-6)
         incremental, _ = _run_steps(model, inputs)
         torch.testing.assert_close(incremental, model(inputs), rtol=0, atol=1e-5)
+
+
+def test_without_the_previous_action_only_the_views_and_hints_matter(make_model, tiny_config, make_inputs):
+    config = tiny_config(use_prev_action=False)
+    model = make_model(config)
+    inputs = make_inputs(config, batch=2, length=6, seed=4)
+    other = replace(inputs, prev_action=(inputs.prev_action + 1) % 4)  # any other actions taken
+    seen = replace(inputs, rgb=inputs.rgb.clone())
+    seen.rgb[:, 2] = 255 - seen.rgb[:, 2]  # an earlier view still counts
+    with torch.no_grad():
+        torch.testing.assert_close(model(inputs), model(other), rtol=0, atol=0)
+        assert (model(seen)[:, 3:] - model(inputs)[:, 3:]).abs().max() > 1e-4
+        incremental, _ = _run_steps(model, inputs)
+    torch.testing.assert_close(incremental, model(inputs), rtol=0, atol=1e-4)
 
 
 def test_without_spatial_transformer_no_attention_readout(tiny_config, make_inputs):

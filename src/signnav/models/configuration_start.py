@@ -55,6 +55,12 @@ class StartConfig:
             built from the fused grid's average and the hint embedding.
         use_temporal: False drops the temporal-aware transformer and the action embedding (row 2): the action
             comes from the current state alone.
+        use_prev_action: False drops the action term onehot(a_{i-1}) W_a from every state (not in the paper),
+            so the temporal transformer sees past views and hints but not the actions taken. The default
+            expert's next action is predictable from its own last 8 actions alone at 74 % of lsi train steps
+            (a lookup table of those 8, no images), so a model fed its past actions can learn the expert's
+            rhythm in their place, and then repeat its own mistakes in closed loop (the copycat problem of
+            imitation with action history, "causal confusion"). Unused without the temporal transformer.
         dropout: dropout in both transformers (the paper does not give it).
     """
 
@@ -78,6 +84,7 @@ class StartConfig:
     freeze_hint_encoder: bool = False
     use_spatial: bool = True
     use_temporal: bool = True
+    use_prev_action: bool = True
     dropout: float = 0.0
 
     def __post_init__(self) -> None:

@@ -30,6 +30,8 @@ banded mask lets a step see further back than k - 1 steps through the layers, an
 incremental path, which keeps only k states, would not give the sequence forward's logits.
 Without the spatial-aware transformer (``use_spatial=False``), mean(f_spa_i) is the grid's average and c_i is
 v_h; without the temporal one (``use_temporal=False``) there is no action term and the head reads s_i.
+With ``use_prev_action=False`` (not in the paper) the states have no action term: the history is views and
+hints only (StartConfig says why).
 """
 
 from __future__ import annotations
@@ -110,8 +112,9 @@ class StartModel(nn.Module):
             self.spatial_norm = nn.LayerNorm(dim)
         self.state_spatial = NormedProjection(dim if c.use_spatial else grid_channels, dim)  # W_spa
         self.state_hint = NormedProjection(dim, dim)  # W_c
-        if c.use_temporal:
+        if c.use_temporal and c.use_prev_action:
             self.state_action = nn.Sequential(nn.Embedding(NUM_ACTIONS + 1, dim), nn.LayerNorm(dim))  # W_a
+        if c.use_temporal:
             self.temporal_pos = nn.Parameter(torch.zeros(1, c.history_length, dim))
             self.temporal_norm = nn.LayerNorm(dim)
             self.temporal_drop = nn.Dropout(c.dropout)
@@ -187,7 +190,7 @@ class StartModel(nn.Module):
         else:
             pooled, hint_out = grid.mean(dim=(2, 3)), v_h
         state = self.state_spatial(pooled) + self.state_hint(hint_out)
-        if self.config.use_temporal:
+        if self.config.use_temporal and self.config.use_prev_action:
             state = state + self.state_action(frames.prev_action)
         return state
 
