@@ -248,3 +248,31 @@ def test_the_second_opinion_keeps_going_where_the_expert_zigzags_and_is_as_good(
             pose = step(world.grid, pose, action).pose
     assert differ > 0.1 * (differ + agree)  # the default expert's turns are often a choice
     assert as_good >= 0.75 * differ  # 78 of 95 here
+
+
+def test_the_second_opinion_is_the_expert_with_more_heading_slack_weighed_once(
+    small_building_world, episodes, fields
+) -> None:
+    """``actions`` gives both answers from one weighing of the moves: the expert's, and the one an expert
+    configured with the second opinion's slack gives, on and off the path, from any heading."""
+    world, rng = small_building_world, np.random.default_rng(5)
+    differ = 0
+    for episode in episodes:
+        oracle = _oracle(world, episode, fields)
+        slack = oracle.config.alternative_slack
+        looser = Oracle(
+            world.grid,
+            episode.goal.position,
+            episode.reference_path,
+            OracleConfig(heading_slack=slack),
+            field=oracle.field,
+        )
+        for point in np.asarray(episode.reference_path)[:, :2]:
+            for noise in (0.0, 0.3, 1.5):  # on the path, near it, mostly off it
+                xy = point + rng.normal(0.0, noise, 2)
+                pose = Pose2(float(xy[0]), float(xy[1]), float(rng.uniform(-math.pi, math.pi)))
+                both = oracle.actions(pose)
+                assert both == (oracle.action(pose), looser.action(pose))
+                assert both[1] == oracle.alternative(pose)
+                differ += both[0] != both[1]
+    assert differ > 0

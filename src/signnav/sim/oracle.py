@@ -181,7 +181,7 @@ class Oracle:
         )
         self._alternative_rules = self._rules._replace(
             heading_slack=max(self.config.heading_slack, self.config.alternative_slack)
-        )
+        )  # only its heading slack differs from the expert's
         self._path = None if reference_path is None else _polyline(reference_path)
 
     def distance_to_goal(self, xy: np.ndarray) -> float:
@@ -192,27 +192,34 @@ class Oracle:
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
-        return self._decide(pose, self._rules)
+        return self._decide(pose)[0]
 
     def alternative(self, pose: Pose2) -> Action:
         """The expert's second opinion at ``pose``: its action with ``config.alternative_slack`` of heading
         slack (see :class:`OracleConfig`); :meth:`action`'s where the two agree, as off the path."""
-        return self._decide(pose, self._alternative_rules)
+        return self._decide(pose, both=True)[1]
 
-    def _decide(self, pose: Pose2, rules: OracleRules) -> Action:
+    def actions(self, pose: Pose2) -> tuple[Action, Action]:
+        """:meth:`action` and :meth:`alternative` at ``pose``, from one weighing of the moves."""
+        return self._decide(pose, both=True)
+
+    def _decide(self, pose: Pose2, both: bool = False) -> tuple[Action, Action]:
         path = self._path
-        code = _decide(
+        # a second choice only where it can differ: a larger slack than the expert's own
+        slack = self._alternative_rules.heading_slack if both else -1.0
+        first, second = _decide(
             motion_grid(self.grid),
             self.field.index,
             self.field.tiles,
-            rules,
+            self._rules,
+            slack,
             _NO_PATH if path is None else path,
             path is not None,
             float(pose.x),
             float(pose.y),
             float(pose.heading),
         )
-        return Action(code)
+        return Action(first), Action(second)
 
 
 _NO_PATH = ReferencePolyline(np.zeros((1, 2)), np.ones(2), np.zeros(2))
@@ -243,8 +250,10 @@ def _fewest_turns(turns, score, slack) -> int:
 
 
 @numba.njit(cache=True)
-def _decide(grid, field_index, field_tiles, rules, path, has_path, px, py, heading) -> int:
-    """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT.
+def _decide(grid, field_index, field_tiles, rules, second_slack, path, has_path, px, py, heading):
+    """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT; and
+    the code the same rules give with a heading slack of ``second_slack`` (the second opinion), from the
+    same weighing of the moves: the first code again where ``second_slack`` is not above the rules' own.
 
     ``grid`` is a :class:`~signnav.sim.agent.MotionGrid`, ``field_index``/``field_tiles`` the goal's
     geodesic field on it (a :class:`~signnav.navigation.tiled_field.TiledField`'s arrays),
@@ -252,7 +261,7 @@ def _decide(grid, field_index, field_tiles, rules, path, has_path, px, py, headi
     """
     distance = _field_at(field_index, field_tiles, grid, px, py)
     if distance <= rules.stop_distance or not math.isfinite(distance):
-        return 0
+        return 0, 0
     turns = rules.turns
     n = turns.shape[0]
     headings = np.empty(n)
@@ -267,15 +276,27 @@ def _decide(grid, field_index, field_tiles, rules, path, has_path, px, py, headi
     progress = np.empty(n)
     for k in range(n):
         progress[k] = distance - _field_at(field_index, field_tiles, grid, ends[k, 0], ends[k, 1])
-    chosen = -999
-    if has_path:
-        chosen = _path_turns(grid, rules, path, px, py, headings, progress, collided)
-    if chosen == -999:
-        score = np.empty(n)
-        for k in range(n):
-            score[k] = progress[k] - rules.collision_penalty * collided[k] if progress[k] > 0 else -np.inf
-        chosen = _fewest_turns(turns, score, rules.progress_slack)
-    if chosen == -999:  # no move gets closer: this is as near as the agent can come
+    if not has_path:
+        first = _off_path_turns(rules, progress, collided)
+        return _code(first), _code(first)
+    direction = _path_direction(grid, rules, path, px, py)
+    if math.isnan(direction):
+        first = _off_path_turns(rules, progress, collided)
+        return _code(first), _code(first)
+    first = _path_turns(rules, rules.heading_slack, direction, headings, progress, collided)
+    if first == -999:  # no move on the path makes progress: the same fallback for both
+        first = _off_path_turns(rules, progress, collided)
+        return _code(first), _code(first)
+    second = first
+    if second_slack > rules.heading_slack:
+        second = _path_turns(rules, second_slack, direction, headings, progress, collided)
+    return _code(first), _code(second)
+
+
+@numba.njit(cache=True, inline="always")
+def _code(chosen) -> int:
+    """A chosen heading's turn count -> the action code (STOP where no move gets closer: -999)."""
+    if chosen == -999:  # this is as near as the agent can come
         return 0
     if chosen == 0:
         return 1
@@ -283,9 +304,20 @@ def _decide(grid, field_index, field_tiles, rules, path, has_path, px, py, headi
 
 
 @numba.njit(cache=True)
-def _path_turns(grid, rules, path, px, py, headings, progress, collided) -> int:
-    """On the reference path, the turn count of the heading chosen towards its look-ahead point among the
-    moves (to ``headings``) that make ``progress`` and do not collide; -999 off the path or with none."""
+def _off_path_turns(rules, progress, collided) -> int:
+    """Off the path: the turn count of the heading whose move lowers the geodesic distance most (less the
+    collision penalty), within the progress slack; -999 if no move gets closer."""
+    n = progress.shape[0]
+    score = np.empty(n)
+    for k in range(n):
+        score[k] = progress[k] - rules.collision_penalty * collided[k] if progress[k] > 0 else -np.inf
+    return _fewest_turns(rules.turns, score, rules.progress_slack)
+
+
+@numba.njit(cache=True)
+def _path_direction(grid, rules, path, px, py) -> float:
+    """On the reference path, the direction (radians) to its look-ahead point; NaN off the path or where
+    the look-ahead point is not in clear view."""
     # The nearest vertex of the reference path, and the first vertex lookahead_m further along: stepping
     # from vertex to vertex keeps the agent's positions in step with the path's (what NDTW compares).
     starts = path.starts
@@ -301,7 +333,7 @@ def _path_turns(grid, rules, path, px, py, headings, progress, collided) -> int:
             best_gap = gap
             nearest = i
     if not best_gap <= rules.on_path_m:
-        return -999
+        return np.nan
     j = nearest + 1
     while j < count - 1 and path.arc[j] - path.arc[nearest] < rules.lookahead_m - 1e-6:
         j += 1
@@ -311,8 +343,15 @@ def _path_turns(grid, rules, path, px, py, headings, progress, collided) -> int:
     if not (
         math.hypot(dx, dy) >= 1e-6 and (rules.lookahead_m <= 0.5 or free_part(grid, px, py, dx, dy) >= 1.0)
     ):
-        return -999
-    direction = math.atan2(dy, dx)
+        return np.nan
+    return math.atan2(dy, dx)
+
+
+@numba.njit(cache=True)
+def _path_turns(rules, slack, direction, headings, progress, collided) -> int:
+    """On the path, the turn count of the heading closest to ``direction`` (within ``slack`` radians, the
+    fewest turns) among the moves (to ``headings``) that make ``progress`` and do not collide; -999 with
+    none."""
     n = headings.shape[0]
     score = np.empty(n)
     for k in range(n):
@@ -321,7 +360,7 @@ def _path_turns(grid, rules, path, px, py, headings, progress, collided) -> int:
             score[k] = -abs(g)
         else:
             score[k] = -np.inf
-    return _fewest_turns(rules.turns, score, rules.heading_slack)
+    return _fewest_turns(rules.turns, score, slack)
 
 
 class GoalFieldCache:

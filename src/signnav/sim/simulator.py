@@ -281,6 +281,12 @@ class Simulator:
         assert self._oracle is not None
         return int(self._oracle.alternative(self.pose))
 
+    def oracle_actions(self) -> tuple[int, int]:
+        """:meth:`oracle_action` and :meth:`oracle_alternative` at the current pose, weighed once."""
+        assert self._oracle is not None
+        action, alternative = self._oracle.actions(self.pose)
+        return int(action), int(alternative)
+
     def succeeded(self) -> bool:
         """STOP was called within the goal radius (Euclidean, as the paper's SR)."""
         assert self.episode is not None

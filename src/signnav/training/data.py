@@ -248,8 +248,9 @@ def _run_lockstep(
     while running.any():
         live = np.flatnonzero(running)
         observations = _observe([sims[i] for i in live], assets)
-        oracle = np.array([sims[i].oracle_action() for i in live], dtype=np.int64)
-        alternative = [sims[i].oracle_alternative() for i in live]
+        pairs = [sims[i].oracle_actions() for i in live]
+        oracle = np.array([pair[0] for pair in pairs], dtype=np.int64)
+        alternative = [pair[1] for pair in pairs]
         executed = oracle
         if policy is not None:
             shown = _show(shown, observations, live, n)
