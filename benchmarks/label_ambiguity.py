@@ -47,21 +47,11 @@ NAMES = ("STOP", "FORWARD", "LEFT", "RIGHT")
 STOP = 0
 
 
-def finish(grid, oracle: Oracle, motion, pose, path: list, first: int, limit: int, steps: int):
+def finish(oracle: Oracle, pose, path: list, first: int, limit: int, steps: int):
     """Take ``first`` at ``pose`` (after ``steps`` actions), then the expert's actions to STOP or ``limit``:
     (stopped, final pose, the path's points, actions in all)."""
-    path, action = list(path), first
-    while True:
-        steps += 1
-        if action == STOP:
-            return True, pose, path, steps
-        result = move(grid, pose, action, motion)
-        if action == 1 and np.any(result.pose.position != path[-1]):
-            path.append(result.pose.position)
-        pose = result.pose
-        if steps >= limit:
-            return False, pose, path, steps
-        action = int(oracle.action(pose))
+    ending = oracle.rollout(pose, max_actions=limit - steps, first=first)
+    return ending.stopped, ending.pose, [*path, *ending.positions[1:]], steps + len(ending.actions)
 
 
 def outcome(episode, stopped: bool, pose, path: list, steps: int) -> tuple[bool, float, int]:
@@ -147,10 +137,7 @@ def main() -> None:
             if int(oracle.action(pose)) != label:
                 replay_ok = False  # the replay has left the stored episode (not expected without noise)
                 break
-            results = {
-                a: outcome(episode, *finish(assets.grid, oracle, sim.motion, pose, path, a, limit, t))
-                for a in range(4)
-            }
+            results = {a: outcome(episode, *finish(oracle, pose, path, a, limit, t)) for a in range(4)}
             best_ok, best_ndtw, best_steps = results[label]
             good = {
                 a

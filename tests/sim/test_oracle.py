@@ -276,3 +276,25 @@ def test_the_second_opinion_is_the_expert_with_more_heading_slack_weighed_once(
                 assert both[1] == oracle.alternative(pose)
                 differ += both[0] != both[1]
     assert differ > 0
+
+
+def test_rollout_drives_the_expert_to_its_stop_within_a_budget(
+    small_building_world, episodes, fields
+) -> None:
+    world = small_building_world
+    episode = episodes[0]
+    oracle = _oracle(world, episode, fields)
+    start = Pose2(*episode.start_position[:2], episode.start_heading)
+    end, path, actions = rollout(oracle, start)  # the test's own stepping, with its loop check
+    ending = oracle.rollout(start)
+    assert ending.stopped and ending.actions == actions and ending.pose == end
+    np.testing.assert_array_equal(ending.positions[0], start.position)
+    assert np.linalg.norm(ending.positions[-1] - np.asarray(episode.goal.position[:2])) <= 1.0
+    assert len(ending.positions) == 1 + sum(a == Action.MOVE_FORWARD for a in actions)  # nothing blocks it
+    short = oracle.rollout(start, max_actions=5)
+    assert not short.stopped and short.actions == actions[:5]
+    turned = oracle.rollout(start, first=Action.TURN_LEFT)  # handing over after one other action
+    assert turned.stopped and turned.actions[0] == Action.TURN_LEFT
+    assert turned.actions[1:] == oracle.rollout(step(world.grid, start, Action.TURN_LEFT).pose).actions
+    with pytest.raises(ValueError, match="max_actions"):
+        oracle.rollout(start, max_actions=0)

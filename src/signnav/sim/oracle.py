@@ -37,7 +37,7 @@ from signnav.geometry import Action, Pose2
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import geodesic_field
 from signnav.navigation.tiled_field import TiledField, tiled_value
-from signnav.sim.agent import MotionConfig, free_part, motion_grid, move_kernel
+from signnav.sim.agent import MotionConfig, free_part, motion_grid, move_kernel, step
 
 
 @dataclass(frozen=True)
@@ -116,6 +116,23 @@ class OracleRules(NamedTuple):
     heading_slack: float
     progress_slack: float
     collision_penalty: float
+
+
+class ExpertRollout(NamedTuple):
+    """The expert driving from a pose to its STOP (:meth:`Oracle.rollout`).
+
+    Attributes:
+        stopped: it called STOP within the action budget.
+        pose: the pose it ended at.
+        positions: (N, 2) the start position, then the position after each forward move that moved the
+            agent (the path as the episode's metrics take it).
+        actions: every action taken, the STOP included.
+    """
+
+    stopped: bool
+    pose: Pose2
+    positions: np.ndarray
+    actions: list[Action]
 
 
 class ReferencePolyline(NamedTuple):
@@ -202,6 +219,26 @@ class Oracle:
     def actions(self, pose: Pose2) -> tuple[Action, Action]:
         """:meth:`action` and :meth:`alternative` at ``pose``, from one weighing of the moves."""
         return self._decide(pose, both=True)
+
+    def rollout(self, pose: Pose2, max_actions: int = 500, first: int | None = None) -> ExpertRollout:
+        """Drive the expert from ``pose`` (first taking ``first``, if given) until it stops or has taken
+        ``max_actions`` actions, with the agent's motion and no noise: what happens if the agent hands over
+        to the expert there (for scoring a state's actions, or a path's best ending)."""
+        if max_actions < 1:
+            raise ValueError(f"Oracle.rollout needs max_actions >= 1, got {max_actions}")
+        positions, actions = [pose.position], []
+        action = Action(first) if first is not None else self.action(pose)
+        while True:
+            actions.append(action)
+            if action == Action.STOP:
+                return ExpertRollout(True, pose, np.array(positions), actions)
+            moved = step(self.grid, pose, action, self.motion).pose
+            if action == Action.MOVE_FORWARD and np.any(moved.position != positions[-1]):
+                positions.append(moved.position)
+            pose = moved
+            if len(actions) >= max_actions:
+                return ExpertRollout(False, pose, np.array(positions), actions)
+            action = self.action(pose)
 
     def _decide(self, pose: Pose2, both: bool = False) -> tuple[Action, Action]:
         path = self._path
