@@ -2,7 +2,7 @@
 how a START checkpoint does where that predictor is right and where it is wrong.
 
 Usage: .venv/bin/python benchmarks/action_history_baseline.py --run runs/start-k16 --episodes 3000 \
-    [--checkpoint C --model-episodes 60]
+    [--tag dagger-3] [--checkpoint C --model-episodes 60]
 
 The blind predictor is a lookup table: for each run of the expert's last j actions (``START`` before an
 episode's first step), the action the expert most often took next. It is fitted on the first 80 % of
@@ -10,6 +10,11 @@ episode's first step), the action the expert most often took next. It is fitted 
 20 %, for each j of ``--context``. A high score means a model fed its previous actions can pick the expert's
 next action without looking: it may learn the expert's rhythm in place of what the view shows (the copycat
 problem of imitation with action history), and in closed loop repeat its own mistakes.
+
+With ``--tag`` (a DAgger iteration's episodes, the policy's states), the table fitted on the expert's
+episodes is also scored there, with the actions executed before each step (the policy's or the expert's, as
+the model is fed them in training) as the context and the expert's action as the answer: how far the
+expert's rhythm still holds in the states DAgger adds.
 
 With ``--checkpoint``, ``--model-episodes`` of the held-out episodes (spread evenly) are run through the model
 teacher forced (the stored frames and the expert's previous actions, the model's own history window, as in
@@ -45,7 +50,8 @@ def fit(episodes: list[np.ndarray], j: int) -> dict[tuple[int, ...], int]:
 
 
 def predict(table: dict[tuple[int, ...], int], actions: np.ndarray, j: int) -> np.ndarray:
-    """The table's prediction at each step (FORWARD for a context it never saw)."""
+    """The table's prediction at each step (FORWARD for a context it never saw), from the actions taken
+    before each step being ``actions`` (the expert's own, in its episodes)."""
     return np.array([table.get(key, 1) for key in contexts(actions, j)], dtype=np.int64)
 
 
@@ -55,6 +61,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=3000, help="expert episodes to fit and score on")
     parser.add_argument("--context", default="1,2,4,8,15", help="comma-separated numbers of past actions")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--tag", action="append", default=[], help="also score on this tag's episodes")
     parser.add_argument("--checkpoint", default=None, help="also score this START checkpoint")
     parser.add_argument("--model-episodes", type=int, default=60, help="held-out episodes for the model")
     parser.add_argument("--threads", type=int, default=1)
@@ -89,9 +96,32 @@ def main() -> None:
         "always_the_most_frequent_action": round(always, 3),
         "blind_accuracy_by_context": blind,
     }
+    for tag in args.tag:
+        report[tag] = score_tag(store, tag, fit_actions, args.context)
     if args.checkpoint:
         report["model"] = score_model(args, store, held, fit_actions)
     print(json.dumps(report))
+
+
+def score_tag(store, tag: str, fit_actions: list[np.ndarray], context: str) -> dict:
+    """The expert-fitted table on ``tag``'s episodes: the executed actions as context, the expert's answer."""
+    entries = [e for e in store.entries if e.tag == tag]
+    if not entries:
+        raise SystemExit(f"action_history_baseline: no episodes tagged {tag!r} (tags: {store.tags})")
+    sequences = [store.action_arrays(e.index) for e in entries]
+    steps = sum(len(a["oracle_actions"]) for a in sequences)
+    expert_steps = sum(int((a["actions"] == a["oracle_actions"]).sum()) for a in sequences)
+    blind = {}
+    for j in sorted({int(x) for x in context.split(",")}):
+        table = fit(fit_actions, j)
+        right = sum(int((predict(table, a["actions"], j) == a["oracle_actions"]).sum()) for a in sequences)
+        blind[str(j)] = round(right / steps, 3)
+    return {
+        "episodes": len(entries),
+        "steps": steps,
+        "executed_the_experts_action": round(expert_steps / steps, 3),
+        "blind_accuracy_by_context": blind,
+    }
 
 
 def score_model(args, store, held, fit_actions) -> dict:

@@ -11,6 +11,7 @@ import pytest
 
 from signnav.env.config import sim_config
 from signnav.errors import SignnavError
+from signnav.training.data import ACTION_KEYS
 from signnav.training.store import FrameStore
 
 
@@ -30,6 +31,10 @@ def test_sequences_come_back_equal_after_reopening(
         assert stored.same_as(original)
     assert again[3].same_as(sequences[3])
     assert np.array_equal(again.oracle_actions(2), sequences[2].oracle_actions)
+    arrays = again.action_arrays(4)
+    assert sorted(arrays) == sorted(ACTION_KEYS)
+    for key, values in arrays.items():
+        assert np.array_equal(values, getattr(sequences[4], key)), key
     assert [e.episode_id for e in again.entries] == [0, 1, 2, 3, 4]
     assert again.episode_ids("expert") == {0, 1, 2, 3, 4} and again.tags == ["expert"]
 

@@ -175,6 +175,14 @@ class FrameStore:
         with self._open(entry.shard) as shard:
             return shard[f"{entry.slot}.oracle_actions"]
 
+    def action_arrays(self, index: int) -> dict[str, np.ndarray]:
+        """The action arrays of stored sequence ``index`` (``ACTION_KEYS`` that its shard has: the oracle's,
+        the executed and previous actions, the second opinions), read without its frames."""
+        entry = self._entries[index]
+        with self._open(entry.shard) as shard:
+            members = set(shard.files)
+            return {k: shard[f"{entry.slot}.{k}"] for k in ACTION_KEYS if f"{entry.slot}.{k}" in members}
+
     def describe(self) -> dict[str, Any]:
         """Sequences, frames, bytes on disk and per frame, and the raw bytes per frame of each array."""
         size = sum((self.folder / "shards" / s["file"]).stat().st_size for s in self._index["shards"])
