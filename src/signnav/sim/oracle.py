@@ -196,9 +196,7 @@ class Oracle:
             self.config.progress_slack,
             self.config.collision_penalty,
         )
-        self._alternative_rules = self._rules._replace(
-            heading_slack=max(self.config.heading_slack, self.config.alternative_slack)
-        )  # only its heading slack differs from the expert's
+        self._alternative_slack = max(self.config.heading_slack, self.config.alternative_slack)
         self._path = None if reference_path is None else _polyline(reference_path)
 
     def distance_to_goal(self, xy: np.ndarray) -> float:
@@ -242,8 +240,7 @@ class Oracle:
 
     def _decide(self, pose: Pose2, both: bool = False) -> tuple[Action, Action]:
         path = self._path
-        # a second choice only where it can differ: a larger slack than the expert's own
-        slack = self._alternative_rules.heading_slack if both else -1.0
+        slack = self._alternative_slack if both else -1.0  # -1: no second choice to weigh
         first, second = _decide(
             motion_grid(self.grid),
             self.field.index,
