@@ -310,21 +310,16 @@ def _decide(grid, field_index, field_tiles, rules, second_slack, path, has_path,
     progress = np.empty(n)
     for k in range(n):
         progress[k] = distance - _field_at(field_index, field_tiles, grid, ends[k, 0], ends[k, 1])
-    if not has_path:
-        first = _off_path_turns(rules, progress, collided)
-        return _code(first), _code(first)
-    direction = _path_direction(grid, rules, path, px, py)
-    if math.isnan(direction):
-        first = _off_path_turns(rules, progress, collided)
-        return _code(first), _code(first)
-    first = _path_turns(rules, rules.heading_slack, direction, headings, progress, collided)
-    if first == -999:  # no move on the path makes progress: the same fallback for both
-        first = _off_path_turns(rules, progress, collided)
-        return _code(first), _code(first)
-    second = first
-    if second_slack > rules.heading_slack:
-        second = _path_turns(rules, second_slack, direction, headings, progress, collided)
-    return _code(first), _code(second)
+    direction = _path_direction(grid, rules, path, px, py) if has_path else np.nan
+    if not math.isnan(direction):
+        first = _path_turns(rules, rules.heading_slack, direction, headings, progress, collided)
+        if first != -999:  # else no move on the path makes progress: the off-path rule, for both
+            second = first
+            if second_slack > rules.heading_slack:
+                second = _path_turns(rules, second_slack, direction, headings, progress, collided)
+            return _code(first), _code(second)
+    first = _off_path_turns(rules, progress, collided)
+    return _code(first), _code(first)
 
 
 @numba.njit(cache=True, inline="always")
