@@ -8,7 +8,13 @@ import torch
 from safetensors.torch import load_file, save_file
 
 from signnav.errors import SignnavError
-from signnav.models import StartModel, average_checkpoints, load_checkpoint, save_checkpoint
+from signnav.models import (
+    StartModel,
+    average_checkpoints,
+    load_checkpoint,
+    reconfigure_checkpoint,
+    save_checkpoint,
+)
 
 
 @pytest.fixture
@@ -166,3 +172,38 @@ def test_average_refuses_other_configs_and_a_single_checkpoint(tmp_path, tiny_co
     assert "\n" not in str(error.value)
     with pytest.raises(SignnavError, match="at least two"):
         average_checkpoints([a])
+
+
+def test_reconfigure_drops_the_action_term_and_keeps_every_other_weight(tmp_path, tiny_config, make_inputs):
+    torch.manual_seed(0)
+    source = StartModel(tiny_config()).eval()
+    path = save_checkpoint(tmp_path / "a.safetensors", source)
+    model, extra = reconfigure_checkpoint(path, use_prev_action=False)
+    assert not model.config.use_prev_action and not model.training
+    assert model.config == replace(source.config, use_prev_action=False)
+    old = source.state_dict()
+    assert extra["dropped"] and all(name.startswith("state_action.") for name in extra["dropped"])
+    assert set(model.state_dict()) == set(old) - set(extra["dropped"])
+    for name, tensor in model.state_dict().items():
+        assert torch.equal(tensor, old[name]), name
+    assert extra["reconfigured"] == str(path) and extra["changes"] == {"use_prev_action": False}
+    # The copy saves and loads as a checkpoint of the new config, and its logits do not use the actions.
+    again, _ = load_checkpoint(save_checkpoint(tmp_path / "b.safetensors", model, extra))
+    inputs = make_inputs(again.config, 2, 5)
+    other = replace(inputs, prev_action=torch.flip(inputs.prev_action, dims=[1]))
+    with torch.no_grad():
+        assert torch.allclose(again(inputs), again(other))
+
+
+def test_reconfigure_refuses_changes_that_need_new_weights(tmp_path, tiny_config):
+    path = save_checkpoint(tmp_path / "a.safetensors", StartModel(tiny_config()))
+    with pytest.raises(SignnavError, match="has shape") as error:
+        reconfigure_checkpoint(path, hidden_size=64)
+    assert "\n" not in str(error.value)
+    with pytest.raises(SignnavError, match="not a StartConfig field"):
+        reconfigure_checkpoint(path, width=3)
+    with pytest.raises(SignnavError, match="bad config change"):
+        reconfigure_checkpoint(path, dropout=2.0)
+    no_action = save_checkpoint(tmp_path / "b.safetensors", StartModel(tiny_config(use_prev_action=False)))
+    with pytest.raises(SignnavError, match="which the checkpoint has not"):
+        reconfigure_checkpoint(no_action, use_prev_action=True)

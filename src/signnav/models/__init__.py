@@ -10,6 +10,7 @@ from signnav.models.checkpoint import (
     FORMAT_VERSION,
     average_checkpoints,
     load_checkpoint,
+    reconfigure_checkpoint,
     save_checkpoint,
 )
 from signnav.models.configuration_start import PRESETS, StartConfig, start_config
@@ -37,6 +38,7 @@ __all__ = [
     "average_checkpoints",
     "load_checkpoint",
     "previous_actions",
+    "reconfigure_checkpoint",
     "save_checkpoint",
     "start_config",
 ]

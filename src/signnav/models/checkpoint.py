@@ -3,6 +3,7 @@
     save_checkpoint("runs/start/step-1000.safetensors", model, {"step": 1000, "val_seen_sr": 0.61})
     model, extra = load_checkpoint("runs/start/step-1000.safetensors")
     model, extra = average_checkpoints(["runs/start/a.safetensors", "runs/start/b.safetensors"])
+    model, extra = reconfigure_checkpoint("runs/start/best.safetensors", use_prev_action=False)
 
 The metadata (safetensors' ``__metadata__``, strings only) holds ``format`` ("signnav-start"),
 ``format_version`` ("1"), ``config`` (``StartConfig.to_dict`` as JSON), ``extra`` (the caller's JSON object:
@@ -99,6 +100,35 @@ def average_checkpoints(paths: list[str | Path]) -> tuple[StartModel, dict[str, 
             if tensor.is_floating_point():
                 tensor.copy_(sum(state[name] for state in states) / len(states))
     return average.eval(), {"averaged": [str(p) for p, _ in loaded]}
+
+
+def reconfigure_checkpoint(path: str | Path, **changes: Any) -> tuple[StartModel, dict[str, Any]]:
+    """The checkpoint's model with some config fields changed (``use_prev_action=False``, ``dropout=0.1``),
+    its weights copied over, in eval mode, and an ``extra`` dict naming the source, the changes and the
+    tensors the new config no longer has. Every tensor of the new model must come from the checkpoint with its
+    shape: a change that needs new weights (a wider layer, another history length) is a SignnavError."""
+    source, _ = load_checkpoint(path)
+    fields = source.config.to_dict()
+    unknown = sorted(set(changes) - set(fields))
+    if unknown:
+        raise SignnavError(f"{unknown[0]!r} is not a StartConfig field")
+    try:
+        config = StartConfig.from_dict({**fields, **changes})
+    except (ValueError, TypeError) as error:
+        raise SignnavError(f"bad config change: {_one_line(error)}") from None
+    model = StartModel(config, load_hint_weights=False)
+    old, new = source.state_dict(), model.state_dict()
+    for name, tensor in new.items():
+        if name not in old:
+            raise SignnavError(f"{path}: the new config needs tensor {name}, which the checkpoint has not")
+        if old[name].shape != tensor.shape:
+            raise SignnavError(
+                f"{path}: the new config's tensor {name} has shape {tuple(tensor.shape)}, "
+                f"the checkpoint's {tuple(old[name].shape)}"
+            )
+    model.load_state_dict({name: old[name] for name in new})
+    dropped = sorted(set(old) - set(new))
+    return model.eval(), {"reconfigured": str(path), "changes": changes, "dropped": dropped}
 
 
 def _one_line(error: BaseException) -> str:
