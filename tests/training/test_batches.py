@@ -182,6 +182,29 @@ def test_a_tag_limit_keeps_a_seeded_subset_of_that_tag_and_all_of_the_others(
         EpisodeBatches(mixed, 24, 8, seed=5, tag_limits={"expert": 0})
 
 
+def test_an_episode_filter_keeps_only_those_episodes_and_survives_a_resume(store) -> None:
+    def episodes(batches: EpisodeBatches) -> list[int]:
+        return sorted(int(e) for batch in batches for e in batch["episode_id"][batch["first_step"] == 0])
+
+    only = [1, 4, 5, 9, 77]  # 77 is not stored
+    batches = EpisodeBatches(store, 24, 8, seed=3, context=3, epochs=1, episodes=only)
+    assert episodes(EpisodeBatches(store, 24, 8, seed=3, context=3, epochs=1, episodes=only)) == [1, 4, 5, 9]
+    steps = sum(LENGTHS[e] for e in (1, 4, 5, 9))
+    assert (
+        sum(int(b["loss_mask"].sum()) for b in EpisodeBatches(store, 24, 8, 3, 3, epochs=1, episodes=only))
+        == steps
+    )
+    next(batches)
+    resumed = EpisodeBatches.from_state(store, json.loads(json.dumps(batches.state_dict())))
+    assert [p.entry for p in resumed.pieces] == [p.entry for p in batches.pieces]
+    # A state saved before the filter existed has no "episodes": it reads as every stored episode.
+    old = batches.state_dict()
+    del old["episodes"]
+    assert episodes(EpisodeBatches.from_state(store, {**old, "index": 0})) == list(range(len(LENGTHS)))
+    with pytest.raises(SignnavError, match="none of the 2 episodes given"):
+        EpisodeBatches(store, 24, 8, seed=3, episodes=[50, 51])
+
+
 @pytest.mark.parametrize("prefetch", [False, True])
 def test_replicas_share_each_round_and_load_only_their_own_batch(store, monkeypatch, prefetch) -> None:
     plain = episode_batches(

@@ -449,3 +449,37 @@ def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
     code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), "--set", "unstick=2"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "unstick must be true or false" in err and "\n" not in err
+
+
+def test_train_episodes_limits_teacher_forcing_when_the_store_holds_more(
+    tiny_dataset: Path, tmp_path: Path, monkeypatch
+) -> None:
+    from signnav.training import batches as batches_module
+    from signnav.training.store import FrameStore
+
+    bigger = tmp_path / "six"
+    training.train(_config(tiny_dataset, bigger, stage="teacher", max_updates=1))
+    run = tmp_path / "three"
+    real = training._update
+    monkeypatch.setattr(training, "_update", _killed_after(0, real))
+    with pytest.raises(KeyboardInterrupt):
+        training.train(_config(tiny_dataset, run, stage="teacher", train_episodes=3))
+    monkeypatch.setattr(training, "_update", real)
+    # The run's store is given the other run's episodes too, as a store shared with a bigger run would be.
+    store, six = FrameStore(run / "frames"), FrameStore(bigger / "frames")
+    mine = {e.episode_id for e in store.entries}
+    assert len(mine) == 3 and mine < {e.episode_id for e in six.entries}
+    store.add([six[e.index] for e in six.entries if e.episode_id not in mine])
+    assert len(FrameStore(run / "frames")) == 6
+
+    seen: list[set[int]] = []
+    original = batches_module.EpisodeBatches.__init__
+
+    def recording(self, store, *args, **kwargs) -> None:
+        original(self, store, *args, **kwargs)
+        ids = {e.index: e.episode_id for e in store.entries}
+        seen.append({ids[p.entry] for p in self.pieces})
+
+    monkeypatch.setattr(batches_module.EpisodeBatches, "__init__", recording)
+    training.train(_config(tiny_dataset, run, stage="teacher", train_episodes=3))
+    assert seen and all(episodes == mine for episodes in seen)

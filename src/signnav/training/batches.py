@@ -36,6 +36,7 @@ key                 shape                dtype    what
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -114,6 +115,8 @@ class EpisodeBatches:
             order; not part of the state).
         tag_limits: at most this many sequences of each tag named (e.g. ``{"expert": 800}``), a random
             subset drawn from ``seed``, the same in every epoch; tags not named are taken whole.
+        episodes: only the sequences of these episode ids, of every tag (a run's ``train_episodes`` when
+            the store holds more); None: all of them.
         replica: (rank, world) of a DDP run: the batches go in rounds of ``world``, and this process loads
             and gives only batch ``rank`` of each whole round (a last, partial round of an epoch is left out,
             so that every replica makes the same number of updates); the position then advances by a round,
@@ -135,6 +138,7 @@ class EpisodeBatches:
         prefetch: bool = False,
         tag_limits: dict[str, int] | None = None,
         replica: tuple[int, int] = (0, 1),
+        episodes: Iterable[int] | None = None,
     ) -> None:
         if batch_frames < 1:
             raise ValueError(f"batch_frames must be >= 1, got {batch_frames}")
@@ -150,7 +154,13 @@ class EpisodeBatches:
         self.tag_limits = {str(k): int(v) for k, v in (tag_limits or {}).items()}
         if any(v < 1 for v in self.tag_limits.values()):
             raise ValueError(f"tag_limits must be at least 1 sequence a tag, got {self.tag_limits}")
+        self.episodes = None if episodes is None else sorted({int(e) for e in episodes})
         entries = sorted(store.entries, key=lambda e: (e.tag, e.episode_id))
+        if self.episodes is not None:
+            wanted = set(self.episodes)
+            entries = [e for e in entries if e.episode_id in wanted]
+            if not entries:
+                raise SignnavError(f"{store.folder}: the store has none of the {len(wanted)} episodes given")
         entries = _limit_tags(entries, self.tag_limits, self.seed)
         self.pieces = [p for e in entries for p in cut_episode(e.index, e.length, max_len, context)]
         self._lengths = np.array([p.length for p in self.pieces])
@@ -186,8 +196,9 @@ class EpisodeBatches:
             )
         keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
         limits = state.get("tag_limits")  # (absent from states saved before tag limits existed)
+        episodes = state.get("episodes")  # (absent from states saved before the episode filter: all)
         fields = {key: state[key] for key in keys}
-        return cls(store, **fields, prefetch=prefetch, tag_limits=limits, replica=replica)
+        return cls(store, **fields, prefetch=prefetch, tag_limits=limits, replica=replica, episodes=episodes)
 
     def state_dict(self) -> dict[str, Any]:
         """What restores this iterator to its next batch (JSON-able)."""
@@ -202,6 +213,7 @@ class EpisodeBatches:
             "index": self.index,
             "sequences": len(self.store),
             "tag_limits": self.tag_limits,
+            "episodes": self.episodes,
         }
 
     def batches_in_epoch(self, epoch: int) -> int:

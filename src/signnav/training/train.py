@@ -459,6 +459,7 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any],
         prefetch=True,
         tag_limits=limits,
         replica=replica,
+        episodes=_episode_filter(config),
     )
 
 
@@ -470,8 +471,15 @@ def _stage_updates(store, config: TrainConfig, phase: Phase, world: int = 1) -> 
     if phase.kind != "teacher":
         return 1
     context = config.model_config().history_length - 1
-    batches = EpisodeBatches(store, config.batch_frames, config.max_len, 0, context, 1.0, epochs=1)
+    only = _episode_filter(config)
+    batches = EpisodeBatches(store, config.batch_frames, config.max_len, 0, context, 1.0, 1, episodes=only)
     return batches.batches_in_epoch(0) // world * config.teacher_epochs
+
+
+def _episode_filter(config: TrainConfig) -> list[int] | None:
+    """The train episodes a run's batches may use: all those stored, unless ``train_episodes`` names fewer
+    (a store made by a run over more episodes, or shared with one, holds others)."""
+    return None if config.train_episodes is None else _train_ids(config)
 
 
 def _update(model, optimizer, batch: dict[str, torch.Tensor], lr: float, config: TrainConfig) -> float:
