@@ -11,7 +11,6 @@ trained model of the new config: train it (``signnav train --init OUT``) and sco
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -24,18 +23,11 @@ def main() -> int:
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE", help="repeatable")
     parser.add_argument("--out", type=Path, required=True, help="the checkpoint to write")
     args = parser.parse_args()
+    from signnav.cli.learning import parse_assignments
     from signnav.models import reconfigure_checkpoint, save_checkpoint
 
     try:
-        changes = {}
-        for item in args.set:
-            name, sep, text = item.partition("=")
-            if not sep or not name:
-                raise SignnavError(f"--set takes FIELD=VALUE, got {item!r}")
-            try:
-                changes[name] = json.loads(text)
-            except ValueError:
-                changes[name] = text
+        changes = parse_assignments(args.set, "--set")
         if not changes:
             raise SignnavError("give at least one --set FIELD=VALUE")
         model, extra = reconfigure_checkpoint(args.checkpoint, **changes)

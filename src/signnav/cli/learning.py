@@ -85,8 +85,8 @@ def _train(args: argparse.Namespace) -> int:
         from signnav.training.train import train
     except ImportError:
         raise SignnavError("train needs torch: pip install 'signnav[learn]'") from None
-    fields = _assignments(args.set, "--set")
-    model = _assignments(args.model_set, "--model-set")
+    fields = parse_assignments(args.set, "--set")
+    model = parse_assignments(args.model_set, "--model-set")
     if args.hint_weights is not None:
         model["hint_weights"] = str(args.hint_weights)
     preset = args.config or "small"
@@ -117,7 +117,9 @@ def _train(args: argparse.Namespace) -> int:
     return 0
 
 
-def _assignments(items: list[str], flag: str) -> dict:
+def parse_assignments(items: list[str], flag: str) -> dict:
+    """``["a=1", "b=word"]`` -> ``{"a": 1, "b": "word"}`` (each value read as JSON, else kept as a string);
+    SignnavError naming ``flag`` for an item that is not FIELD=VALUE."""
     from signnav.errors import SignnavError
 
     values = {}
