@@ -1,6 +1,9 @@
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from dataclasses import replace
 
 import pytest
@@ -56,6 +59,26 @@ def test_saving_again_replaces_the_file(saved):
     model, path = saved
     save_checkpoint(path, model, {"step": 13})
     assert load_checkpoint(path)[1] == {"step": 13}
+
+
+def test_the_same_model_gives_the_same_bytes(tmp_path, tiny_config):
+    """Checkpoints saved in another process (another hash seed for the writer's metadata map) are equal."""
+    torch.manual_seed(0)
+    model = StartModel(tiny_config()).eval()
+    first = save_checkpoint(tmp_path / "a.safetensors", model, {"step": 3, "sr": 0.5})
+    script = (
+        "import sys; from signnav.models import load_checkpoint, save_checkpoint; "
+        "m, e = load_checkpoint(sys.argv[1]); save_checkpoint(sys.argv[2], m, e)"
+    )
+    for seed in ("1", "2"):
+        again = tmp_path / f"b{seed}.safetensors"
+        env = {**os.environ, "PYTHONHASHSEED": seed}
+        subprocess.run([sys.executable, "-c", script, str(first), str(again)], check=True, env=env)
+        assert again.read_bytes() == first.read_bytes()
+    loaded, extra = load_checkpoint(first)
+    assert extra == {"step": 3, "sr": 0.5}
+    ours = model.state_dict()
+    assert all(torch.equal(tensor, ours[name]) for name, tensor in loaded.state_dict().items())
 
 
 def test_extra_must_be_json(tmp_path, tiny_config):

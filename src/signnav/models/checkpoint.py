@@ -52,8 +52,18 @@ def save_checkpoint(path: str | Path, model: StartModel, extra: dict[str, Any] |
     }
     tensors = {name: t.detach().cpu().contiguous() for name, t in model.state_dict().items()}
     path = Path(path)
-    atomic_write_bytes(path, save(tensors, metadata=metadata))
+    atomic_write_bytes(path, _canonical(save(tensors, metadata=metadata)))
     return path
+
+
+def _canonical(data: bytes) -> bytes:
+    """A safetensors file with its JSON header's keys sorted, so that the same model and metadata give the
+    same bytes (the safetensors writer keeps the metadata in a hash map, whose order changes from one process
+    to the next). The tensors' bytes and their offsets, counted from the end of the header, are unchanged."""
+    (size,) = struct.unpack("<Q", data[:8])
+    header = json.dumps(json.loads(data[8 : 8 + size]), sort_keys=True, separators=(",", ":")).encode()
+    header += b" " * (-len(header) % 8)  # the format pads its header with spaces to 8 bytes
+    return struct.pack("<Q", len(header)) + header + data[8 + size :]
 
 
 def load_checkpoint(path: str | Path, device: str = "cpu") -> tuple[StartModel, dict[str, Any]]:
