@@ -112,11 +112,16 @@ def average_checkpoints(paths: list[str | Path]) -> tuple[StartModel, dict[str, 
     return average.eval(), {"averaged": [str(p) for p, _ in loaded]}
 
 
-def reconfigure_checkpoint(path: str | Path, **changes: Any) -> tuple[StartModel, dict[str, Any]]:
+def reconfigure_checkpoint(
+    path: str | Path, new_weights: bool = False, seed: int = 0, **changes: Any
+) -> tuple[StartModel, dict[str, Any]]:
     """The checkpoint's model with some config fields changed (``use_prev_action=False``, ``dropout=0.1``),
-    its weights copied over, in eval mode, and an ``extra`` dict naming the source, the changes and the
-    tensors the new config no longer has. Every tensor of the new model must come from the checkpoint with its
-    shape: a change that needs new weights (a wider layer, another history length) is a SignnavError."""
+    its weights copied over, in eval mode, and an ``extra`` dict naming the source, the changes, the tensors
+    the new config no longer has and those it adds. Every tensor of the new model must come from the
+    checkpoint with its shape: a change that needs new weights (a wider layer, another history length) is a
+    SignnavError, unless ``new_weights``: then a tensor the checkpoint has not keeps the new model's
+    initial value (drawn with ``seed``), as for ``hint_memory=True``, whose term starts at zero. A tensor of
+    another shape is refused either way."""
     source, _ = load_checkpoint(path)
     fields = source.config.to_dict()
     unknown = sorted(set(changes) - set(fields))
@@ -126,19 +131,25 @@ def reconfigure_checkpoint(path: str | Path, **changes: Any) -> tuple[StartModel
         config = StartConfig.from_dict({**fields, **changes})
     except (ValueError, TypeError) as error:
         raise SignnavError(f"bad config change: {_one_line(error)}") from None
-    model = StartModel(config, load_hint_weights=False)
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        model = StartModel(config, load_hint_weights=False)
     old, new = source.state_dict(), model.state_dict()
+    added = sorted(name for name in new if name not in old)
+    if added and not new_weights:
+        raise SignnavError(f"{path}: the new config needs tensor {added[0]}, which the checkpoint has not")
     for name, tensor in new.items():
-        if name not in old:
-            raise SignnavError(f"{path}: the new config needs tensor {name}, which the checkpoint has not")
-        if old[name].shape != tensor.shape:
+        if name in old and old[name].shape != tensor.shape:
             raise SignnavError(
                 f"{path}: the new config's tensor {name} has shape {tuple(tensor.shape)}, "
                 f"the checkpoint's {tuple(old[name].shape)}"
             )
-    model.load_state_dict({name: old[name] for name in new})
+    model.load_state_dict({name: old.get(name, tensor) for name, tensor in new.items()})
     dropped = sorted(set(old) - set(new))
-    return model.eval(), {"reconfigured": str(path), "changes": changes, "dropped": dropped}
+    extra = {"reconfigured": str(path), "changes": changes, "dropped": dropped}
+    if new_weights:
+        extra.update(added=added, seed=seed)
+    return model.eval(), extra
 
 
 def _one_line(error: BaseException) -> str:

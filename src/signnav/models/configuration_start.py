@@ -61,6 +61,14 @@ class StartConfig:
             (a lookup table of those 8, no images), so a model fed its past actions can learn the expert's
             rhythm in their place, and then repeat its own mistakes in closed loop (the copycat problem of
             imitation with action history, "causal confusion"). Unused without the temporal transformer.
+        hint_memory: add to every state a memory of the last hint seen (not in the paper): the hint
+            embedding of the latest step, up to this one, at which a hint was in view, with what the agent
+            has done since (its net turns, modulo a full circle, and its forward steps, up to 63), read from
+            the actions taken. A history of k states forgets a sign k steps after it leaves the view; the
+            ``small`` START's lost episodes mostly began long after the last sign had (a median of 60 steps
+            in its failed STOPs, benchmarks/README.md). The term is scaled by a learnt per-channel factor
+            that starts at zero, so a checkpoint given the memory (``reconfigure_checkpoint(...,
+            new_weights=True)``) computes what it did until training moves the factor.
         dropout: dropout in both transformers (the paper does not give it).
     """
 
@@ -85,6 +93,7 @@ class StartConfig:
     use_spatial: bool = True
     use_temporal: bool = True
     use_prev_action: bool = True
+    hint_memory: bool = False
     dropout: float = 0.0
 
     def __post_init__(self) -> None:

@@ -32,16 +32,28 @@ Without the spatial-aware transformer (``use_spatial=False``), mean(f_spa_i) is 
 v_h; without the temporal one (``use_temporal=False``) there is no action term and the head reads s_i.
 With ``use_prev_action=False`` (not in the paper) the states have no action term: the history is views and
 hints only (StartConfig says why).
+
+With ``hint_memory=True`` (not in the paper) every state gets one more term, a memory of the last hint seen:
+
+    s_i += gamma * LayerNorm(LayerNorm(v_h_j W_m) + E_turn[turns(j, i)] + E_fwd[forward(j, i)])
+
+where j <= i is the latest step with a hint in view, turns(j, i) the net 15-degree turns taken from step j to
+step i (modulo 24) and forward(j, i) the forward steps (at most ``MEMORY_STEPS``); before any hint a learnt
+"no memory" vector replaces the sum. gamma, a per-channel factor, starts at zero (LayerScale), so a model
+given the memory computes what it did without it until training moves gamma; it is stored divided by
+``MEMORY_GAIN`` so that the optimiser moves it as fast as a weight of size one.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
+from signnav.geometry import TURN_ANGLE, Action
 from signnav.models.configuration_start import StartConfig
 from signnav.models.inputs import NUM_ACTIONS, START_ACTION, StartInputs
 from signnav.models.layers import (
@@ -53,23 +65,41 @@ from signnav.models.layers import (
     TemporalBlock,
 )
 
+MEMORY_STEPS = 63  # forward steps since the last hint that the memory tells apart (15.75 m); more count as 63
+MEMORY_GAIN = 16.0  # the memory's factor gamma is stored divided by this (see the module docstring)
+HEADINGS = round(2 * math.pi / TURN_ANGLE)  # net turns are counted modulo a full circle (24)
+
 
 @dataclass(frozen=True)
 class StartState:
-    """The incremental path's history: the states of the last k - 1 steps of each of B episodes.
+    """The incremental path's history: the states of the last k - 1 steps of each of B episodes, and (with
+    ``hint_memory``) the last hint seen.
 
     Attributes:
         past: (B, k - 1, D) states, oldest first.
         valid: (B, k - 1) bool: False where the episode has no step that far back.
+        memory: (B, D) the hint embedding of the last step with a hint in view, or None without hint_memory.
+        seen: (B,) bool: whether the episode has had a hint in view yet.
+        turns: (B,) int64: net turns since that step, modulo HEADINGS.
+        forward: (B,) int64: forward steps since that step, at most MEMORY_STEPS.
     """
 
     past: Tensor
     valid: Tensor
+    memory: Tensor | None = None
+    seen: Tensor | None = None
+    turns: Tensor | None = None
+    forward: Tensor | None = None
 
     def reset(self, done: Tensor) -> StartState:
         """The state with the history of the episodes where ``done`` (B,) is True cleared."""
-        keep = ~done.to(self.valid.device).view(-1, 1)
-        return StartState(self.past * keep[:, :, None], self.valid & keep)
+        keep = ~done.to(self.valid.device).view(-1)
+        past, valid = self.past * keep[:, None, None], self.valid & keep[:, None]
+        if self.memory is None:
+            return StartState(past, valid)
+        return StartState(
+            past, valid, self.memory * keep[:, None], self.seen & keep, self.turns * keep, self.forward * keep
+        )
 
 
 def _frames(inputs: StartInputs, select: Tensor | None = None) -> StartInputs:
@@ -114,6 +144,13 @@ class StartModel(nn.Module):
         self.state_hint = NormedProjection(dim, dim)  # W_c
         if c.use_temporal and c.use_prev_action:
             self.state_action = nn.Sequential(nn.Embedding(NUM_ACTIONS + 1, dim), nn.LayerNorm(dim))  # W_a
+        if c.hint_memory:
+            self.memory_hint = NormedProjection(dim, dim)  # W_m
+            self.memory_turns = nn.Embedding(HEADINGS, dim)
+            self.memory_forward = nn.Embedding(MEMORY_STEPS + 1, dim)
+            self.no_memory = nn.Parameter(torch.zeros(dim))
+            self.memory_norm = nn.LayerNorm(dim)
+            self.memory_scale = nn.Parameter(torch.zeros(dim))  # gamma / MEMORY_GAIN, zero: no memory yet
         if c.use_temporal:
             self.temporal_pos = nn.Parameter(torch.zeros(1, c.history_length, dim))
             self.temporal_norm = nn.LayerNorm(dim)
@@ -134,7 +171,7 @@ class StartModel(nn.Module):
                 nn.init.trunc_normal_(module.weight, std=0.02)
             if isinstance(module, nn.Linear) and module.bias is not None:
                 nn.init.zeros_(module.bias)
-        for name in ("spatial_pos", "temporal_pos", "no_hint"):
+        for name in ("spatial_pos", "temporal_pos", "no_hint", "no_memory"):
             if hasattr(self, name):
                 nn.init.trunc_normal_(getattr(self, name), std=0.02)
 
@@ -181,8 +218,9 @@ class StartModel(nn.Module):
         x = self.spatial_norm(x)
         return x[:, 1:].mean(dim=1), x[:, 0], weights
 
-    def _frame_states(self, frames: StartInputs) -> Tensor:
-        """Frames flattened to (N, ...) in a StartInputs' fields -> states s (N, D)."""
+    def _frame_states(self, frames: StartInputs) -> tuple[Tensor, Tensor]:
+        """Frames flattened to (N, ...) in a StartInputs' fields -> states s (N, D) without the memory term,
+        and the hint embeddings v_h (N, D)."""
         grid = self._observation_grid(frames.rgb, frames.depth)
         v_h = self._hint_embedding(frames.hint, frames.hint_box, frames.hint_visible.bool())
         if self.config.use_spatial:
@@ -192,7 +230,30 @@ class StartModel(nn.Module):
         state = self.state_spatial(pooled) + self.state_hint(hint_out)
         if self.config.use_temporal and self.config.use_prev_action:
             state = state + self.state_action(frames.prev_action)
-        return state
+        return state, v_h
+
+    def _memory_term(self, memory: Tensor, seen: Tensor, turns: Tensor, forward: Tensor) -> Tensor:
+        """The memory of the last hint (..., D), whether there is one (...,), the turns and forward steps
+        since (...,) -> the term added to the state (..., D)."""
+        recalled = self.memory_hint(memory) + self.memory_turns(turns) + self.memory_forward(forward)
+        recalled = torch.where(seen[..., None], recalled, self.no_memory.to(recalled.dtype))
+        return self.memory_norm(recalled) * (self.memory_scale * MEMORY_GAIN).to(recalled.dtype)
+
+    def _sequence_memory(self, inputs: StartInputs, v_h: Tensor) -> Tensor:
+        """The memory term of every step of a (B, T) batch, from its hint embeddings v_h (B, T, D)."""
+        batch, length = inputs.shape
+        visible = inputs.hint_visible.bool() & inputs.mask.bool()
+        steps = torch.arange(length, device=visible.device).expand(batch, length)
+        last = torch.where(visible, steps, torch.full_like(steps, -1)).cummax(dim=1).values  # (B, T)
+        seen, at = last >= 0, last.clamp_min(0)
+        action = inputs.prev_action
+        turn = (action == int(Action.TURN_LEFT)).long() - (action == int(Action.TURN_RIGHT)).long()
+        heading = turn.cumsum(dim=1)  # counts the actions taken before each step
+        moved = (action == int(Action.MOVE_FORWARD)).long().cumsum(dim=1)
+        turns = (heading - heading.gather(1, at)) % HEADINGS
+        forward = (moved - moved.gather(1, at)).clamp_max(MEMORY_STEPS)
+        memory = v_h.gather(1, at[..., None].expand_as(v_h))
+        return self._memory_term(memory, seen, turns, forward)
 
     # ----- the temporal transformer and the head ---------------------------------------------------------
 
@@ -212,11 +273,18 @@ class StartModel(nn.Module):
         batch, length = inputs.shape
         real = inputs.mask.flatten()  # (B T,)
         if bool(real.all()):
-            states = self._frame_states(_frames(inputs)).view(batch, length, -1)  # (B, T, D)
+            states, v_h = (
+                x.view(batch, length, -1) for x in self._frame_states(_frames(inputs))
+            )  # (B, T, D)
         else:  # padding is not encoded
-            encoded = self._frame_states(_frames(inputs, real))  # (n_real, D)
-            states = encoded.new_zeros(batch * length, encoded.shape[-1])
-            states = states.index_put((real.nonzero()[:, 0],), encoded).view(batch, length, -1)
+            encoded = self._frame_states(_frames(inputs, real))  # (n_real, D) each
+            where = (real.nonzero()[:, 0],)
+            states, v_h = (
+                x.new_zeros(batch * length, x.shape[-1]).index_put(where, x).view(batch, length, -1)
+                for x in encoded
+            )
+        if self.config.hint_memory:
+            states = states + self._sequence_memory(inputs, v_h.to(states.dtype))
         if not self.config.use_temporal:
             return self.head(states)
         k = self.config.history_length
@@ -233,7 +301,14 @@ class StartModel(nn.Module):
         k, dim = self.config.history_length, self.config.hidden_size
         device = self.head[0].weight.device
         past = torch.zeros(batch_size, k - 1, dim, device=device, dtype=self.dtype)
-        return StartState(past, torch.zeros(batch_size, k - 1, dtype=torch.bool, device=device))
+        valid = torch.zeros(batch_size, k - 1, dtype=torch.bool, device=device)
+        if not self.config.hint_memory:
+            return StartState(past, valid)
+        count = torch.zeros(batch_size, dtype=torch.long, device=device)
+        memory = torch.zeros(batch_size, dim, device=device, dtype=self.dtype)
+        return StartState(
+            past, valid, memory, torch.zeros_like(count, dtype=torch.bool), count, count.clone()
+        )
 
     def step(self, state: StartState, inputs: StartInputs) -> tuple[Tensor, StartState]:
         """One new frame per episode (a (B, 1) batch) -> logits (B, 4) and the history with it added.
@@ -242,13 +317,30 @@ class StartModel(nn.Module):
         self._check(inputs)
         if inputs.shape[1] != 1:
             raise ValueError(f"step takes one frame per episode, a (B, 1) batch; got (B, T) = {inputs.shape}")
-        current = self._frame_states(_frames(inputs))  # (B, D)
+        current, v_h = self._frame_states(_frames(inputs))  # (B, D) each
+        memory = state.memory if self.config.hint_memory else None
+        if memory is not None:
+            if state.seen is None or state.turns is None or state.forward is None:
+                raise ValueError("a model with hint_memory steps from a state of its own new_state")
+            action, visible = inputs.prev_action[:, 0], inputs.hint_visible[:, 0].bool()
+            turn = (action == int(Action.TURN_LEFT)).long() - (action == int(Action.TURN_RIGHT)).long()
+            turns = torch.where(visible, 0, (state.turns + turn) % HEADINGS)
+            forward = (state.forward + (action == int(Action.MOVE_FORWARD)).long()).clamp_max(MEMORY_STEPS)
+            forward = torch.where(visible, 0, forward)
+            memory = torch.where(visible[:, None], v_h.to(memory.dtype), memory)
+            seen = state.seen | visible
+            current = current + self._memory_term(memory.to(current.dtype), seen, turns, forward)
         if not self.config.use_temporal:
-            return self.head(current), state
+            following = (
+                state if memory is None else StartState(state.past, state.valid, memory, seen, turns, forward)
+            )
+            return self.head(current), following
         window = torch.cat([state.past, current[:, None].to(state.past.dtype)], dim=1)  # (B, k, D)
         key_valid = F.pad(state.valid, (0, 1), value=True)  # (B, k)
         logits = self.head(self._temporal(window, key_valid))
-        return logits, StartState(window[:, 1:], key_valid[:, 1:])
+        if memory is None:
+            return logits, StartState(window[:, 1:], key_valid[:, 1:])
+        return logits, StartState(window[:, 1:], key_valid[:, 1:], memory, seen, turns, forward)
 
     # ----- the attention figure ----------------------------------------------------------------------------
 
