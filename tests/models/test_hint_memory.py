@@ -7,6 +7,7 @@ from dataclasses import replace
 
 import pytest
 import torch
+from tests.models.test_modeling_start import _run_steps
 
 from signnav.errors import SignnavError
 from signnav.geometry import Action
@@ -28,15 +29,6 @@ def _one_hint_at(inputs, step: int):
     visible = torch.zeros_like(inputs.hint_visible)
     visible[:, step] = True
     return replace(inputs, hint_visible=visible, hint_box=inputs.hint_box * visible[..., None])
-
-
-def _run_steps(model, inputs, state=None):
-    state = model.new_state(inputs.shape[0]) if state is None else state
-    logits = []
-    for t in range(inputs.shape[1]):
-        step_logits, state = model.step(state, inputs.step(t))
-        logits.append(step_logits)
-    return torch.stack(logits, dim=1), state
 
 
 def test_a_model_given_the_memory_starts_as_it_was(make_model, tiny_config, make_inputs):
