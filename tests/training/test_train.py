@@ -483,3 +483,34 @@ def test_train_episodes_limits_teacher_forcing_when_the_store_holds_more(
     monkeypatch.setattr(batches_module.EpisodeBatches, "__init__", recording)
     training.train(_config(tiny_dataset, run, stage="teacher", train_episodes=3))
     assert seen and all(episodes == mine for episodes in seen)
+
+
+def test_a_model_with_hint_memory_trains_on_whole_episodes(tiny_dataset: Path, tmp_path: Path, monkeypatch):
+    """Its memory reaches back to the episode's first step when it runs, so its pieces are not cut."""
+    from signnav.training import batches as batches_module
+
+    pieces: list[tuple[int, int, int]] = []
+    original = batches_module.EpisodeBatches.__init__
+
+    def recording(self, store, *args, **kwargs) -> None:
+        original(self, store, *args, **kwargs)
+        lengths = {e.index: e.length for e in store.entries}
+        pieces.extend((p.start, p.end, lengths[p.entry]) for p in self.pieces)
+
+    monkeypatch.setattr(batches_module.EpisodeBatches, "__init__", recording)
+    for memory in (False, True):
+        pieces.clear()
+        model = {**TINY, "hint_memory": memory}
+        training.train(
+            _config(
+                tiny_dataset,
+                tmp_path / str(memory),
+                stage="teacher",
+                max_len=8,
+                model_overrides=model,
+                max_updates=1,
+            )
+        )
+        assert pieces and max(length for _, _, length in pieces) > 8
+        whole = all(start == 0 and end == length for start, end, length in pieces)
+        assert whole == memory

@@ -88,7 +88,8 @@ class TrainConfig:
         grad_clip: gradients are clipped to this global norm.
         batch_frames: steps in a batch (whole episodes, padded).
         max_len: an episode longer than this is cut into pieces (each later piece with k - 1 steps of
-            context).
+            context). A model with ``hint_memory`` trains on whole episodes whatever this is: its memory
+            reaches back to an episode's first step, as it does when the policy runs.
         inflection_coefficient: the weight of a step whose expert action differs from the previous step's;
             None: the inverse frequency of such steps in the training data (Wijmans et al. 2019).
         ema_decay: keep an exponential moving average of the weights, ``ema = decay * ema + (1 - decay) *

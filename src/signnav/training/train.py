@@ -444,6 +444,7 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any],
     if progress.get("batches") is not None:
         return EpisodeBatches.from_state(store, progress["batches"], prefetch=True, replica=replica)
     context = config.model_config().history_length - 1
+    max_len = _piece_length(store, config)
     seed = int(np.random.SeedSequence([config.seed, 23, phase.iteration, phase.epoch]).generate_state(1)[0])
     limits = None
     if phase.kind == "dagger" and config.dagger_expert_episodes is not None:
@@ -451,7 +452,7 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any],
     return EpisodeBatches(
         store,
         config.batch_frames,
-        config.max_len,
+        max_len,
         seed,
         context,
         config.inflection_coefficient,
@@ -472,8 +473,17 @@ def _stage_updates(store, config: TrainConfig, phase: Phase, world: int = 1) -> 
         return 1
     context = config.model_config().history_length - 1
     only = _episode_filter(config)
-    batches = EpisodeBatches(store, config.batch_frames, config.max_len, 0, context, 1.0, 1, episodes=only)
+    max_len = _piece_length(store, config)
+    batches = EpisodeBatches(store, config.batch_frames, max_len, 0, context, 1.0, 1, episodes=only)
     return batches.batches_in_epoch(0) // world * config.teacher_epochs
+
+
+def _piece_length(store, config: TrainConfig) -> int:
+    """``max_len``, or for a model with ``hint_memory`` the store's longest episode: the memory of a piece cut
+    from an episode's middle would start empty, where the running policy's holds the hints seen before."""
+    if not config.model_config().hint_memory:
+        return config.max_len
+    return max([config.max_len, *(entry.length for entry in store.entries)])
 
 
 def _episode_filter(config: TrainConfig) -> list[int] | None:
