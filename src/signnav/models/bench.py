@@ -105,15 +105,17 @@ def step_latency(
     visible: bool,
     bf16: bool = False,
     device: str = "cpu",
+    overrides: dict | None = None,
 ) -> dict:
     """Milliseconds per ``model.step`` with a full history, one frame, float32 (or bfloat16 weights, as
-    ``StartPolicy(model, bf16=True)`` runs it), on ``threads`` CPU threads (None: as they are) or a GPU."""
+    ``StartPolicy(model, bf16=True)`` runs it), on ``threads`` CPU threads (None: as they are) or a GPU;
+    ``overrides`` change the preset's config (``{"hint_memory": True}``)."""
     from signnav.models.policy import inference_model
 
     if threads is not None:
         torch.set_num_threads(threads)
     where = torch.device(device)
-    config = start_config(preset)
+    config = start_config(preset, **(overrides or {}))
     model = inference_model(StartModel(config).to(where), bf16)
     frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0).to(where)
     state = model.new_state(1)
@@ -131,6 +133,8 @@ def parameter_counts() -> dict:
         ("small, use_spatial=False", {"use_spatial": False}),
         ("small, use_temporal=False", {"use_temporal": False}),
         ("small, modalities=depth", {"modalities": "depth"}),
+        ("small, use_prev_action=False", {"use_prev_action": False}),
+        ("small, hint_memory=True", {"hint_memory": True}),
         ("paper", {}),
     ]:
         preset = name.split(",")[0]
@@ -168,6 +172,13 @@ def bench_policy(batch: int = 8, length: int = 32, iters: int = 5, steps: int = 
                 threads_name = f"{count} thread{'s' if count > 1 else ''}"
                 name = f"{preset}, {threads_name}, {'hint' if visible else 'no hint'}, bf16"
                 report["step"][name] = step_latency(preset, count, steps, visible, bf16=True)
+        for name, overrides in [
+            ("use_prev_action=False", {"use_prev_action": False}),
+            ("hint_memory=True", {"hint_memory": True}),
+        ]:
+            for visible in (True, False):
+                label = f"small, 1 thread, {'hint' if visible else 'no hint'}, {name}"
+                report["step"][label] = step_latency("small", 1, steps, visible, overrides=overrides)
         small = report["step"]["small, 1 thread, hint"]["ms"]
         report["small_steps_per_s_1_thread"] = round(1000.0 / small, 1)
         return report
