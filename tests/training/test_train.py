@@ -514,3 +514,35 @@ def test_a_model_with_hint_memory_trains_on_whole_episodes(tiny_dataset: Path, t
         assert pieces and max(length for _, _, length in pieces) > 8
         whole = all(start == 0 and end == length for start, end, length in pieces)
         assert whole == memory
+
+
+def test_train_only_trains_the_parameters_it_names_and_keeps_the_rest(
+    tiny_dataset: Path, tmp_path: Path, capsys
+) -> None:
+    first = tmp_path / "first"
+    training.train(_config(tiny_dataset, first, stage="teacher", max_updates=2))
+    start = next(first.glob("last-*.safetensors"))
+    out = tmp_path / "head"
+    training.train(
+        _config(
+            tiny_dataset,
+            out,
+            init=str(start),
+            teacher_epochs=0,
+            dagger_iterations=1,
+            dagger_updates=3,
+            train_only="head.,temporal_norm",
+        )
+    )
+    before, after = _weights(start), _weights(next(out.glob("last-*.safetensors")))
+    changed = {k for k in before if not torch.equal(before[k], after[k])}
+    assert changed and all(k.startswith(("head.", "temporal_norm")) for k in changed), changed
+    assert any(k.startswith("head.") for k in changed)
+    recorded = json.loads((out / "config.json").read_text())
+    assert recorded["config"]["train_only"] == ["head.", "temporal_norm"]
+    # A prefix that names no parameter is one line, before any folder is made.
+    argv = ["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), "--quiet"]
+    assert main([*argv, "--set", "train_only=memory_"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "train_only: 'memory_' names no parameter" in err and "\n" not in err, err
+    assert not (tmp_path / "x").exists()

@@ -113,6 +113,11 @@ class TrainConfig:
             from a checkpoint trained without it, on the same data, val_seen SR after one iteration was 0.53
             against 0.6225 (400 episodes); from nothing, 0.04 against 0.24 after two teacher epochs (100).
             False: the expert's action alone, as the paper's.
+        train_only: train only the parameters whose names begin with one of these (e.g. ``("memory_",
+            "no_memory")``, or ``--set train_only=memory_,no_memory``: the hint memory's, for a checkpoint
+            reconfigured with ``hint_memory``); the rest
+            are kept as they are (frozen, no weight decay). Empty: all of them. A prefix that names no
+            parameter of the model is an error when the run starts.
         bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
@@ -151,6 +156,7 @@ class TrainConfig:
     ema_decay: float | None = None
     unstick: bool = False
     alternative_labels: bool = False
+    train_only: tuple[str, ...] = ()
     bf16: bool = True
     seed: int = 0
     workers: int = 2
@@ -192,6 +198,15 @@ class TrainConfig:
         for name in ("unstick", "alternative_labels"):
             if not isinstance(getattr(self, name), bool):
                 raise SignnavError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if isinstance(self.train_only, str):
+            object.__setattr__(self, "train_only", tuple(p for p in self.train_only.split(",") if p))
+        if not isinstance(self.train_only, (list, tuple)) or not all(
+            isinstance(prefix, str) and prefix for prefix in self.train_only
+        ):
+            raise SignnavError(
+                f"train_only must be a list of parameter-name prefixes, got {self.train_only!r}"
+            )
+        object.__setattr__(self, "train_only", tuple(self.train_only))
         if self.weight_decay < 0 or self.grad_clip <= 0:
             raise SignnavError("weight_decay must be >= 0 and grad_clip > 0")
         if self.dagger_step_limit is not None and not (

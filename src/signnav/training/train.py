@@ -102,6 +102,11 @@ def train(config: TrainConfig) -> dict[str, Any]:
     keep_freed_memory()
     torch.set_num_threads(config.threads)
     numba.set_num_threads(1)
+    if config.train_only:  # a prefix that names no parameter fails before the run folder is made
+        from signnav.models import StartModel
+
+        with torch.device("meta"):
+            _trained_parameters(StartModel(config.model_config()), config.train_only)
     group = Replicas.start()
     out = make_folder(config.out, "run folder")
     if group.first:
@@ -347,10 +352,31 @@ def _train_ids(config: TrainConfig) -> list[int]:
 
 
 def _optimizer(model: torch.nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
-    decay = [p for n, p in model.named_parameters() if p.ndim >= 2 and "embedding" not in n]
-    rest = [p for n, p in model.named_parameters() if not (p.ndim >= 2 and "embedding" not in n)]
+    """AdamW over the parameters trained (``train_only``; the others are frozen), decay on the matrices."""
+    trained = _trained_parameters(model, config.train_only)
+    decay = [p for n, p in trained if p.ndim >= 2 and "embedding" not in n]
+    rest = [p for n, p in trained if not (p.ndim >= 2 and "embedding" not in n)]
     groups = [{"params": decay, "weight_decay": config.weight_decay}, {"params": rest, "weight_decay": 0.0}]
     return torch.optim.AdamW(groups, lr=config.lr, betas=(0.9, 0.98))
+
+
+def _trained_parameters(
+    model: torch.nn.Module, prefixes: tuple[str, ...]
+) -> list[tuple[str, torch.nn.Parameter]]:
+    """The named parameters that ``prefixes`` select (all when empty); the others stop requiring grad.
+    SignnavError for a prefix that selects none."""
+    named = list(model.named_parameters())
+    unused = [prefix for prefix in prefixes if not any(n.startswith(prefix) for n, _ in named)]
+    if unused:
+        tops = sorted({n.split(".")[0] for n, _ in named})
+        raise SignnavError(
+            f"train_only: {', '.join(map(repr, unused))} names no parameter of this model; "
+            f"its parameters begin with {', '.join(tops)}"
+        )
+    chosen = [(n, p) for n, p in named if not prefixes or n.startswith(prefixes)]
+    for n, p in named:
+        p.requires_grad_(not prefixes or n.startswith(prefixes))
+    return chosen
 
 
 def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out: Path, model) -> None:
