@@ -114,3 +114,48 @@ def test_the_batched_reflex_acts_as_each_robots_own(tiny_config, make_inputs) ->
     assert first[:4] == [1, 1, 1, 1] and first[4] in (2, 3) and first[5:8] == [1, 1, 1]
     assert first[8] in (2, 3) and first[9] == 1
     assert [int(a[1]) for a in taken] == [1] * 10
+
+
+def test_the_mirror_policy_turns_the_other_way_in_a_mirror(tiny_config, make_inputs, make_model) -> None:
+    """``mirror=True``: an episode seen in the mirror (every frame flipped) gets the mirror image of the
+    actions (left and right swapped) at every step, which the plain model's choices do not."""
+    from signnav.models.policy import MIRRORED_ACTION, mirrored
+
+    config = tiny_config()
+    model = make_model(config)
+    inputs = make_inputs(config, 1, 10)
+    frames = [_observations(inputs, t, 0) for t in range(10)]
+    flipped = mirrored(mirrored(frames[1]))
+    assert all(np.array_equal(flipped[k], frames[1][k]) for k in frames[1])
+
+    def run(policy: StartPolicy, episode: list[dict]) -> list[int]:
+        policy.reset("Radiology")
+        return [policy.act(frame) for frame in episode]
+
+    seen = run(StartPolicy(model, mirror=True), frames)
+    in_mirror = run(StartPolicy(model, mirror=True), [mirrored(f) for f in frames])
+    assert in_mirror == [int(MIRRORED_ACTION[a]) for a in seen]
+    assert {2, 3} & set(seen)  # it turns, so the swap is tested
+    plain = run(StartPolicy(model), frames), run(StartPolicy(model), [mirrored(f) for f in frames])
+    assert plain[1] != [int(MIRRORED_ACTION[a]) for a in plain[0]]  # a random model is not symmetric
+
+
+def test_a_mirrored_hint_box_is_the_box_of_the_flipped_crop() -> None:
+    from signnav.models.policy import mirrored
+
+    frame = {
+        "rgb": np.arange(2 * 4 * 3, dtype=np.uint8).reshape(2, 4, 3),
+        "depth": np.zeros((2, 4, 1), np.float32),
+        "hint": np.zeros((2, 2, 3), np.uint8),
+        "hint_box": np.array([0.1, 0.2, 0.4, 0.6, 0.12], np.float32),
+        "hint_visible": np.int8(1),
+    }
+    flipped = mirrored(frame)
+    np.testing.assert_allclose(flipped["hint_box"], [0.6, 0.2, 0.9, 0.6, 0.12], rtol=1e-6)
+    assert np.array_equal(flipped["rgb"][:, 0], frame["rgb"][:, 3])
+    assert (
+        mirrored({**frame, "hint_visible": np.int8(0), "hint_box": np.zeros(5, np.float32)})[
+            "hint_box"
+        ].tolist()
+        == [0.0] * 5
+    )

@@ -64,8 +64,9 @@ class StartAgent:
         look_for_sign: bool = True,
         stop_threshold: float | None = None,
         unstick: bool = True,
+        mirror: bool = False,
     ) -> None:
-        for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick)):
+        for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick), ("mirror", mirror)):
             if not isinstance(value, bool):
                 raise SignnavError(f"{name} must be true or false, got {value!r}")
         if stop_threshold is not None and (
@@ -86,7 +87,9 @@ class StartAgent:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
-        self.policy = StartPolicy(self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick)
+        self.policy = StartPolicy(
+            self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick, mirror=mirror
+        )
         self.model = self.policy.model  # the network it runs: with bf16 the copy, the float32 one let go
         self.look_for_sign = look_for_sign
         self.unstick = unstick

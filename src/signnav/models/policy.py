@@ -19,7 +19,7 @@ import numpy as np
 import torch
 
 from signnav.geometry import TURN_ANGLE, Action
-from signnav.models.inputs import START_ACTION, batch_from_observations
+from signnav.models.inputs import OBSERVATION_KEYS, START_ACTION, batch_from_observations
 from signnav.models.modeling_start import StartModel
 from signnav.observation import depth_thumbnail, held_still
 
@@ -77,6 +77,36 @@ def choose(logits: torch.Tensor, stop_threshold: float | None = None) -> torch.T
 
 HEADINGS = round(2 * np.pi / TURN_ANGLE)  # headings a robot can face at one place (24 of 15 degrees)
 
+# An action in the mirror image: left and right swapped (STOP, forward and the episode's start kept).
+MIRRORED_ACTION = np.array([0, 1, 3, 2, START_ACTION], dtype=np.int64)
+
+
+def mirrored(observation: dict[str, Any]) -> dict[str, Any]:
+    """One observation as a camera would see the building's mirror image (left and right swapped): the
+    images and the hint crop flipped about their vertical centre line, the hint's box with them. The camera's
+    centre is the image's (:mod:`signnav.sim.camera`), so the flip is exact; the paper's signs carry arrows
+    only, and a left arrow's mirror image is a right arrow, so a mirrored episode is one of a mirrored
+    building. (Signs drawn with place names, ``labels=True``, read backwards in it.)"""
+    box = np.asarray(observation["hint_box"], dtype=np.float32)
+    flipped_box = box.copy()
+    if float(np.asarray(observation["hint_visible"])):
+        flipped_box[0], flipped_box[2] = 1.0 - box[2], 1.0 - box[0]
+    return {
+        **observation,
+        "rgb": np.ascontiguousarray(np.asarray(observation["rgb"])[:, ::-1]),
+        "depth": np.ascontiguousarray(np.asarray(observation["depth"])[:, ::-1]),
+        "hint": np.ascontiguousarray(np.asarray(observation["hint"])[:, ::-1]),
+        "hint_box": flipped_box,
+    }
+
+
+def mirror_mean(logits: torch.Tensor) -> torch.Tensor:
+    """(2, 4) logits of one frame and of its mirror image -> (1, 4): the mean of the two log-probabilities,
+    the mirror's left and right swapped back."""
+    log_p = logits.float().log_softmax(dim=-1)
+    swap = torch.as_tensor(MIRRORED_ACTION[:4])
+    return ((log_p[0] + log_p[1, swap]) / 2)[None]
+
 
 class WallReflex:
     """What a robot's base does when it drives into something: it stops trying that heading, and turns away.
@@ -131,7 +161,13 @@ class WallReflex:
 
 class StartPolicy:
     """One robot's START policy (the agent protocol of :mod:`signnav.observation`); ``stop_threshold``: see
-    :func:`choose`; ``unstick=True`` adds a :class:`WallReflex`."""
+    :func:`choose`; ``unstick=True`` adds a :class:`WallReflex`.
+
+    ``mirror=True`` runs the model twice a step, on the frame and on its mirror image (:func:`mirrored`),
+    each with a history of its own (the mirrored one with left and right swapped in its past actions), and
+    takes the action of the two runs' mean log-probabilities (:func:`mirror_mean`): a building and its mirror
+    image are equally likely, so a policy should turn left in one where it turns right in the other, and the
+    mean cancels the part of its choice that does not. The two frames are one batch of two."""
 
     def __init__(
         self,
@@ -139,15 +175,17 @@ class StartPolicy:
         bf16: bool = False,
         stop_threshold: float | None = None,
         unstick: bool = False,
+        mirror: bool = False,
     ) -> None:
         self.model = inference_model(model, bf16)
         self.stop_threshold = stop_threshold
         self.reflex = WallReflex() if unstick else None
+        self.mirror = mirror
         self._state = None
         self._previous = START_ACTION
 
     def reset(self, destination: str, seed: int | None = None) -> None:
-        self._state = self.model.new_state(1)
+        self._state = self.model.new_state(2 if self.mirror else 1)
         self._previous = START_ACTION
         if self.reflex is not None:
             self.reflex.reset()
@@ -157,10 +195,17 @@ class StartPolicy:
             raise RuntimeError("act() before reset()")
         check_image(observation, self.model)
         observation = fit_hint(observation, self.model.config.hint_size)
+        if self.mirror:
+            both = [observation, mirrored(observation)]
+            frames = {k: np.stack([np.asarray(o[k]) for o in both]) for k in OBSERVATION_KEYS}
+            previous = np.array([self._previous, MIRRORED_ACTION[self._previous]])
+            inputs = batch_from_observations(frames, previous)
+        else:
+            inputs = batch_from_observations(observation, self._previous)
         with torch.inference_mode():
-            logits, self._state = self.model.step(
-                self._state, batch_from_observations(observation, self._previous)
-            )
+            logits, self._state = self.model.step(self._state, inputs)
+        if self.mirror:
+            logits = mirror_mean(logits)
         action = int(choose(logits, self.stop_threshold)[0])
         if self.reflex is not None:
             self.reflex.observe(observation["depth"], self._previous)
