@@ -25,3 +25,23 @@ def test_chunks_run_here_with_one_thread_each_and_the_pools_are_given_back() -> 
         assert (numba.get_num_threads(), torch.get_num_threads()) == (2, 2)
     finally:
         numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+
+
+def test_a_worker_whose_script_imported_numba_first_can_still_compile() -> None:
+    """A spawned worker imports the parent's script before its initializer runs; where that script imports
+    numba at its top (benchmarks/start_vs_rule.py does), a numba function compiled in the worker after
+    ``one_thread_per_worker`` must not fail on NUMBA_NUM_THREADS changing under numba's launched threads."""
+    import subprocess
+    import sys
+
+    code = (
+        "import numba\n"
+        "numba.get_num_threads()\n"
+        "from signnav.runs.parallel import one_thread_per_worker\n"
+        "one_thread_per_worker()\n"
+        "f = numba.njit(lambda x: x + 1)\n"
+        "print(f(1), numba.get_num_threads())\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-500:]
+    assert done.stdout.split() == ["2", "1"]

@@ -66,13 +66,19 @@ def map_chunks(
 
 
 def one_thread_per_worker() -> None:
-    """Set numba's and torch's thread pools to one thread in this (worker) process."""
+    """Set numba's and torch's thread pools to one thread in this (worker) process.
+
+    NUMBA_NUM_THREADS is set only where numba is not imported yet (a spawned worker imports the parent's
+    main script first, and a script may import numba at its top): numba rereads it at every compilation
+    and, once its threads are launched, refuses a value other than the one it started with."""
+    import sys
+
     for name in THREAD_VARIABLES:
-        os.environ[name] = "1"
+        if name != "NUMBA_NUM_THREADS" or "numba" not in sys.modules:
+            os.environ[name] = "1"
     import numba
 
     numba.set_num_threads(1)
-    import sys
 
     if "torch" in sys.modules:  # already imported (fork, or a Ray worker that ran torch): set it directly
         sys.modules["torch"].set_num_threads(1)
