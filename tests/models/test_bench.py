@@ -11,6 +11,8 @@ def test_step_latency_of_a_changed_config():
     for overrides in ({}, {"hint_memory": True}, {"use_prev_action": False}):
         timing = step_latency("small", 1, steps=3, visible=True, overrides={**TINY, **overrides})
         assert 0 < timing["ms"] <= timing["median_ms"]
+    mirror = step_latency("small", 1, steps=3, visible=True, overrides=TINY, batch=2)
+    assert 0 < mirror["ms"] <= mirror["median_ms"]
 
 
 def test_parameter_counts_name_the_variants():

@@ -7,7 +7,8 @@ Usage: signnav bench policy [--batch 8] [--length 32] [--iters 5] [--steps 20]
   ``batch`` episodes of ``length`` steps, in float32 and under bfloat16 autocast;
 - milliseconds per incremental inference step (``model.step``, one frame, history full) of ``small`` on one
   thread and of ``paper`` on one and two threads, float32, with a hint visible (the hint CNN runs) and
-  without; and with bfloat16 weights (what ``StartPolicy(model, bf16=True)`` runs).
+  without; with bfloat16 weights (what ``StartPolicy(model, bf16=True)`` runs); and of ``small`` with
+  config changes and with the mirror image beside the frame (``StartPolicy(model, mirror=True)``).
 
 Frames are random (the model's cost does not depend on what they show); the best of the timed repeats is
 reported beside their median, as the machine may be shared.
@@ -106,10 +107,12 @@ def step_latency(
     bf16: bool = False,
     device: str = "cpu",
     overrides: dict | None = None,
+    batch: int = 1,
 ) -> dict:
     """Milliseconds per ``model.step`` with a full history, one frame, float32 (or bfloat16 weights, as
     ``StartPolicy(model, bf16=True)`` runs it), on ``threads`` CPU threads (None: as they are) or a GPU;
-    ``overrides`` change the preset's config (``{"hint_memory": True}``)."""
+    ``overrides`` change the preset's config (``{"hint_memory": True}``); ``batch=2`` steps two histories
+    at once, as ``StartPolicy(model, mirror=True)`` does (the frame and its mirror image)."""
     from signnav.models.policy import inference_model
 
     if threads is not None:
@@ -117,8 +120,8 @@ def step_latency(
     where = torch.device(device)
     config = start_config(preset, **(overrides or {}))
     model = inference_model(StartModel(config).to(where), bf16)
-    frame = _random_inputs(config, 1, 1, visible=1.0 if visible else 0.0).to(where)
-    state = model.new_state(1)
+    frame = _random_inputs(config, batch, 1, visible=1.0 if visible else 0.0).to(where)
+    state = model.new_state(batch)
     with torch.inference_mode():
         for _ in range(config.history_length):
             _, state = model.step(state, frame)
@@ -179,6 +182,9 @@ def bench_policy(batch: int = 8, length: int = 32, iters: int = 5, steps: int = 
             for visible in (True, False):
                 label = f"small, 1 thread, {'hint' if visible else 'no hint'}, {name}"
                 report["step"][label] = step_latency("small", 1, steps, visible, overrides=overrides)
+        for visible in (True, False):
+            label = f"small, 1 thread, {'hint' if visible else 'no hint'}, mirror (a batch of 2)"
+            report["step"][label] = step_latency("small", 1, steps, visible, batch=2)
         small = report["step"]["small, 1 thread, hint"]["ms"]
         report["small_steps_per_s_1_thread"] = round(1000.0 / small, 1)
         return report
