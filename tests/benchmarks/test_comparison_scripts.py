@@ -12,22 +12,9 @@ import pytest
 torch = pytest.importorskip("torch")  # the learning stage's extra
 
 from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
+from tests.agents.test_start import TINY  # noqa: E402
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-TINY = {
-    "image_height": 32,
-    "image_width": 32,
-    "cnn_channels": (8, 16),
-    "patch_cells": 2,
-    "hidden_size": 32,
-    "spatial_depth": 1,
-    "spatial_heads": 2,
-    "temporal_depth": 1,
-    "temporal_heads": 2,
-    "history_length": 3,
-    "hint_channels": (8, 16),
-    "hint_size": 16,
-}
 
 
 @pytest.fixture(scope="module")
