@@ -33,6 +33,11 @@ most likely action but less sure than that, the agent takes the most likely othe
 episode, so one premature STOP among a hundred steps fails it. Off by default (greedy, as the paper
 evaluates); on 200 val_seen episodes it did not help a DAgger checkpoint (SR 0.565 at 0.6 against 0.585):
 the STOPs it removed were a lost policy's, and became step-limit endings (benchmarks/README.md "START").
+
+``mirror=True`` runs the model on the frame and on its mirror image, each with its own history, and takes
+the action of their mean (:class:`~signnav.models.policy.StartPolicy`). Off by default: on 400 val_seen
+episodes with the shipped checkpoint it gave SR 0.7225 against 0.7375 (benchmarks/README.md "The frame and
+its mirror image").
 """
 
 from __future__ import annotations
