@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from signnav.cli import main
+from signnav.env.data import Dataset
 from signnav.episodes.format import Episode, episodes_path, read_episodes
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig, evaluate
@@ -61,6 +62,12 @@ def test_oracle_run_writes_summary_episodes_report_and_pictures(tiny_dataset: Pa
     report = (out / "report.md").read_text()
     assert "| SR |" in report and "1.000" in report
     assert len(list((out / "pictures").glob("*.png"))) == 2
+    # The tiny preset's two seen buildings are of two kinds: the summary and the report split by kind.
+    kinds = Dataset(tiny_dataset).scene_kinds()
+    run_kinds = sorted({kinds[e.scene_id] for e in episodes})
+    assert len(run_kinds) == 2 and sorted(summary["by_kind"]) == run_kinds
+    assert sum(k["episodes"] for k in summary["by_kind"].values()) == len(episodes)
+    assert "## By kind of building" in report and f"| {run_kinds[0]} |" in report
 
 
 def test_random_agent_draws_the_experts_action_frequencies_reproducibly(
@@ -288,8 +295,19 @@ def test_report_says_per_scene_how_episodes_ended() -> None:
     summary = summarize(records)
     assert summary["ended_by_wrong_stop"] == 1 and summary["ended_by_max_steps"] == 1
     assert summary["by_scene"]["airport-01"]["ended_by_wrong_stop"] == 1
+    assert "by_kind" not in summary  # no kinds given
     summary.update(agent="x", split="val_seen", data="d", seconds=1.0, episodes_per_minute=1.0)
     report = report_markdown(summary)
     assert "1 episodes ended at their step limit, 1 by a STOP away from the goal." in report
     assert "| airport-01 | 3 | 0.333 | 0.133 | 0.500 | 1 | 1 |" in report
     assert "| hospital-00 | 1 | 1.000 | 0.400 | 0.500 | 0 | 0 |" in report
+    assert "By kind" not in report
+    records.append(record("airport-02", True, "stop"))
+    kinds = {"airport-01": "airport", "airport-02": "airport", "hospital-00": "hospital"}
+    by_kind = summarize(records, kinds)
+    assert by_kind["by_kind"]["airport"]["episodes"] == 4 and by_kind["by_kind"]["airport"]["sr"] == 0.5
+    assert by_kind["by_kind"]["hospital"]["sr"] == 1.0
+    by_kind.update(agent="x", split="val_seen", data="d", seconds=1.0, episodes_per_minute=1.0)
+    assert "| kind | episodes |" in report_markdown(by_kind)
+    # one kind among the scenes run, or a scene of no known kind, is no split
+    assert "by_kind" not in summarize(records, {"airport-01": "airport", "airport-02": "airport"})

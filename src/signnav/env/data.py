@@ -37,6 +37,11 @@ class Dataset:
     def scene_ids(self) -> list[str]:
         return [s["id"] for s in self.manifest.get("scenes", [])]
 
+    def scene_kinds(self) -> dict[str, str]:
+        """Each scene's kind of building (``hospital``, ``airport``, ``office``, ...) where the manifest
+        names one (an imported scene may not)."""
+        return {s["id"]: str(s["kind"]) for s in self.manifest.get("scenes", []) if s.get("kind")}
+
     def episodes(self, split: str) -> list[Episode]:
         """The episodes of ``split``; SignnavError for an unknown split or a missing file."""
         if split not in self._episodes:

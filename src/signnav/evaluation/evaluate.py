@@ -58,7 +58,7 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
     seconds = run_seconds + float(folder.read_run().get("seconds", 0.0))
     records = [done[e.episode_id] for e in episodes]
     folder.write_records(records)
-    summary = summarize(records)
+    summary = summarize(records, dataset.scene_kinds())
     summary.update(
         agent=config.agent,
         split=config.split,

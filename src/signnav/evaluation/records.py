@@ -93,8 +93,9 @@ def episode_record(episode: Episode, rollout: Any, seconds: float) -> dict[str, 
     return record
 
 
-def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """The means of the metrics over ``records``, per scene, and per distance bin where there are bins."""
+def summarize(records: list[dict[str, Any]], kinds: dict[str, str] | None = None) -> dict[str, Any]:
+    """The means of the metrics over ``records``, per scene, per distance bin where there are bins, and per
+    kind of building where ``kinds`` (scene id to kind) gives more than one kind to the scenes run."""
     summary = _means(records)
     summary["dtw_thresholds_m"] = {f"ndtw{s}": t for s, t in DTW_THRESHOLDS_M.items()}
     limits = [r["max_steps"] for r in records if r.get("max_steps") is not None]
@@ -102,6 +103,10 @@ def summarize(records: list[dict[str, Any]]) -> dict[str, Any]:
         summary["max_steps_range"] = [int(min(limits)), int(max(limits))]
     scenes = sorted({r["scene_id"] for r in records})
     summary["by_scene"] = {s: _means([r for r in records if r["scene_id"] == s]) for s in scenes}
+    kinds = kinds or {}
+    named = sorted({kinds[s] for s in scenes if s in kinds})
+    if len(named) > 1:
+        summary["by_kind"] = {k: _means([r for r in records if kinds.get(r["scene_id"]) == k]) for k in named}
     bins = sorted({r["distance_bin"] for r in records if "distance_bin" in r})
     if bins:
         summary["by_distance"] = {

@@ -59,17 +59,20 @@ def report_markdown(summary: dict[str, Any]) -> str:
             "| RMSE (m) | " + " | ".join(_fmt(bins[b]["trajectory_error_m"]) for b in names) + " |",
             "| episodes | " + " | ".join(str(bins[b]["episodes"]) for b in names) + " |",
         ]
+    kinds = summary.get("by_kind")
+    if kinds:
+        lines += ["", "## By kind of building", "", *_scene_table(kinds, "kind")]
     scenes = summary.get("by_scene")
     if scenes and len(scenes) > 1:
         lines += ["", "## By scene", "", *_scene_table(scenes)]
     return "\n".join(lines) + "\n"
 
 
-def _scene_table(scenes: dict[str, dict[str, Any]]) -> list[str]:
-    """SR, SPL, NDTW and how the episodes ended, per scene (where a policy fails is often one kind of
-    building)."""
+def _scene_table(scenes: dict[str, dict[str, Any]], what: str = "scene") -> list[str]:
+    """SR, SPL, NDTW and how the episodes ended, per scene or per kind of building (where a policy fails
+    is often one kind of building)."""
     rows = [
-        "| scene | episodes | SR | SPL | NDTW | STOP away from the goal | step limit |",
+        f"| {what} | episodes | SR | SPL | NDTW | STOP away from the goal | step limit |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name in sorted(scenes):
