@@ -10,9 +10,9 @@ Runs ``signnav eval`` through the library (:func:`signnav.evaluation.evaluate`) 
 each ``--start NAME=CHECKPOINT`` (with agent options ``--agent-set NAME:OPTION=VALUE``), over the same N
 episodes (all of the split by default) with the same seed;
 each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
-and taken up again. Prints the table, with the paper's START figures for the split (on an lsi dataset), and
-one JSON line per run on stderr. Each agent sees images of its own size (START its model's, the rule agent
-128 x 128).
+and taken up again. Prints the table, with the paper's START figures for the split (on an lsi dataset),
+then SR per kind of building where the buildings run are of several kinds, and one JSON line per run on
+stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
 """
 
 from __future__ import annotations
@@ -72,6 +72,7 @@ def main() -> None:
         "| agent | episodes | SR | NDTW | SDTW | NDTW 3m | SDTW 3m | SPL | NE (m) | at step limit |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
+    by_kind: dict[str, dict[str, dict]] = {}
     for name, agent, checkpoint in runs:
         config = EvalConfig(
             agent=agent,
@@ -97,10 +98,20 @@ def main() -> None:
         cells = [f"{summary[k]:.3f}" for k in COLUMNS[:-2]]
         cells += [f"{summary['nav_error_m']:.2f}", str(summary["ended_by_max_steps"])]
         lines.append(f"| {name} | {summary['episodes']} | " + " | ".join(cells) + " |")
+        by_kind[name] = summary.get("by_kind", {})
     preset = json.loads((Path(args.data) / "manifest.json").read_text()).get("preset")
     if args.split in PAPER and preset == "lsi":  # the paper's figures are for its dataset, our lsi preset
         sr, ndtw, sdtw = PAPER[args.split]
         lines.append(f"| paper's START | | {sr:.2f} | {ndtw:.2f} | {sdtw:.2f} | | | | | |")
+    kinds = sorted({kind for split in by_kind.values() for kind in split})
+    if kinds:  # the buildings run are of several kinds: SR per kind, one column a run
+        names = [run[0] for run in runs]
+        lines += ["", "| SR by kind of building | episodes | " + " | ".join(names) + " |"]
+        lines.append("| --- " * (len(names) + 2) + "|")
+        for kind in kinds:
+            count = next(split[kind]["episodes"] for split in by_kind.values() if kind in split)
+            cells = [f"{by_kind[n][kind]['sr']:.3f}" if kind in by_kind[n] else "-" for n in names]
+            lines.append(f"| {kind} | {count} | " + " | ".join(cells) + " |")
     print("\n".join(lines))
 
 

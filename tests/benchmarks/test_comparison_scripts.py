@@ -41,9 +41,13 @@ def test_start_vs_rule_tables_every_run_on_the_same_episodes_and_resumes(
     ]  # fmt: skip
     done = _script("start_vs_rule.py", *args)
     assert done.returncode == 0, done.stderr
-    rows = [line for line in done.stdout.splitlines() if line.startswith("| ") and "---" not in line]
+    table, by_kind = done.stdout.split("\n\n")[1:3]
+    rows = [line for line in table.splitlines() if "---" not in line]
     assert [row.split(" | ")[0] for row in rows] == ["| agent", "| rule", "| plain", "| mirror"]
     assert all(row.split(" | ")[1] == "2" for row in rows[1:])  # every run on the 2 episodes
+    # The tiny preset's val_seen spreads the 2 episodes over its two seen buildings, of two kinds.
+    kinds = [line.split(" | ") for line in by_kind.splitlines()[2:]]
+    assert len(kinds) == 2 and all(row[1] == "1" and len(row) == 5 for row in kinds)
     runs = [json.loads(line) for line in done.stderr.splitlines() if line.startswith("{")]
     assert [run["name"] for run in runs] == ["rule", "plain", "mirror"]
     assert runs[2]["options"] == ["mirror=true"]
