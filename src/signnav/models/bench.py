@@ -23,6 +23,7 @@ import time
 import torch
 
 from signnav.models import StartInputs, StartModel, action_loss, start_config
+from signnav.models.precision import native_bf16
 
 
 def _random_inputs(config, batch: int, length: int, visible: float = 0.5) -> StartInputs:
@@ -155,7 +156,12 @@ def bench_policy(batch: int = 8, length: int = 32, iters: int = 5, steps: int = 
     threads = torch.get_num_threads()
     try:
         report = {
-            "machine": {"cpu": platform.processor() or platform.machine(), "torch": torch.__version__},
+            "machine": {
+                "cpu": platform.processor() or platform.machine(),
+                "torch": torch.__version__,
+                "capability": torch.backends.cpu.get_cpu_capability(),
+                "native_bf16": native_bf16(),  # bfloat16 in hardware: where bf16 autocast trains faster
+            },
             "parameters": parameter_counts(),
             "train_small_1_thread": {
                 "batch": f"{batch} x {length}",

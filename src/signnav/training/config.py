@@ -118,7 +118,10 @@ class TrainConfig:
             reconfigured with ``hint_memory``); the rest
             are kept as they are (frozen, no weight decay). Empty: all of them. A prefix that names no
             parameter of the model is an error when the run starts.
-        bf16: train under ``torch.autocast(dtype=bfloat16)`` (faster on CPUs with AMX and on GPUs).
+        bf16: train under ``torch.autocast(dtype=bfloat16)``: True, False, or None (the default) for where
+            the CPU computes bfloat16 in hardware (AMX or AVX512-BF16: about 1.6 times float32's speed), and
+            float32 elsewhere (an AVX2-only CPU emulates bfloat16, many times slower; see
+            :mod:`signnav.models.precision`).
         seed: the same seed gives the same run.
         workers: processes that render the episodes (collection, evaluation).
         threads: torch's threads in the training process.
@@ -157,7 +160,7 @@ class TrainConfig:
     unstick: bool = False
     alternative_labels: bool = False
     train_only: tuple[str, ...] = ()
-    bf16: bool = True
+    bf16: bool | None = None
     seed: int = 0
     workers: int = 2
     threads: int = 2
@@ -198,6 +201,8 @@ class TrainConfig:
         for name in ("unstick", "alternative_labels"):
             if not isinstance(getattr(self, name), bool):
                 raise SignnavError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if self.bf16 is not None and not isinstance(self.bf16, bool):
+            raise SignnavError(f"bf16 must be true, false or null (as the CPU allows), got {self.bf16!r}")
         if isinstance(self.train_only, str):
             object.__setattr__(self, "train_only", tuple(p for p in self.train_only.split(",") if p))
         if not isinstance(self.train_only, (list, tuple)) or not all(

@@ -97,10 +97,12 @@ def train(config: TrainConfig) -> dict[str, Any]:
     import numba
 
     from signnav.models.memory import keep_freed_memory, release_freed_memory
+    from signnav.models.precision import use_bf16
     from signnav.training.store import FrameStore
 
     keep_freed_memory()
     torch.set_num_threads(config.threads)
+    bf16 = use_bf16(config.bf16)  # None: as the CPU allows (signnav.models.precision)
     numba.set_num_threads(1)
     if config.train_only:  # a prefix that names no parameter fails before the run folder is made
         from signnav.models import StartModel
@@ -169,7 +171,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
             if batches.index > budget:  # this replica's round went past the phase's budget
                 break
             lr = learning_rate(progress["stage_updates"], phase, config, stage_total)
-            loss = _update(trained, optimizer, batch, lr, config)
+            loss = _update(trained, optimizer, batch, lr, config, bf16)
             if average is not None:
                 average.update_parameters(model)
                 progress["averaged"] = int(average.n_averaged)
@@ -188,7 +190,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 if group.first:
                     checkpoints.save_run(out, model, optimizer, progress, _module(average))
                 group.finish(out, model)
-                return {"finished": False, "updates": progress["updates"], "phase": phase.name}
+                return {"finished": False, "updates": progress["updates"], "phase": phase.name, "bf16": bf16}
             if batches.index >= budget:
                 break
         release_freed_memory()  # before the scoring and the next phase's collection, which hold no batches
@@ -203,7 +205,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
         group.barrier()
     group.finish(out, model)
     finished = progress["phase"] >= len(phases)
-    return {"finished": finished, "updates": progress["updates"], "best": progress.get("best")}
+    return {"finished": finished, "updates": progress["updates"], "best": progress.get("best"), "bf16": bf16}
 
 
 def _moving_average(model, config: TrainConfig, out: Path, progress: dict[str, Any] | None):
@@ -518,8 +520,10 @@ def _episode_filter(config: TrainConfig) -> list[int] | None:
     return None if config.train_episodes is None else _train_ids(config)
 
 
-def _update(model, optimizer, batch: dict[str, torch.Tensor], lr: float, config: TrainConfig) -> float:
-    """One optimiser step on ``batch``; the loss."""
+def _update(
+    model, optimizer, batch: dict[str, torch.Tensor], lr: float, config: TrainConfig, bf16: bool
+) -> float:
+    """One optimiser step on ``batch`` (under bfloat16 autocast with ``bf16``); the loss."""
     from signnav.models import StartInputs, action_loss
 
     model.train()
@@ -528,7 +532,7 @@ def _update(model, optimizer, batch: dict[str, torch.Tensor], lr: float, config:
     )
     for group in optimizer.param_groups:
         group["lr"] = lr
-    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=config.bf16):
+    with torch.autocast("cpu", dtype=torch.bfloat16, enabled=bf16):
         logits = model(inputs)
     alternatives = batch["alternatives"] if config.alternative_labels else None
     loss = action_loss(logits.float(), batch["actions"], batch["weights"], batch["loss_mask"], alternatives)
