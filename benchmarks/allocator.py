@@ -1,6 +1,7 @@
 """Training updates with glibc's default allocator against the one ``signnav train`` sets
 (:mod:`signnav.models.memory`): frames/s, system CPU time and peak memory, the two alternated in fresh
-processes so that a noisy machine weighs on both alike.
+processes so that a noisy machine weighs on both alike; in the float ``signnav train`` uses on this CPU
+(bfloat16 autocast where it is in hardware).
 
 Usage: .venv/bin/python benchmarks/allocator.py --rounds 3 --batch 16 --length 64 --iters 4 --threads 1
 
@@ -20,9 +21,10 @@ CHILD = """
 import json, resource, sys
 from signnav.models.bench import train_throughput
 from signnav.models.memory import keep_freed_memory
+from signnav.models.precision import use_bf16
 batch, length, iters, threads = map(int, sys.argv[1:5])
 before = resource.getrusage(resource.RUSAGE_SELF)
-result = train_throughput(batch=batch, length=length, iters=iters, bf16=True, threads=threads)
+result = train_throughput(batch=batch, length=length, iters=iters, bf16=use_bf16(None), threads=threads)
 after = resource.getrusage(resource.RUSAGE_SELF)
 result.update(
     kept=keep_freed_memory(),
