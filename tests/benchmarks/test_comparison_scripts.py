@@ -9,20 +9,9 @@ from pathlib import Path
 
 import pytest
 
-torch = pytest.importorskip("torch")  # the learning stage's extra
-
-from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
-from tests.agents.test_start import TINY  # noqa: E402
+pytest.importorskip("torch")  # the learning stage's extra; `checkpoint` comes from conftest.py
 
 BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks"
-
-
-@pytest.fixture(scope="module")
-def checkpoint(tmp_path_factory) -> Path:
-    torch.manual_seed(0)
-    path = tmp_path_factory.mktemp("ckpt") / "tiny.safetensors"
-    save_checkpoint(path, StartModel(start_config("small", **TINY)))
-    return path
 
 
 def _script(name: str, *args: str) -> subprocess.CompletedProcess:
