@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Makes the shipped START checkpoint (src/signnav/checkpoints/start-small.safetensors) again, from nothing:
-# the lsi dataset, then the four stages it was made in (src/signnav/checkpoints/README.md says when and how
+# the lsi dataset, then the six stages it was made in (src/signnav/checkpoints/README.md says when and how
 # long). Every stage is seeded and resumes from its last checkpoint, so after a stop (or the end of a
 # session) run the script again and it goes on where it was; a finished stage is skipped.
 #
 #   bash scripts/train_start_small.sh            # run folders under runs/
 #   RUNS=/scratch/me bash scripts/train_start_small.sh
 #
-# The result is RUNS/start-ema/best.safetensors; copy it over the shipped file to replace it.
+# The result is RUNS/start-memtemp/best.safetensors; copy it over the shipped file to replace it.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 signnav=.venv/bin/signnav
@@ -41,4 +41,22 @@ last=$(ls "$runs"/start-dagger/last-*.safetensors)
 "$signnav" train --config small --init "$runs/start-dagger/average-1-3.safetensors" "${common[@]}" \
     --out "$runs/start-ema" --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=3 \
     --set dagger_updates=150 --set val_episodes=200 --set ema_decay=0.995 --set dagger_step_limit=3.0
-echo "done: $runs/start-ema/best.safetensors"
+
+# 5. A memory of the last hint seen (hint_memory, its output scale starting at zero) added to that file and
+#    trained alone, the rest frozen, without the moving average: two DAgger iterations (the run that made the
+#    shipped file went on to four, val_seen SR 0.635, 0.745, 0.74, 0.615, and kept the second; DAgger's lr is
+#    constant, so two give the same best.safetensors).
+[ -f "$runs/init-memory.safetensors" ] || "$python" scripts/reconfigure_checkpoint.py \
+    "$runs/start-ema/best.safetensors" --set hint_memory=true --new-weights --out "$runs/init-memory.safetensors"
+"$signnav" train --init "$runs/init-memory.safetensors" "${common[@]}" --out "$runs/start-memory" \
+    --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=2 --set dagger_updates=150 \
+    --set val_episodes=200 --set dagger_step_limit=3.0 --set unstick=true --set lr=0.001 \
+    --set train_only=memory_,no_memory
+
+# 6. The memory, the temporal transformer and the action head trained together at a low lr (DAgger's 9e-5):
+#    two iterations, val_seen SR 0.48 then 0.78; the second is the shipped file.
+"$signnav" train --init "$runs/start-memory/best.safetensors" "${common[@]}" --out "$runs/start-memtemp" \
+    --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=2 --set dagger_updates=150 \
+    --set val_episodes=200 --set dagger_step_limit=3.0 --set unstick=true --set lr=0.0003 \
+    --set train_only=memory_,no_memory,temporal_,head.
+echo "done: $runs/start-memtemp/best.safetensors"

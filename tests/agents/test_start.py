@@ -296,7 +296,8 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
     agent = make_agent("start")  # a robot's behaviours around the model are on unless turned off
     assert agent.look_for_sign and agent.policy.reflex is not None
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
-    assert model.config == start_config("small")  # the small preset, trained (DAgger, chosen on val_seen)
+    # the small preset with a memory of the last hint, trained (DAgger, chosen on val_seen)
+    assert model.config == start_config("small", hint_memory=True)
     assert extra["phase"].startswith("dagger") and extra["val_seen"]["episodes"] == 200
     assert extra["train"]["data"] == "runs/lsi" and extra["train"]["model"] == "small"
     out = tmp_path / "default"

@@ -13,7 +13,8 @@ to it. ``bf16=True`` runs a copy of the model with bfloat16 weights (see :mod:`s
 
 Two behaviours of a robot around the model are on by default, as a deployed robot would have them
 (``look_for_sign=False, unstick=False`` gives the bare model, the paper's START); each chosen on 400 val_seen
-episodes with the shipped checkpoint (benchmarks/README.md "The wall reflex"):
+episodes with the shipped checkpoint of the time (stage 4 of src/signnav/checkpoints/README.md;
+benchmarks/README.md "The wall reflex"):
 
 ``look_for_sign=True`` does what a person does first in a building they do not know: at the start of an
 episode the agent turns left in place until a hint is in view (at most a full turn), and only then hands the
@@ -36,7 +37,7 @@ the STOPs it removed were a lost policy's, and became step-limit endings (benchm
 
 ``mirror=True`` runs the model on the frame and on its mirror image, each with its own history, and takes
 the action of their mean (:class:`~signnav.models.policy.StartPolicy`). Off by default: on 400 val_seen
-episodes with the shipped checkpoint it gave SR 0.7225 against 0.7375 (benchmarks/README.md "The frame and
+episodes with the stage-4 checkpoint it gave SR 0.7225 against 0.7375 (benchmarks/README.md "The frame and
 its mirror image").
 """
 
