@@ -45,7 +45,7 @@ last=$(ls "$runs"/start-dagger/last-*.safetensors)
 # 5. A memory of the last hint seen (hint_memory, its output scale starting at zero) added to that file and
 #    trained alone, the rest frozen, without the moving average: two DAgger iterations (the run that made the
 #    shipped file went on to four, val_seen SR 0.635, 0.745, 0.74, 0.615, and kept the second; DAgger's lr is
-#    constant, so two give the same best.safetensors).
+#    constant, so two should give the same best.safetensors: reasoned, not run).
 [ -f "$runs/init-memory.safetensors" ] || "$python" scripts/reconfigure_checkpoint.py \
     "$runs/start-ema/best.safetensors" --set hint_memory=true --new-weights --out "$runs/init-memory.safetensors"
 "$signnav" train --init "$runs/init-memory.safetensors" "${common[@]}" --out "$runs/start-memory" \
