@@ -125,6 +125,18 @@ def test_dagger_mixes_by_p_to_the_i() -> None:
     assert [beta(i, 0.75) for i in range(3)] == [1.0, 0.75, 0.5625]
 
 
+def test_dagger_warmup_ramps_daggers_rate_from_its_first_update_then_holds_it(tmp_path: Path) -> None:
+    config = TrainConfig(data=str(tmp_path), out=str(tmp_path / "run"), lr=1e-3, dagger_lr_scale=0.3)
+    dagger = training.Phase("dagger", 1, 0)
+    rates = [training.learning_rate(u, dagger, config, 1) for u in (0, 49, 500)]
+    assert rates == pytest.approx([3e-4] * 3)  # the default: no warm-up, as every earlier recipe ran
+    warm = replace(config, dagger_warmup_updates=50)
+    rates = [training.learning_rate(u, dagger, warm, 1) for u in (0, 24, 49, 50, 500)]
+    assert rates == pytest.approx([3e-4 / 50, 3e-4 / 2, 3e-4, 3e-4, 3e-4])
+    with pytest.raises(SignnavError, match="dagger_warmup_updates"):
+        replace(config, dagger_warmup_updates=-1)
+
+
 def test_another_run_in_the_folder_and_bad_fields_are_one_line(
     tiny_dataset: Path, tmp_path: Path, capsys
 ) -> None:

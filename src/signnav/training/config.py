@@ -31,6 +31,7 @@ DAGGER_FIELDS: tuple[str, ...] = (
     "dagger_lr_scale",
     "dagger_expert_episodes",
     "dagger_step_limit",
+    "dagger_warmup_updates",
 )
 
 
@@ -85,6 +86,10 @@ class TrainConfig:
         dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
         weight_decay: AdamW's decoupled weight decay.
         warmup_updates: linear warm-up of the learning rate.
+        dagger_warmup_updates: linear warm-up of DAgger's learning rate over the DAgger stage's first updates
+            (0: none, DAgger starts at its full rate). For DAgger from a trained checkpoint (``init``), whose
+            optimizer starts empty: AdamW's first steps move every parameter by about the learning rate,
+            whatever its gradient, which a trained model may not survive.
         grad_clip: gradients are clipped to this global norm.
         batch_frames: steps in a batch (whole episodes, padded).
         max_len: an episode longer than this is cut into pieces (each later piece with k - 1 steps of
@@ -152,6 +157,7 @@ class TrainConfig:
     dagger_lr_scale: float = 0.3
     weight_decay: float = 0.05
     warmup_updates: int = 100
+    dagger_warmup_updates: int = 0
     grad_clip: float = 1.0
     batch_frames: int = 1024
     max_len: int = 96
@@ -187,6 +193,7 @@ class TrainConfig:
             "dagger_iterations",
             "dagger_epochs",
             "warmup_updates",
+            "dagger_warmup_updates",
             "val_episodes",
         ):
             _integer(name, getattr(self, name), 0)

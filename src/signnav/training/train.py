@@ -78,9 +78,10 @@ def plan(config: TrainConfig) -> list[Phase]:
 
 def learning_rate(update: int, phase: Phase, config: TrainConfig, updates_in_stage: int) -> float:
     """Linear warm-up to ``lr``, then cosine decay to a tenth over teacher forcing; DAgger at a constant
-    ``dagger_lr_scale * lr``."""
+    ``dagger_lr_scale * lr``, after a linear warm-up over its first ``dagger_warmup_updates``."""
     if phase.kind == "dagger":
-        return config.lr * config.dagger_lr_scale
+        warm = min(1.0, (update + 1) / config.dagger_warmup_updates) if config.dagger_warmup_updates else 1.0
+        return config.lr * config.dagger_lr_scale * warm
     if update < config.warmup_updates:
         return config.lr * (update + 1) / config.warmup_updates
     progress = min(1.0, (update - config.warmup_updates) / max(1, updates_in_stage - config.warmup_updates))
