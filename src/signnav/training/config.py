@@ -90,8 +90,9 @@ class TrainConfig:
             (0: none, DAgger starts at its full rate). For DAgger from a trained checkpoint (``init``), whose
             optimizer starts empty: AdamW's first steps move every parameter by about the learning rate,
             whatever its gradient. From the shipped file it did not keep DAgger's first iteration from
-            falling (val_seen 200 SR 0.515 with 100, against 0.78 before; ``ema_decay=0.995`` did, 0.76:
-            benchmarks/README.md "DAgger's first iteration from a trained file").
+            falling (val_seen 200 SR 0.515 with 100, against 0.78 before; ``ema_decay=0.995`` held it at
+            0.76 for one iteration and fell to 0.69 in the second: benchmarks/README.md "DAgger's first
+            iteration from a trained file").
         grad_clip: gradients are clipped to this global norm.
         batch_frames: steps in a batch (whole episodes, padded).
         max_len: an episode longer than this is cut into pieces (each later piece with k - 1 steps of
