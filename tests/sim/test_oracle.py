@@ -92,6 +92,19 @@ def test_oracle_without_a_path_takes_the_geodesic_round_a_corner(plus_world) -> 
     assert len(path) - 1 <= math.ceil((geodesic - oracle.config.stop_distance) / 0.25) + 4
 
 
+def test_distance_to_path_is_to_the_nearest_point_of_the_reference_polyline(plus_world) -> None:
+    east, north = np.array([9.0, 0.0]), np.array([0.0, 9.0])
+    path = np.array([east, [4.0, 0.0], [0.0, 0.0], north])  # east to the junction, then north
+    oracle = Oracle(plus_world.grid, north, reference_path=path)
+    assert oracle.distance_to_path(np.array([6.0, 0.0])) == pytest.approx(0.0)
+    assert oracle.distance_to_path(np.array([6.0, 0.4, 0.0])) == pytest.approx(0.4)  # (x, y, z) too
+    assert oracle.distance_to_path(np.array([0.3, 5.0])) == pytest.approx(0.3)  # the second leg
+    assert oracle.distance_to_path(np.array([-3.0, 0.0])) == pytest.approx(3.0)  # the west arm: the corner
+    assert oracle.distance_to_path(np.array([0.0, 11.0])) == pytest.approx(2.0)  # past the goal
+    assert oracle.distance_to_path(np.array([-1.0, -1.0])) == pytest.approx(math.sqrt(2.0))
+    assert Oracle(plus_world.grid, north).distance_to_path(east) == math.inf  # no reference path
+
+
 def test_oracle_stops_at_the_goal_and_not_before_the_stop_distance(plus_world) -> None:
     goal = np.array([0.0, 9.0])
     oracle = Oracle(plus_world.grid, goal, config=OracleConfig(stop_distance=0.5))

@@ -110,3 +110,31 @@ def test_bad_policies_and_betas_fail(tiny_dataset, episode_ids) -> None:
         collect_dagger(tiny_dataset, "train", episode_ids[:1], SIM, Factory(action=7), beta=0.0)
     with pytest.raises(SignnavError, match="beta must be in"):
         collect_dagger(tiny_dataset, "train", episode_ids[:1], SIM, Factory(), beta=1.5)
+
+
+def test_off_path_m_ends_an_episode_at_the_step_that_strays_that_far(tiny_dataset, episode_ids) -> None:
+    """Walking straight on (the policy's MOVE_FORWARD at every step) leaves the reference path; with
+    ``off_path_m`` each episode ends at the first step that takes it further than that, and not before."""
+    limit = 0.6
+    walks = collect_dagger(tiny_dataset, "train", episode_ids, SIM, Factory(action=1), beta=0.0, seed=5)
+    cut = collect_dagger(
+        tiny_dataset, "train", episode_ids, SIM, Factory(action=1), beta=0.0, seed=5, off_path_m=limit
+    )
+    env = SignNavEnv(EnvConfig(str(tiny_dataset), "train", sim=SIM))
+    strayed = 0
+    for whole, sequence in zip(walks, cut, strict=True):
+        episode = env.episode_list[env.index_of(sequence.episode_id)]
+        env.reset(seed=episode_seed(5, episode), options={"episode_id": episode.episode_id})
+        distances = []
+        for action in whole.actions:
+            env.step(int(action))
+            distances.append(env.sim.distance_to_path())
+        far = [t for t, d in enumerate(distances) if d > limit]
+        expected = far[0] + 1 if far else len(whole)
+        assert len(sequence) == expected, (sequence.episode_id, len(sequence), expected)
+        for key, value in sequence.arrays.items():  # the steps kept are the whole walk's first ones
+            assert np.array_equal(value, getattr(whole, key)[: len(sequence)]), key
+        strayed += bool(far)
+    assert strayed > 0  # some walk does leave the path
+    with pytest.raises(SignnavError, match="off_path_m must be"):
+        collect_dagger(tiny_dataset, "train", episode_ids[:1], SIM, Factory(), beta=0.0, off_path_m=0.0)

@@ -187,6 +187,28 @@ def test_dagger_step_limit_ends_dagger_episodes_at_that_many_times_the_experts_c
         _config(tiny_dataset, out, dagger_step_limit=0.5)
 
 
+def test_dagger_off_path_m_cuts_daggers_episodes_not_the_experts(
+    tiny_dataset: Path, tmp_path: Path, monkeypatch
+) -> None:
+    """The option reaches DAgger's collection (where ``tests/training/test_dagger.py`` checks what it cuts)
+    and not the expert's."""
+    from signnav.training import data
+
+    asked: list[tuple[float, float | None]] = []
+    real = data.iter_sequences
+
+    def recording(*args, **kwargs):
+        asked.append((kwargs["beta"], kwargs.get("off_path_m")))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(data, "iter_sequences", recording)
+    out = tmp_path / "run"
+    training.train(_config(tiny_dataset, out, dagger_p=0.01, dagger_off_path_m=0.3, dagger_updates=1))
+    assert asked == [(1.0, None), (0.01, 0.3)]  # teacher forcing's collection, then DAgger's
+    with pytest.raises(SignnavError, match="dagger_off_path_m must be in"):
+        _config(tiny_dataset, out, dagger_off_path_m=0.0)
+
+
 def test_dagger_settings_may_change_until_dagger_begins(tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "run"
     training.train(_config(tiny_dataset, out, stage="teacher"))

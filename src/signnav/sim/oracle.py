@@ -205,6 +205,19 @@ class Oracle:
         ox, oy, res = self.grid.frame()
         return float(tiled_value(self.field.index, self.field.tiles, ox, oy, res, float(xy[0]), float(xy[1])))
 
+    def distance_to_path(self, xy: np.ndarray) -> float:
+        """Euclidean distance (m) from a point (x, y) or (x, y, z) to the nearest point of the reference path
+        (inf without one)."""
+        if self._path is None:
+            return math.inf
+        xy = np.asarray(xy, dtype=np.float64)[:2]
+        starts = self._path.starts
+        ends = np.vstack([starts[1:], self._path.end])
+        legs = ends - starts
+        along = np.einsum("ij,ij->i", xy - starts, legs) / np.einsum("ij,ij->i", legs, legs)
+        nearest = starts + np.clip(along, 0.0, 1.0)[:, None] * legs
+        return float(np.sqrt(((nearest - xy) ** 2).sum(axis=1).min()))
+
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
         return self._decide(pose)[0]

@@ -270,6 +270,11 @@ class Simulator:
         assert self._oracle is not None
         return self._distance
 
+    def distance_to_path(self) -> float:
+        """Euclidean distance (m) from the agent to the episode's reference path."""
+        assert self._oracle is not None
+        return self._oracle.distance_to_path(self.pose.position)
+
     def oracle_action(self) -> int:
         """The expert's action at the current pose."""
         assert self._oracle is not None

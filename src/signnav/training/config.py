@@ -31,6 +31,7 @@ DAGGER_FIELDS: tuple[str, ...] = (
     "dagger_lr_scale",
     "dagger_expert_episodes",
     "dagger_step_limit",
+    "dagger_off_path_m",
     "dagger_warmup_updates",
 )
 
@@ -82,6 +83,10 @@ class TrainConfig:
             an iteration's 800 episodes ran 400 actions or more, 75 % of its steps, and the next policy
             scored 0.08 on val_seen (benchmarks/README.md "DAgger continued from the shipped checkpoint").
             With 3, an episode keeps its first mistakes and some of the way back from them.
+        dagger_off_path_m: a DAgger episode ends after the step that takes the agent more than this many
+            metres from the episode's reference path (None: it walks on until it stops or reaches the step
+            limit). The aggregate then holds the policy's mistakes and the expert's labels near the path,
+            not its way back from far off it.
         lr: AdamW's peak learning rate (teacher forcing; DAgger uses ``dagger_lr_scale`` times it).
         dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
         weight_decay: AdamW's decoupled weight decay.
@@ -156,6 +161,7 @@ class TrainConfig:
     dagger_updates: int | None = None
     dagger_expert_episodes: int | None = None
     dagger_step_limit: float | None = None
+    dagger_off_path_m: float | None = None
     lr: float = 5e-4
     dagger_lr_scale: float = 0.3
     weight_decay: float = 0.05
@@ -229,6 +235,12 @@ class TrainConfig:
         ):
             raise SignnavError(
                 f"dagger_step_limit must be in [1, 100] or None, got {self.dagger_step_limit!r}"
+            )
+        if self.dagger_off_path_m is not None and not (
+            _number(self.dagger_off_path_m) and 0.0 < self.dagger_off_path_m <= 100.0
+        ):
+            raise SignnavError(
+                f"dagger_off_path_m must be in (0, 100] m or None, got {self.dagger_off_path_m!r}"
             )
         if self.inflection_coefficient is not None and not 1.0 <= self.inflection_coefficient <= 100.0:
             raise SignnavError(

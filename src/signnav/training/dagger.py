@@ -47,14 +47,16 @@ def collect_dagger(
     seed: int = 0,
     workers: int = 1,
     ray: str | None = None,
+    off_path_m: float | None = None,
 ) -> list[EpisodeSequence]:
     """The episodes ``episode_ids`` run by the mixture of oracle and policy (see the module), in the order
     given. Each sequence's ``oracle_actions`` are the expert's at every visited state, ``actions`` what was
     executed. The draws come from a generator per episode (seeded by ``seed`` and the episode, as
     :func:`signnav.runs.rollout.episode_seed`), so the same inputs give the same sequences whatever the
-    workers. An episode ends at STOP or at its step limit (``info["max_steps"]``). With ``workers == 1`` the
-    policy runs in this process beside the renderer: set torch's and numba's thread counts first (left to
-    their defaults, the two pools fight over the cores)."""
+    workers. An episode ends at STOP or at its step limit (``info["max_steps"]``), or with ``off_path_m``
+    after the step that takes the agent more than that many metres from the reference path. With
+    ``workers == 1`` the policy runs in this process beside the renderer: set torch's and numba's thread
+    counts first (left to their defaults, the two pools fight over the cores)."""
     if not callable(policy_factory):
         raise SignnavError(f"policy_factory must be callable, got {type(policy_factory).__name__}")
     stream = iter_sequences(
@@ -67,5 +69,6 @@ def collect_dagger(
         beta=beta,
         policy_factory=policy_factory,
         ray=ray,
+        off_path_m=off_path_m,
     )
     return in_order(stream, episode_ids)

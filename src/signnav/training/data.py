@@ -135,6 +135,8 @@ class CollectJob:
         beta: the probability that a step executes the oracle's action rather than the policy's.
         policy_factory: makes the policy in the worker, once per chunk (not at all when beta is 1); None
             runs the oracle alone (beta must be 1).
+        off_path_m: an episode ends (as at its step limit) after the step that takes the agent more than
+            this many metres from the reference path (None: never); the step that did is the last one kept.
     """
 
     data: str
@@ -144,10 +146,13 @@ class CollectJob:
     seed: int = 0
     beta: float = 1.0
     policy_factory: Callable[[], Policy] | None = None
+    off_path_m: float | None = None
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.beta <= 1.0:
             raise SignnavError(f"beta must be in [0, 1], got {self.beta}")
+        if self.off_path_m is not None and not self.off_path_m > 0.0:
+            raise SignnavError(f"off_path_m must be > 0 m or None, got {self.off_path_m}")
         if self.policy_factory is None and self.beta < 1.0:
             raise SignnavError(f"beta {self.beta} < 1 needs a policy_factory")
 
@@ -181,9 +186,11 @@ def iter_sequences(
     policy_factory: Callable[[], Policy] | None = None,
     ray: str | None = None,
     chunk_episodes: int = CHUNK_EPISODES,
+    off_path_m: float | None = None,
 ) -> Iterator[EpisodeSequence]:
     """The sequences of ``episode_ids`` as their chunks finish (in no fixed order when ``workers > 1``), so
-    that a long collection can go to a :class:`~signnav.training.store.FrameStore` chunk by chunk."""
+    that a long collection can go to a :class:`~signnav.training.store.FrameStore` chunk by chunk;
+    ``off_path_m``: as :class:`CollectJob`'s."""
     dataset = Dataset(data, max_scenes=1)
     by_id = {e.episode_id: e for e in dataset.episodes(split)}
     missing = [i for i in episode_ids if i not in by_id]
@@ -193,7 +200,9 @@ def iter_sequences(
         raise SignnavError("episode_ids has repeats")
     chunks = scene_chunks([by_id[i] for i in episode_ids], size=chunk_episodes)
     jobs = [
-        CollectJob(str(Path(data)), split, tuple(ids), sim, int(seed), float(beta), policy_factory)
+        CollectJob(
+            str(Path(data)), split, tuple(ids), sim, int(seed), float(beta), policy_factory, off_path_m
+        )
         for ids in chunks
     ]
     yield from map_chunks(collect_chunk, jobs, workers=workers, ray=ray)
@@ -227,7 +236,8 @@ def collect_chunk(job: CollectJob) -> list[EpisodeSequence]:
     if policy is not None:
         policy.reset(len(sims))
     recorders = [_Recorder() for _ in sims]
-    _run_lockstep(sims, assets, recorders, policy, _mixing_rngs(job.seed, episodes), job.beta)
+    mixers = _mixing_rngs(job.seed, episodes)
+    _run_lockstep(sims, assets, recorders, policy, mixers, job.beta, job.off_path_m)
     return [r.sequence(e) for r, e in zip(recorders, episodes, strict=True)]
 
 
@@ -238,9 +248,11 @@ def _run_lockstep(
     policy: Policy | None,
     mixers: list[np.random.Generator],
     beta: float,
+    off_path_m: float | None = None,
 ) -> None:
-    """Step every simulator until its episode ends; each step executes the oracle's action with probability
-    ``beta`` (one draw of the episode's ``mixer``), the policy's otherwise."""
+    """Step every simulator until its episode ends (or, with ``off_path_m``, until it is that far from the
+    reference path); each step executes the oracle's action with probability ``beta`` (one draw of the
+    episode's ``mixer``), the policy's otherwise."""
     n = len(sims)
     previous = np.full(n, START_ACTION, dtype=np.int64)
     running = np.ones(n, dtype=bool)
@@ -267,7 +279,8 @@ def _run_lockstep(
             )
             outcome = sims[i].step(int(executed[k]))
             previous[i] = executed[k]
-            running[i] = not (outcome.stopped or outcome.truncated)
+            strayed = off_path_m is not None and sims[i].distance_to_path() > off_path_m
+            running[i] = not (outcome.stopped or outcome.truncated or strayed)
 
 
 def _observe(sims: list[Simulator], assets: SceneAssets) -> Observation:

@@ -439,6 +439,7 @@ def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: flo
         seed=config.seed if expert else config.seed + phase.iteration,
         beta=mixing,
         policy_factory=factory,
+        off_path_m=None if expert else config.dagger_off_path_m,
     )
     store.add(stream, tag=tag)
 
