@@ -178,12 +178,13 @@ def test_resnet50_hint_weights_from_a_local_file(tmp_path, tiny_config, make_inp
 def test_average_of_checkpoints_is_the_mean_of_their_weights(tmp_path, tiny_config):
     torch.manual_seed(0)
     a, b = StartModel(tiny_config()).eval(), StartModel(tiny_config()).eval()
-    paths = [save_checkpoint(tmp_path / f"{n}.safetensors", m) for n, m in (("a", a), ("b", b))]
+    paths = [save_checkpoint(tmp_path / f"{n}.safetensors", m, {"run": n}) for n, m in (("a", a), ("b", b))]
     average, extra = average_checkpoints(paths)
     for name, tensor in average.state_dict().items():
         expected = (a.state_dict()[name] + b.state_dict()[name]) / 2
         assert torch.allclose(tensor, expected), name
     assert extra["averaged"] == [str(p) for p in paths]
+    assert extra["sources"] == [{"run": "a"}, {"run": "b"}]  # how each was made travels with the mean
     assert average.config == a.config and not average.training
 
 

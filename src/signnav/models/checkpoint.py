@@ -93,23 +93,24 @@ def load_checkpoint(path: str | Path, device: str = "cpu") -> tuple[StartModel, 
 
 def average_checkpoints(paths: list[str | Path]) -> tuple[StartModel, dict[str, Any]]:
     """The model whose weights are the mean of the checkpoints' (as stochastic weight averaging does, after
-    the fact), in eval mode, and an ``extra`` dict naming them. All must have the same model config;
+    the fact), in eval mode, and an ``extra`` dict naming them (``averaged``) with what each of their own
+    ``extra`` held (``sources``: how each was trained, where it says). All must have the same model config;
     SignnavError otherwise."""
     if len(paths) < 2:
         raise SignnavError(f"averaging needs at least two checkpoints, got {len(paths)}")
-    loaded = [(Path(p), load_checkpoint(p)[0]) for p in paths]
-    first_path, average = loaded[0]
-    for path, model in loaded[1:]:
+    loaded = [(Path(p), *load_checkpoint(p)) for p in paths]
+    first_path, average, _ = loaded[0]
+    for path, model, _ in loaded[1:]:
         if model.config != average.config:
             raise SignnavError(
                 f"{path}: its model config is not that of {first_path}; only the same model averages"
             )
-    states = [model.state_dict() for _, model in loaded]
+    states = [model.state_dict() for _, model, _ in loaded]
     with torch.no_grad():
         for name, tensor in average.state_dict().items():
             if tensor.is_floating_point():
                 tensor.copy_(sum(state[name] for state in states) / len(states))
-    return average.eval(), {"averaged": [str(p) for p, _ in loaded]}
+    return average.eval(), {"averaged": [str(p) for p, _, _ in loaded], "sources": [e for _, _, e in loaded]}
 
 
 def reconfigure_checkpoint(

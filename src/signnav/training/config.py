@@ -86,7 +86,9 @@ class TrainConfig:
         dagger_off_path_m: a DAgger episode ends after the step that takes the agent more than this many
             metres from the episode's reference path (None: it walks on until it stops or reaches the step
             limit). The aggregate then holds the policy's mistakes and the expert's labels near the path,
-            not its way back from far off it.
+            not its way back from far off it. From the shipped file at beta 0.42 it hardly matters: 5 of
+            800 walks went more than 1.5 m off (benchmarks/README.md "DAgger's first iteration from a
+            trained file").
         lr: AdamW's peak learning rate (teacher forcing; DAgger uses ``dagger_lr_scale`` times it).
         dagger_lr_scale: DAgger's learning rate, as a fraction of ``lr``.
         weight_decay: AdamW's decoupled weight decay.
