@@ -22,6 +22,7 @@ from scipy.spatial.distance import cdist
 
 __all__ = [
     "clean_path",
+    "distance_to_polyline",
     "dtw",
     "navigation_error",
     "ndtw",
@@ -150,19 +151,24 @@ def trajectory_error(path: np.ndarray, reference: np.ndarray) -> float:
 
     A single-point reference is a point; every agent point counts once, so clean the path first.
     """
-    points, ref = _points("path", path), _points("reference", reference)
+    distance = distance_to_polyline(path, reference)
+    return float(np.sqrt(np.mean(distance**2)))
+
+
+def distance_to_polyline(points: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """(N,) the distance (m) of each of ``points`` (N, D) to ``reference`` (M, D) taken as a polyline (the
+    nearest point of its segments; a single-point reference is a point)."""
+    points, ref = _points("path", points), _points("reference", reference)
     _same_dims(("path", points), ("reference", ref))
     if len(ref) == 1:
-        distance = np.linalg.norm(points - ref[0], axis=1)
-    else:
-        start, seg = ref[:-1], np.diff(ref, axis=0)
-        seg_len2 = (seg**2).sum(axis=1)
-        rel = points[:, None, :] - start[None, :, :]  # (N, M-1, D)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = np.where(seg_len2 > 0, (rel * seg[None]).sum(axis=2) / seg_len2, 0.0)
-        nearest = start[None] + np.clip(t, 0.0, 1.0)[..., None] * seg[None]
-        distance = np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
-    return float(np.sqrt(np.mean(distance**2)))
+        return np.linalg.norm(points - ref[0], axis=1)
+    start, seg = ref[:-1], np.diff(ref, axis=0)
+    seg_len2 = (seg**2).sum(axis=1)
+    rel = points[:, None, :] - start[None, :, :]  # (N, M-1, D)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.where(seg_len2 > 0, (rel * seg[None]).sum(axis=2) / seg_len2, 0.0)
+    nearest = start[None] + np.clip(t, 0.0, 1.0)[..., None] * seg[None]
+    return np.linalg.norm(points[:, None, :] - nearest, axis=2).min(axis=1)
 
 
 def _points(name: str, array: np.ndarray) -> np.ndarray:

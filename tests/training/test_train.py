@@ -187,24 +187,34 @@ def test_dagger_step_limit_ends_dagger_episodes_at_that_many_times_the_experts_c
         _config(tiny_dataset, out, dagger_step_limit=0.5)
 
 
-def test_dagger_off_path_m_cuts_daggers_episodes_not_the_experts(
-    tiny_dataset: Path, tmp_path: Path, monkeypatch
-) -> None:
-    """The option reaches DAgger's collection (where ``tests/training/test_dagger.py`` checks what it cuts)
-    and not the expert's."""
-    from signnav.training import data
+def test_dagger_off_path_m_cuts_daggers_episodes_not_the_experts(tiny_dataset: Path, tmp_path: Path) -> None:
+    """Replaying the run's stored episodes: each of DAgger's ends at its first step more than the limit off
+    the reference path (some do), the expert's walk on past such steps to their STOP."""
+    from signnav.env.data import Dataset
+    from signnav.sim.simulator import Simulator
+    from signnav.training.store import FrameStore
 
-    asked: list[tuple[float, float | None]] = []
-    real = data.iter_sequences
-
-    def recording(*args, **kwargs):
-        asked.append((kwargs["beta"], kwargs.get("off_path_m")))
-        return real(*args, **kwargs)
-
-    monkeypatch.setattr(data, "iter_sequences", recording)
+    limit = 0.02  # the tiny preset's expert keeps within about 0.06 m of its path; DAgger's mix strays
     out = tmp_path / "run"
-    training.train(_config(tiny_dataset, out, dagger_p=0.01, dagger_off_path_m=0.3, dagger_updates=1))
-    assert asked == [(1.0, None), (0.01, 0.3)]  # teacher forcing's collection, then DAgger's
+    training.train(_config(tiny_dataset, out, dagger_p=0.5, dagger_off_path_m=limit, dagger_updates=1))
+    store = FrameStore(out / "frames")
+    dataset = Dataset(tiny_dataset)
+    episodes = {e.episode_id: e for e in dataset.episodes("train")}
+
+    def distances(entry) -> list[float]:  # after each executed action (no actuation noise by default)
+        episode = episodes[entry.episode_id]
+        sim = Simulator(store.sim)
+        sim.reset(dataset.assets(episode.scene_id, store.sim), episode)
+        after = []
+        for action in store.action_arrays(entry.index)["actions"]:
+            sim.step(int(action))
+            after.append(sim.distance_to_path())
+        return after
+
+    walks = {tag: [distances(e) for e in store.entries if e.tag == tag] for tag in ("expert", "dagger-1")}
+    assert walks["dagger-1"] and all(max(d[:-1], default=0.0) <= limit for d in walks["dagger-1"])
+    assert any(d[-1] > limit for d in walks["dagger-1"])  # some were cut there
+    assert any(max(d[:-1], default=0.0) > limit for d in walks["expert"])  # the expert's were not
     with pytest.raises(SignnavError, match="dagger_off_path_m must be in"):
         _config(tiny_dataset, out, dagger_off_path_m=0.0)
 

@@ -34,6 +34,7 @@ import numba
 import numpy as np
 
 from signnav.geometry import Action, Pose2
+from signnav.metrics import distance_to_polyline
 from signnav.navigation.grid import NavGrid
 from signnav.navigation.paths import geodesic_field
 from signnav.navigation.tiled_field import TiledField, tiled_value
@@ -210,13 +211,8 @@ class Oracle:
         (inf without one)."""
         if self._path is None:
             return math.inf
-        xy = np.asarray(xy, dtype=np.float64)[:2]
-        starts = self._path.starts
-        ends = np.vstack([starts[1:], self._path.end])
-        legs = ends - starts
-        along = np.einsum("ij,ij->i", xy - starts, legs) / np.einsum("ij,ij->i", legs, legs)
-        nearest = starts + np.clip(along, 0.0, 1.0)[:, None] * legs
-        return float(np.sqrt(((nearest - xy) ** 2).sum(axis=1).min()))
+        xy = np.asarray(xy, dtype=np.float64)[None, :2]
+        return float(distance_to_polyline(xy, np.vstack([self._path.starts, self._path.end]))[0])
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
