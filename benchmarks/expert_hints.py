@@ -23,6 +23,7 @@ import numpy as np
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.signnav_env import SignNavEnv
 from signnav.errors import SignnavError
+from signnav.evaluation.runfolder import read_records
 
 LOOK_AHEAD = 60  # expert steps searched for a first hint, for --eval
 
@@ -83,11 +84,7 @@ def main() -> None:
 
 
 def _by_first_hint(env: SignNavEnv, folder: str) -> dict[str, dict[str, float]]:
-    try:
-        with open(f"{folder}/episodes.jsonl", encoding="utf-8") as lines:
-            records = [json.loads(line) for line in lines]
-    except (OSError, json.JSONDecodeError) as error:
-        raise SignnavError(f"{folder}: not a signnav eval folder ({error})") from None
+    records = read_records(folder)  # SignnavError: not an eval folder
     never = f"not in {LOOK_AHEAD} steps"
     groups: dict[str, list[bool]] = {"at the first step": [], "later": [], never: []}
     for record in records:

@@ -27,6 +27,9 @@ from pathlib import Path
 
 import numpy as np
 
+from signnav.errors import SignnavError
+from signnav.evaluation.runfolder import read_records
+
 
 def breakdown(rows: list[dict], direct: float) -> dict:
     """The classes' shares and mean NDTW over ``rows`` (records of ``episodes.jsonl``)."""
@@ -50,17 +53,12 @@ def episode_class(row: dict, direct: float) -> str:
 
 
 def summarise(folder: Path, direct: float) -> dict:
-    path = folder / "episodes.jsonl"
-    if not path.is_file():
-        raise SystemExit(f"{folder}: no episodes.jsonl here (a `signnav eval --out` folder)")
-    rows = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:  # the last line of a run that was stopped while writing it
-            continue
+    try:
+        rows = read_records(folder)
+    except SignnavError as error:
+        raise SystemExit(str(error)) from None
     if not rows:
-        raise SystemExit(f"{path}: no episodes")
+        raise SystemExit(f"{folder}: no episodes")
     by_kind: dict[str, list[dict]] = {}
     for row in rows:
         by_kind.setdefault(str(row["scene_id"]).split("-")[0], []).append(row)

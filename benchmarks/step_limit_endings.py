@@ -30,6 +30,7 @@ from signnav.agents import make_agent
 from signnav.cli.runs import agent_options
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.signnav_env import SignNavEnv
+from signnav.evaluation.runfolder import read_records
 from signnav.runs.parallel import one_thread_here
 from signnav.runs.rollout import run_episode
 
@@ -57,7 +58,7 @@ def main() -> None:
     parser.add_argument("--agent-set", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
     config = json.loads((args.eval / "config.json").read_text())
-    records = [json.loads(line) for line in (args.eval / "episodes.jsonl").read_text().splitlines()]
+    records = read_records(args.eval)
     chosen = [r for r in records if r["end"] == "max_steps"][: args.limit]
     options = {**config.get("agent_options", {}), **agent_options(args.agent_set)}
     if config.get("checkpoint"):

@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from signnav.errors import SignnavError
+from signnav.evaluation.runfolder import read_records
 from signnav.scenes.io import load_scene
 from signnav.scenes.semantics import Scene
 
@@ -54,22 +55,13 @@ def quartiles(values: list[float]) -> list[float] | None:
     return [round(float(q), 2) for q in np.quantile(values, [0.25, 0.5, 0.75])]
 
 
-def read_records(folder: Path) -> list[dict]:
-    path = folder / "episodes.jsonl"
-    if not path.is_file():
-        raise SystemExit(f"{folder}: no episodes.jsonl here (a `signnav eval --out` split/agent folder)")
-    rows = []
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            rows.append(json.loads(line))
-        except json.JSONDecodeError:  # the last line of a run that was stopped while writing it
-            continue
-    return rows
-
-
 def summarise(folder: Path, scenes: dict) -> dict:
     stops: dict[str, list[tuple[float, float]]] = {"success": [], "failure": []}
-    for row in read_records(folder):
+    try:
+        rows = read_records(folder)
+    except SignnavError as error:
+        raise SystemExit(str(error)) from None
+    for row in rows:
         if row.get("end") != "stop" or row["scene_id"] not in scenes or not row.get("path"):
             continue
         scene, goals = scenes[row["scene_id"]]

@@ -16,6 +16,7 @@ from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig, evaluate
 from signnav.evaluation.records import summarize
 from signnav.evaluation.report import report_markdown
+from signnav.evaluation.runfolder import read_records
 
 
 def _options(data: Path, out: Path, **kw) -> EvalConfig:
@@ -128,6 +129,11 @@ def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(
     assert len(before) == 3
     with open(out / "episodes.jsonl", "a") as f:
         f.write('{"episode_id": 7, "trunc')  # an interrupted write
+    torn = (out / "episodes.jsonl").read_bytes()
+    assert read_records(out) == before  # the reader for scripts passes over the torn line ...
+    assert (out / "episodes.jsonl").read_bytes() == torn  # ... and leaves the file as it was
+    with pytest.raises(SignnavError, match="no episodes.jsonl here"):
+        read_records(tmp_path)
     summary = evaluate(_options(tiny_dataset, out, episodes=6))
     after = _lines(out)
     episodes = read_episodes(episodes_path(tiny_dataset, "val_seen"))

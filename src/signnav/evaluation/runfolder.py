@@ -72,19 +72,32 @@ class RunFolder:
         write_json(self.path / RUN_FILE, run)
 
     def _read_records(self) -> dict[int, dict[str, Any]]:
-        done: dict[int, dict[str, Any]] = {}
         if not self.log.exists():
-            return done
-        for line in self.log.read_text(encoding="utf-8", errors="replace").splitlines():
-            record = _parse_record(line)
-            if record is not None:  # a line cut short, or not a whole record: that episode runs again
-                done[int(record["episode_id"])] = record
+            return {}
+        # A line cut short, or not a whole record, is passed over: that episode runs again.
+        done = {int(record["episode_id"]): record for record in read_records(self.path)}
         self.write_records(list(done.values()))  # drop the bad lines so that new lines start clean
         return done
 
     def write_records(self, records: list[dict[str, Any]]) -> None:
         text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records)
         atomic_write_bytes(self.log, text.encode())
+
+
+def read_records(folder: str | Path) -> list[dict[str, Any]]:
+    """The whole records of an evaluation folder's ``episodes.jsonl``, in the file's order.
+
+    A line that is not a whole record (the last line of a run stopped while writing it) is passed over; the
+    file is only read. For scripts that study finished runs (``benchmarks/ndtw_breakdown.py``, ...).
+
+    Raises:
+        SignnavError: the folder has no ``episodes.jsonl``.
+    """
+    path = Path(folder) / EPISODES_FILE
+    if not path.is_file():
+        raise SignnavError(f"{folder}: no {EPISODES_FILE} here (not a `signnav eval --out` folder)")
+    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
+    return [record for record in map(_parse_record, lines) if record is not None]
 
 
 def _parse_record(line: str) -> dict[str, Any] | None:
