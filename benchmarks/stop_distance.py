@@ -56,6 +56,7 @@ def quartiles(values: list[float]) -> list[float] | None:
 
 
 def summarise(folder: Path, scenes: dict) -> dict:
+    """The stops of one eval folder; ``scenes``: scene id -> (its marks by place, goal-to-mark distances)."""
     stops: dict[str, list[tuple[float, float]]] = {"success": [], "failure": []}
     try:
         rows = read_records(folder)
@@ -64,8 +65,8 @@ def summarise(folder: Path, scenes: dict) -> dict:
     for row in rows:
         if row.get("end") != "stop" or row["scene_id"] not in scenes or not row.get("path"):
             continue
-        scene, goals = scenes[row["scene_id"]]
-        marks = marks_by_place(scene).get(row["destination"])
+        marks_of, goals = scenes[row["scene_id"]]
+        marks = marks_of.get(row["destination"])
         if not marks:
             continue
         stop = row["path"][-1]
@@ -96,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
         loaded = [load_scene(f) for f in files]
     except SignnavError as error:
         raise SystemExit(str(error)) from None
-    scenes = {scene.scene_id: (scene, goal_to_mark(scene)) for scene in loaded}
+    scenes = {scene.scene_id: (marks_by_place(scene), goal_to_mark(scene)) for scene in loaded}
     distances = [d for _, goals in scenes.values() for d in goals.values()]
     print(
         json.dumps(
