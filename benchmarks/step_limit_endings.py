@@ -30,6 +30,7 @@ from signnav.agents import make_agent
 from signnav.cli.runs import agent_options
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.signnav_env import SignNavEnv
+from signnav.errors import SignnavError
 from signnav.evaluation.runfolder import read_records
 from signnav.runs.parallel import one_thread_here
 from signnav.runs.rollout import run_episode
@@ -57,8 +58,14 @@ def main() -> None:
     parser.add_argument("--still-m", type=float, default=1.5)
     parser.add_argument("--agent-set", action="append", default=[], metavar="NAME=VALUE")
     args = parser.parse_args()
-    config = json.loads((args.eval / "config.json").read_text())
-    records = read_records(args.eval)
+    try:
+        records = read_records(args.eval)
+    except SignnavError as error:
+        raise SystemExit(str(error)) from None
+    try:
+        config = json.loads((args.eval / "config.json").read_text())
+    except (OSError, ValueError) as error:
+        raise SystemExit(f"{args.eval}: no readable config.json ({error})") from None
     chosen = [r for r in records if r["end"] == "max_steps"][: args.limit]
     options = {**config.get("agent_options", {}), **agent_options(args.agent_set)}
     if config.get("checkpoint"):

@@ -3,13 +3,16 @@
 Usage: .venv/bin/python benchmarks/stop_distance.py --data runs/willow-data \
     --eval runs/eval/A/val_unseen/start [--eval ...]
 
-A place's goal point is not on its arrival mark: in the lsi preset it stands 1.2 to 3.9 m in front of it
-(half of them 1.5 to 2.5 m). An agent that sees only the mark can learn how far in front of a mark goals
-usually are, and then stop short of a goal that is closer to its mark than that. For the dataset's scenes
-this prints the goal-to-mark distances of every place with a mark, and for each `signnav eval` folder (its
-``episodes.jsonl``) the quartiles of the distance from where the agent stopped to the destination's nearest
-mark, for its stops that succeeded and for those that did not, with the goal-to-mark distance of the same
-episodes. It reads only the records and the scenes' JSON, so it runs in a second or two.
+A place's goal point is not on its arrival mark. The signage (``signnav.signage.placement``) puts the mark
+ahead of the goal along the way walkers arrive: on the first wall within 4 m (in the lsi preset 1.2 to 3.9
+m from the goal), or, with no wall there, hanging exactly 1.5 m beyond it. An agent that sees only the mark
+must judge how far in front of it to stop. For the dataset's scenes this prints the goal-to-mark distances
+of every place with a mark, and for each `signnav eval` folder (its ``episodes.jsonl``), for its stops that
+succeeded and for those that did not: the quartiles of the distance from where the agent stopped to the
+destination's nearest mark, of the goal's distance from it, and of their difference (stop minus goal:
+positive for a stop farther from the mark than the goal), and how many stops were more than 5 m from the
+mark (somewhere else, not short of the goal). It reads only the records and the scenes' JSON, so it runs
+in a second or two.
 """
 
 from __future__ import annotations
@@ -63,7 +66,11 @@ def summarise(folder: Path, scenes: dict) -> dict:
     except SignnavError as error:
         raise SystemExit(str(error)) from None
     for row in rows:
-        if row.get("end") != "stop" or row["scene_id"] not in scenes or not row.get("path"):
+        if row["scene_id"] not in scenes:
+            raise SystemExit(
+                f"{folder}: episode {row['episode_id']} is in scene {row['scene_id']!r}, which --data lacks"
+            )
+        if row["end"] != "stop" or not row["path"]:
             continue
         marks_of, goals = scenes[row["scene_id"]]
         marks = marks_of.get(row["destination"])
@@ -79,6 +86,8 @@ def summarise(folder: Path, scenes: dict) -> dict:
                 "stops": len(pairs),
                 "stop_to_mark_m": quartiles([a for a, _ in pairs]),
                 "goal_to_mark_m": quartiles([b for _, b in pairs]),
+                "stop_minus_goal_m": quartiles([a - b for a, b in pairs]),
+                "over_5m_from_mark": sum(a > 5.0 for a, _ in pairs),
             }
             for outcome, pairs in stops.items()
         },

@@ -132,6 +132,12 @@ def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(
     torn = (out / "episodes.jsonl").read_bytes()
     assert read_records(out) == before  # the reader for scripts passes over the torn line ...
     assert (out / "episodes.jsonl").read_bytes() == torn  # ... and leaves the file as it was
+    redone = dict(before[0], steps=before[0]["steps"] + 1)  # an episode recorded again: the last one counts
+    (tmp_path / "again").mkdir()
+    (tmp_path / "again" / "episodes.jsonl").write_text(
+        "".join(json.dumps(r) + "\n" for r in [*before, redone])
+    )
+    assert read_records(tmp_path / "again") == [redone, *before[1:]]
     with pytest.raises(SignnavError, match="no episodes.jsonl here"):
         read_records(tmp_path)
     summary = evaluate(_options(tiny_dataset, out, episodes=6))

@@ -85,10 +85,12 @@ class RunFolder:
 
 
 def read_records(folder: str | Path) -> list[dict[str, Any]]:
-    """The whole records of an evaluation folder's ``episodes.jsonl``, in the file's order.
+    """The records of an evaluation folder's ``episodes.jsonl``, one per episode, in the order first written.
 
-    A line that is not a whole record (the last line of a run stopped while writing it) is passed over; the
-    file is only read. For scripts that study finished runs (``benchmarks/ndtw_breakdown.py``, ...).
+    Only read, never rewritten. A line that is not a whole record (not JSON, a field of ``RECORD_FIELDS``
+    missing, an episode id that is not an integer; such as the last line of a run stopped while writing it)
+    is passed over; where an episode has several records (a resumed run), the last is kept. The evaluation's
+    resume reads the folder with it too, so a script sees the episodes a resume would keep.
 
     Raises:
         SignnavError: the folder has no ``episodes.jsonl``.
@@ -96,8 +98,12 @@ def read_records(folder: str | Path) -> list[dict[str, Any]]:
     path = Path(folder) / EPISODES_FILE
     if not path.is_file():
         raise SignnavError(f"{folder}: no {EPISODES_FILE} here (not a `signnav eval --out` folder)")
-    lines = path.read_text(encoding="utf-8", errors="replace").splitlines()
-    return [record for record in map(_parse_record, lines) if record is not None]
+    records: dict[int, dict[str, Any]] = {}
+    for line in path.read_text(encoding="utf-8", errors="replace").splitlines():
+        record = _parse_record(line)
+        if record is not None:
+            records[int(record["episode_id"])] = record
+    return list(records.values())
 
 
 def _parse_record(line: str) -> dict[str, Any] | None:
