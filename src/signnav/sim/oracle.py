@@ -199,6 +199,8 @@ class Oracle:
         )
         self._alternative_slack = max(self.config.heading_slack, self.config.alternative_slack)
         self._path = None if reference_path is None else _polyline(reference_path)
+        # Its vertices, for distance_to_path (which a DAgger collection may ask at every step).
+        self._vertices = None if self._path is None else np.vstack([self._path.starts, self._path.end])
 
     def distance_to_goal(self, xy: np.ndarray) -> float:
         """Geodesic distance (m) from a point (x, y) or (x, y, z) to the goal; inf where it is unreachable."""
@@ -209,10 +211,10 @@ class Oracle:
     def distance_to_path(self, xy: np.ndarray) -> float:
         """Euclidean distance (m) from a point (x, y) or (x, y, z) to the nearest point of the reference path
         (inf without one)."""
-        if self._path is None:
+        if self._vertices is None:
             return math.inf
         xy = np.asarray(xy, dtype=np.float64)[None, :2]
-        return float(distance_to_polyline(xy, np.vstack([self._path.starts, self._path.end]))[0])
+        return float(distance_to_polyline(xy, self._vertices)[0])
 
     def action(self, pose: Pose2) -> Action:
         """The expert action at ``pose`` (STOP where the goal cannot be reached from there)."""
