@@ -116,9 +116,13 @@ def test_a_killed_run_resumes_to_the_same_result(tiny_dataset: Path, tmp_path: P
     monkeypatch.setattr(training, "_update", real)
     training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2, max_updates=1))
     summary = training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2))
-    assert summary["finished"]
+    assert summary["finished"] and summary["pieces"] == 3
     a, b = _weights(whole / "best.safetensors"), _weights(pieces / "best.safetensors")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    made = [json.loads(line) for line in (pieces / "pieces.jsonl").read_text().splitlines()]
+    assert [p["piece"] for p in made] == [1, 2, 3] and made[0]["from_update"] == 0
+    assert 4 <= made[1]["from_update"] <= 5 and made[2]["from_update"] == made[1]["from_update"] + 1
+    assert all(p["threads"] == 1 and p["processes"] == 1 and isinstance(p["bf16"], bool) for p in made)
 
 
 def test_dagger_mixes_by_p_to_the_i() -> None:

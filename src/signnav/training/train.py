@@ -17,6 +17,8 @@ Run folder::
     RUN/ema-*.safetensors        the moving average of the weights, with ``ema_decay``
     RUN/best.safetensors         the model chosen on val_seen; teacher.safetensors: the best before DAgger
     RUN/history.jsonl            each phase's val_seen scores and losses
+    RUN/pieces.jsonl             each piece the run was made in: when it began, from which update, on what
+                                 CPU, threads and float (bf16 ``None`` is decided again by each piece's CPU)
     RUN/tensorboard/             loss, learning rate, val_seen scores (``tensorboard --logdir RUN``)
 """
 
@@ -149,6 +151,8 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 f"{out / 'frames'}: episodes collected before signnav recorded the expert's second opinion, "
                 "so alternative_labels has nothing to learn from; start a new run folder"
             )
+    if group.first:
+        _record_piece(out, progress["updates"], bf16, config, group.world)
     trained = group.wrap(model)
     writer = _tensorboard(out) if group.first else None
     done_updates = 0
@@ -191,7 +195,14 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 if group.first:
                     checkpoints.save_run(out, model, optimizer, progress, _module(average))
                 group.finish(out, model)
-                return {"finished": False, "updates": progress["updates"], "phase": phase.name, "bf16": bf16}
+                pieces = len(_lines(out / "pieces.jsonl"))
+                return {
+                    "finished": False,
+                    "updates": progress["updates"],
+                    "phase": phase.name,
+                    "bf16": bf16,
+                    "pieces": pieces,
+                }
             if batches.index >= budget:
                 break
         release_freed_memory()  # before the scoring and the next phase's collection, which hold no batches
@@ -206,7 +217,13 @@ def train(config: TrainConfig) -> dict[str, Any]:
         group.barrier()
     group.finish(out, model)
     finished = progress["phase"] >= len(phases)
-    return {"finished": finished, "updates": progress["updates"], "best": progress.get("best"), "bf16": bf16}
+    return {
+        "finished": finished,
+        "updates": progress["updates"],
+        "best": progress.get("best"),
+        "bf16": bf16,
+        "pieces": len(_lines(out / "pieces.jsonl")),
+    }
 
 
 def _moving_average(model, config: TrainConfig, out: Path, progress: dict[str, Any] | None):
@@ -590,6 +607,46 @@ def _finish_phase(
         if teacher is None or key > (teacher["sr"], teacher["spl"]):
             progress["best_teacher"] = {"phase": phase.name, **scores}
             save_checkpoint(out / "teacher.safetensors", model, extra)
+
+
+def _record_piece(out: Path, updates: int, bf16: bool, config: TrainConfig, world: int) -> None:
+    """Add this process's piece of the run to ``RUN/pieces.jsonl``, so that a run made in many resumed pieces
+    says how many, when, and on what machine each ran (the float is decided by each piece's CPU when ``bf16``
+    is None, so pieces on different machines may differ in it)."""
+    import datetime
+    import platform
+
+    import signnav
+
+    record = {
+        "piece": len(_lines(out / "pieces.jsonl")) + 1,
+        "began": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "from_update": updates,
+        "bf16": bf16,
+        "cpu": _cpu_name(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        "threads": config.threads,
+        "processes": world,
+        "torch": torch.__version__,
+        "signnav": signnav.__version__,
+        "python": platform.python_version(),
+    }
+    with open(out / "pieces.jsonl", "a", encoding="utf-8") as log:
+        log.write(json.dumps(record) + "\n")
+
+
+def _lines(path: Path) -> list[str]:
+    return path.read_text(encoding="utf-8").splitlines() if path.is_file() else []
+
+
+def _cpu_name() -> str:
+    """The CPU's model name (from /proc/cpuinfo on Linux), or what ``platform`` says elsewhere."""
+    import platform
+
+    for line in _lines(Path("/proc/cpuinfo")):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return platform.processor() or platform.machine()
 
 
 def _tensorboard(out: Path):
