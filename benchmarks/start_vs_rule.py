@@ -12,7 +12,8 @@ episodes (all of the split by default) with the same seed;
 each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
 and taken up again. Prints the table, with the paper's START figures for the split (on an lsi dataset),
 then SR per kind of building where the buildings run are of several kinds, and one JSON line per run on
-stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128).
+stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128). Where the runs
+read back were made on different machines, says which (a learned agent's figures depend a little on the CPU).
 """
 
 from __future__ import annotations
@@ -73,6 +74,7 @@ def main() -> None:
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     by_kind: dict[str, dict[str, dict]] = {}
+    machines: dict[str, list[str]] = {}
     for name, agent, checkpoint in runs:
         config = EvalConfig(
             agent=agent,
@@ -99,6 +101,7 @@ def main() -> None:
         cells += [f"{summary['nav_error_m']:.2f}", str(summary["ended_by_max_steps"])]
         lines.append(f"| {name} | {summary['episodes']} | " + " | ".join(cells) + " |")
         by_kind[name] = summary.get("by_kind", {})
+        machines[name] = [_machine(m) for m in summary.get("machines") or []] or ["not recorded"]
     preset = json.loads((Path(args.data) / "manifest.json").read_text()).get("preset")
     if args.split in PAPER and preset == "lsi":  # the paper's figures are for its dataset, our lsi preset
         sr, ndtw, sdtw = PAPER[args.split]
@@ -112,7 +115,14 @@ def main() -> None:
             count = next(split[kind]["episodes"] for split in by_kind.values() if kind in split)
             cells = [f"{by_kind[n][kind]['sr']:.3f}" if kind in by_kind[n] else "-" for n in names]
             lines.append(f"| {kind} | {count} | " + " | ".join(cells) + " |")
+    if len({tuple(ran) for ran in machines.values()}) > 1:  # a learned agent's figures depend on the CPU
+        lines += ["", "The runs ran on different machines (compare learned agents on one: signnav.machine):"]
+        lines += [f"- {name}: {'; then '.join(ran)}" for name, ran in machines.items()]
     print("\n".join(lines))
+
+
+def _machine(machine: dict) -> str:
+    return f"{machine.get('cpu')} ({', '.join(machine.get('instruction_sets') or [])})"
 
 
 if __name__ == "__main__":

@@ -46,8 +46,17 @@ def test_start_vs_rule_tables_every_run_on_the_same_episodes_and_resumes(
     # Run again on the same folder: the finished runs are taken up and give the same table and records.
     again = _script("start_vs_rule.py", *args)
     assert again.returncode == 0, again.stderr
-    assert again.stdout == done.stdout
+    assert again.stdout == done.stdout and "different machines" not in done.stdout
     assert [path.read_bytes() for path in written] == records
+    # A run made on another machine is read back beside them: the table says which ran where.
+    run_file = folder / "mirror" / "run.json"
+    run = json.loads(run_file.read_text())
+    run_file.write_text(json.dumps(dict(run, machines=[dict(run["machines"][0], cpu="another CPU")])))
+    moved = _script("start_vs_rule.py", *args)
+    assert moved.returncode == 0, moved.stderr
+    note = moved.stdout.split("The runs ran on different machines")[1].splitlines()[1:]
+    assert [line.split(":")[0] for line in note] == ["- rule", "- plain", "- mirror"]
+    assert note[2].startswith("- mirror: another CPU (") and "another CPU" not in note[0] + note[1]
 
 
 def test_start_vs_rule_refuses_an_option_for_a_run_it_does_not_have(tiny_dataset: Path, tmp_path: Path):

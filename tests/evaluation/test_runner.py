@@ -150,6 +150,30 @@ def test_resume_runs_only_what_is_missing_and_keeps_a_torn_line_out(
     assert summary["episodes"] == 6
 
 
+def test_the_machines_that_ran_are_recorded_once_each_and_a_read_back_run_adds_none(
+    tiny_dataset: Path, tmp_path: Path
+) -> None:
+    from signnav.machine import INSTRUCTION_SETS, describe
+
+    out = tmp_path / "machines"
+    here = describe()
+    assert here["cpus"] >= 1 and set(here["instruction_sets"]) <= set(INSTRUCTION_SETS)
+    assert evaluate(_options(tiny_dataset, out, episodes=2))["machines"] == [here]
+    assert "Ran on: " in (out / "report.md").read_text()
+    # The same run read back (nothing left to run) and resumed on this machine: still one machine.
+    assert evaluate(_options(tiny_dataset, out, episodes=2))["machines"] == [here]
+    assert evaluate(_options(tiny_dataset, out, episodes=3))["machines"] == [here]
+    # Episodes run on another machine are said to be: the run lists both, in order.
+    other = dict(here, cpu="another CPU", instruction_sets=["avx2"])
+    run = json.loads((out / "run.json").read_text())
+    (out / "run.json").write_text(json.dumps(dict(run, machines=[other])))
+    assert evaluate(_options(tiny_dataset, out, episodes=3))["machines"] == [other]  # nothing ran here
+    summary = evaluate(_options(tiny_dataset, out, episodes=4))
+    recorded = json.loads((out / "run.json").read_text())["machines"]
+    assert summary["machines"] == recorded == [other, here]
+    assert "another CPU (avx2), " in (out / "report.md").read_text()
+
+
 def test_a_folder_of_another_evaluation_is_refused(tiny_dataset: Path, tmp_path: Path) -> None:
     out = tmp_path / "other"
     evaluate(_options(tiny_dataset, out, episodes=2))

@@ -85,9 +85,10 @@ def test_the_whole_plan_runs_and_keeps_the_models_chosen_on_val_seen(
     history = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
     assert [h["phase"] for h in history] == ["teacher-e0", "dagger-1-e0"]
     assert all(h["episodes"] == 2 and 0.0 <= h["sr"] <= 1.0 for h in history)
-    for name in ("best.safetensors", "teacher.safetensors"):
-        model, extra = load_checkpoint(out / name)
+    for name, phase in [("teacher", "teacher-e0"), ("dagger", "dagger-1-e0"), ("best", None)]:
+        model, extra = load_checkpoint(out / f"{name}.safetensors")
         assert extra["val_seen"]["episodes"] == 2 and model.config.hidden_size == 32
+        assert phase is None or extra["phase"] == phase
     from signnav.training.store import FrameStore
 
     store = FrameStore(out / "frames")

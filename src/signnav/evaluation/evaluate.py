@@ -6,7 +6,8 @@ per scene and per reference-length bin), ``report.md``, ``config.json`` and ``pi
 
 Episodes run over ``workers`` local processes or a Ray cluster (:mod:`signnav.runs.parallel`). Each
 episode's result depends only on the episode, the agent and the seed, so results do not depend on the worker
-count; ``episodes.jsonl`` is rewritten in episode order when the run completes.
+count; ``episodes.jsonl`` is rewritten in episode order when the run completes. A learned agent's results
+also depend a little on the CPU (:mod:`signnav.machine`): ``summary.json`` names the machines that ran.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from signnav.evaluation.records import episode_record, summarize
 from signnav.evaluation.report import report_markdown, write_pictures
 from signnav.evaluation.runfolder import RunFolder
 from signnav.fileio import atomic_write_bytes, write_json
+from signnav.machine import describe
 from signnav.runs.parallel import map_chunks, scene_chunks
 
 DEFAULT_WIDTH = 128
@@ -55,6 +57,9 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
             log.flush()
             done[record["episode_id"]] = record
     run_seconds = time.perf_counter() - start
+    here = describe()  # the machine that ran this piece (Ray's workers may be others)
+    if todo and here not in folder.machines:
+        folder.machines.append(here)
     seconds = run_seconds + float(folder.read_run().get("seconds", 0.0))
     records = [done[e.episode_id] for e in episodes]
     folder.write_records(records)
@@ -72,6 +77,7 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
         episodes_per_minute=round(60.0 * len(todo) / max(run_seconds, 1e-9), 2) if todo else None,
         workers=config.workers if config.ray is None else f"ray:{config.ray}",
         step_limit=_step_limit_rule(config),
+        machines=folder.machines,
     )
     write_json(folder.path / "summary.json", summary)
     folder.save_run(seconds)

@@ -24,6 +24,7 @@ def report_markdown(summary: dict[str, Any]) -> str:
         f"Data: `{summary.get('data')}`; {summary['episodes']} episodes, {summary['steps']} steps, "
         f"{summary.get('seconds')} s ({summary.get('episodes_per_minute')} episodes/min).",
         "",
+        *_machines(summary.get("machines") or []),
         f"Noise profile: `{summary.get('noise', 'clean')}`; hint crop from the "
         f"{summary.get('crop_from', 'sensor')}; arrival mark as a hint: "
         f"{'yes' if summary.get('arrival_hint', True) else 'no'}.",
@@ -90,6 +91,19 @@ def _limits(summary: dict[str, Any]) -> str:
     if not low_high:
         return "-"
     return f"{low_high[0]}" if low_high[0] == low_high[1] else f"{low_high[0]} to {low_high[1]}"
+
+
+def _machines(machines: list[dict[str, Any]]) -> list[str]:
+    """A line naming the machines that ran the episodes (a learned agent's figures depend a little on the
+    CPU: :mod:`signnav.machine`)."""
+    if not machines:
+        return []
+    names = [
+        f"{m.get('cpu')} ({', '.join(m.get('instruction_sets') or []) or 'none of AVX2, AVX-512, AMX'}), "
+        f"{m.get('cpus')} CPUs, torch {m.get('torch')}"
+        for m in machines
+    ]
+    return [f"Ran on: {'; then '.join(names)}.", ""]
 
 
 def _fmt(value: Any) -> str:

@@ -1,5 +1,6 @@
-"""The folder of an evaluation: ``run.json`` (what ran), ``config.json``, ``episodes.jsonl`` (one record per
-finished episode, appended as they finish), ``summary.json``, ``report.md``, ``pictures/``.
+"""The folder of an evaluation: ``run.json`` (what ran, and on which machines), ``config.json``,
+``episodes.jsonl`` (one record per finished episode, appended as they finish), ``summary.json``,
+``report.md``, ``pictures/``.
 
 An interrupted evaluation resumes from its records when run again with the same configuration. A folder
 holding anything else (a dataset, a user's files) is refused unless ``overwrite`` is set; a dataset folder is
@@ -27,6 +28,7 @@ class RunFolder:
     def __init__(self, config: EvalConfig) -> None:
         self.config = config
         self.path = Path(config.out)
+        self.machines: list[dict[str, Any]] = []  # what ran its episodes (signnav.machine.describe), in order
 
     @property
     def log(self) -> Path:
@@ -54,6 +56,7 @@ class RunFolder:
                 f"{out}: holds files that are not an evaluation; use another folder or overwrite"
             )
         make_folder(out, "evaluation folder")
+        self.machines = list(earlier.get("machines") or [])
         self.save_run(float(earlier.get("seconds", 0.0)))
         write_json(out / "config.json", self.config.to_dict())
         return self._read_records()
@@ -68,7 +71,12 @@ class RunFolder:
             raise SignnavError(f"{error}; overwrite to start the evaluation again") from None
 
     def save_run(self, seconds: float) -> None:
-        run = {"key": self.config.run_key(), "config": self.config.to_dict(), "seconds": round(seconds, 3)}
+        run = {
+            "key": self.config.run_key(),
+            "config": self.config.to_dict(),
+            "seconds": round(seconds, 3),
+            "machines": self.machines,
+        }
         write_json(self.path / RUN_FILE, run)
 
     def _read_records(self) -> dict[int, dict[str, Any]]:

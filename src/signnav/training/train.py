@@ -6,8 +6,9 @@ probability ``dagger_p ** i`` and the policy's otherwise (the expert's action re
 state), added to everything collected before, and ``dagger_epochs`` epochs over the aggregate. After every
 phase the policy runs ``val_episodes`` val_seen episodes; the best checkpoint by SR (then SPL) is kept as
 ``best.safetensors`` (val_unseen is never looked at). The best of the teacher-forcing phases is also kept as
-``teacher.safetensors``, so that both can be compared (the paper's Table IV). With ``ema_decay`` the run keeps
-a moving average of the weights, and the average is what is scored, kept and collects DAgger's episodes.
+``teacher.safetensors`` and the best of DAgger's as ``dagger.safetensors``, so that the two stages can be
+compared (the paper's Table IV). With ``ema_decay`` the run keeps a moving average of the weights, and the
+average is what is scored, kept and collects DAgger's episodes.
 
 Run folder::
 
@@ -15,7 +16,8 @@ Run folder::
     RUN/frames/                  the collected episodes (a FrameStore: collected once, reused when resumed)
     RUN/progress.json            where the run is; last-*.safetensors, optimizer-*.safetensors: its state
     RUN/ema-*.safetensors        the moving average of the weights, with ``ema_decay``
-    RUN/best.safetensors         the model chosen on val_seen; teacher.safetensors: the best before DAgger
+    RUN/best.safetensors         the model chosen on val_seen; teacher.safetensors: the best before DAgger,
+                                 dagger.safetensors: the best of DAgger's iterations
     RUN/history.jsonl            each phase's val_seen scores and losses
     RUN/pieces.jsonl             each piece the run was made in: when it began, from which update, on what
                                  CPU, threads and float (bf16 ``None`` is decided again by each piece's CPU)
@@ -602,34 +604,32 @@ def _finish_phase(
     if best is None or key > (best["sr"], best["spl"]):
         progress["best"] = {"phase": phase.name, **scores}
         save_checkpoint(out / "best.safetensors", model, extra)
-    if phase.kind == "teacher":
-        teacher = progress.get("best_teacher")
-        if teacher is None or key > (teacher["sr"], teacher["spl"]):
-            progress["best_teacher"] = {"phase": phase.name, **scores}
-            save_checkpoint(out / "teacher.safetensors", model, extra)
+    # The best of each stage too, so that the two can be scored side by side (the paper's Table IV) even when
+    # one stage's best is the run's best.
+    stage = "best_teacher" if phase.kind == "teacher" else "best_dagger"
+    kept = progress.get(stage)
+    if kept is None or key > (kept["sr"], kept["spl"]):
+        progress[stage] = {"phase": phase.name, **scores}
+        save_checkpoint(out / f"{phase.kind}.safetensors", model, extra)
 
 
 def _record_piece(out: Path, updates: int, bf16: bool, config: TrainConfig, world: int) -> None:
     """Add this process's piece of the run to ``RUN/pieces.jsonl``, so that a run made in many resumed pieces
-    says how many, when, and on what machine each ran (the float is decided by each piece's CPU when ``bf16``
-    is None, so pieces on different machines may differ in it)."""
+    says how many, when, and on what machine each ran (:func:`signnav.machine.describe`; the float is decided
+    by each piece's CPU when ``bf16`` is None, so pieces on different machines may differ in it)."""
     import datetime
-    import platform
 
-    import signnav
+    from signnav.machine import describe
 
     record = {
         "piece": len(_lines(out / "pieces.jsonl")) + 1,
         "began": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "from_update": updates,
         "bf16": bf16,
-        "cpu": _cpu_name(),
-        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
         "threads": config.threads,
         "processes": world,
-        "torch": torch.__version__,
-        "signnav": signnav.__version__,
-        "python": platform.python_version(),
+        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
+        **describe(),
     }
     with open(out / "pieces.jsonl", "a", encoding="utf-8") as log:
         log.write(json.dumps(record) + "\n")
@@ -637,16 +637,6 @@ def _record_piece(out: Path, updates: int, bf16: bool, config: TrainConfig, worl
 
 def _lines(path: Path) -> list[str]:
     return path.read_text(encoding="utf-8").splitlines() if path.is_file() else []
-
-
-def _cpu_name() -> str:
-    """The CPU's model name (from /proc/cpuinfo on Linux), or what ``platform`` says elsewhere."""
-    import platform
-
-    for line in _lines(Path("/proc/cpuinfo")):
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return platform.processor() or platform.machine()
 
 
 def _tensorboard(out: Path):
