@@ -1,11 +1,11 @@
 #!/usr/bin/env bash
 # The paper's Table IV on the lsi preset: stage 1's teacher-forcing-only checkpoint beside the same run's
 # DAgger checkpoint, the shipped file and the rule agent, on the same episodes (seed 0) of val_seen (where
-# choices are made) and val_unseen (reported). Needs stage 1 of scripts/train_start_small.sh, which leaves
-# RUNS/start-small/teacher.safetensors and dagger.safetensors (the best teacher-forced and the best DAgger
-# weights on val_seen).
-# Every evaluation resumes where it was stopped, so run the script again after a stop; finished runs are
-# read back, not run again. Tables go to RUNS/eval/table4/{split}.md.
+# choices are made) and val_unseen (reported). Needs stage 1 of scripts/train_start_small.sh, finished, which
+# leaves RUNS/start-small/teacher.safetensors and dagger.safetensors (the best teacher-forced and the best
+# DAgger phase's weights on val_seen). Every evaluation resumes where it was stopped, so run the script again
+# after a stop; finished runs are read back, not run again. Tables go to RUNS/eval/table4/{split}.md.
+# RUNS (default runs) is relative to the project root.
 #
 #   bash scripts/table4.sh                          # all 800 val_unseen and all 3,200 val_seen episodes
 #   EPISODES=400 SPLITS=val_seen bash scripts/table4.sh
@@ -14,9 +14,29 @@ cd "$(dirname "$0")/.."
 runs=${RUNS:-runs}
 python=${PYTHON:-.venv/bin/python}
 stage1=$runs/start-small
-for file in "$runs/lsi/manifest.json" "$stage1/teacher.safetensors" "$stage1/dagger.safetensors"; do
+for file in "$runs/lsi/manifest.json" "$stage1/config.json" "$stage1/progress.json"; do
   if [ ! -f "$file" ]; then
     echo "table4: $file is missing; run stage 1 of scripts/train_start_small.sh first" >&2
+    exit 2
+  fi
+done
+# Stage 1 must have finished: training rewrites both checkpoints while it runs.
+"$python" -c '
+import json, sys
+from pathlib import Path
+from signnav.training.config import TrainConfig
+from signnav.training.train import plan
+run = Path(sys.argv[1])
+config = TrainConfig.from_dict(json.loads((run / "config.json").read_text())["config"])
+done, phases = json.loads((run / "progress.json").read_text())["phase"], len(plan(config))
+if done < phases:
+    sys.exit(f"table4: {run} has finished {done} of its {phases} phases; run stage 1 of "
+             "scripts/train_start_small.sh again to finish it")
+' "$stage1"
+for name in teacher dagger; do
+  if [ ! -f "$stage1/$name.safetensors" ]; then
+    echo "table4: $stage1/$name.safetensors is missing: that run kept no such weights (a run made before" \
+      "signnav kept dagger.safetensors, whose best phase is teacher forcing, has none)" >&2
     exit 2
   fi
 done
@@ -25,9 +45,11 @@ episodes=()
 [ -z "${EPISODES:-}" ] || episodes=(--episodes "$EPISODES")
 for split in ${SPLITS:-val_unseen val_seen}; do
   table=$runs/eval/table4/$split.md
+  # ${episodes[@]+...}: an empty array under set -u, which bash before 4.4 calls unbound
   "$python" benchmarks/start_vs_rule.py --data "$runs/lsi" --split "$split" --workers "${WORKERS:-2}" \
-    "${episodes[@]}" --start "teacher=$stage1/teacher.safetensors" --start "dagger=$stage1/dagger.safetensors" \
-    --start shipped=src/signnav/checkpoints/start-small.safetensors --out "$runs/eval/table4" > "$table.tmp"
+    ${episodes[@]+"${episodes[@]}"} --start "teacher=$stage1/teacher.safetensors" \
+    --start "dagger=$stage1/dagger.safetensors" --start shipped=src/signnav/checkpoints/start-small.safetensors \
+    --out "$runs/eval/table4" > "$table.tmp"
   mv "$table.tmp" "$table"
   cat "$table"
 done

@@ -56,7 +56,8 @@ def test_start_vs_rule_tables_every_run_on_the_same_episodes_and_resumes(
     assert moved.returncode == 0, moved.stderr
     note = moved.stdout.split("The runs ran on different machines")[1].splitlines()[1:]
     assert [line.split(":")[0] for line in note] == ["- rule", "- plain", "- mirror"]
-    assert note[2].startswith("- mirror: another CPU (") and "another CPU" not in note[0] + note[1]
+    assert note[2].startswith("- mirror: another CPU ") and "another CPU" not in note[0] + note[1]
+    assert "The runs ran on different machines" in moved.stdout
 
 
 def test_start_vs_rule_refuses_an_option_for_a_run_it_does_not_have(tiny_dataset: Path, tmp_path: Path):

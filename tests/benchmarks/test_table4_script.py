@@ -3,6 +3,7 @@ the same episodes, run as a user runs it (here on the tiny dataset in place of l
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import subprocess
@@ -12,6 +13,8 @@ from pathlib import Path
 import pytest
 
 pytest.importorskip("torch")  # the learning stage's extra; `checkpoint` comes from conftest.py
+
+from signnav.training.config import TrainConfig  # noqa: E402
 
 SCRIPT = Path(__file__).resolve().parents[2] / "scripts" / "table4.sh"
 
@@ -30,12 +33,22 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     missing = _table4(runs)
     assert missing.returncode == 2 and "Traceback" not in missing.stderr
     assert missing.stderr.strip() == (
-        f"table4: {runs}/start-small/teacher.safetensors is missing; run stage 1 of "
+        f"table4: {runs}/start-small/config.json is missing; run stage 1 of "
         "scripts/train_start_small.sh first"
     )
-    (runs / "start-small").mkdir()
+    stage1 = runs / "start-small"
+    stage1.mkdir()
+    config = TrainConfig(data=str(runs / "lsi"), out=str(stage1), teacher_epochs=1, dagger_iterations=1)
+    (stage1 / "config.json").write_text(json.dumps({"config": config.to_dict()}))
+    (stage1 / "progress.json").write_text(json.dumps({"phase": 1}))  # teacher forcing done, DAgger not
     for name in ("teacher", "dagger"):
-        shutil.copy(checkpoint, runs / "start-small" / f"{name}.safetensors")
+        shutil.copy(checkpoint, stage1 / f"{name}.safetensors")
+    unfinished = _table4(runs)
+    assert unfinished.returncode == 1 and unfinished.stderr.strip() == (
+        f"table4: {stage1} has finished 1 of its 2 phases; run stage 1 of scripts/train_start_small.sh again "
+        "to finish it"
+    )
+    (stage1 / "progress.json").write_text(json.dumps({"phase": 2}))
     done = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
     assert done.returncode == 0, done.stderr
     table = (runs / "eval" / "table4" / "val_seen.md").read_text()
@@ -43,5 +56,13 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     rows = [line.split(" | ") for line in table.splitlines() if line.startswith("| ") and "---" not in line]
     assert [row[0] for row in rows[:5]] == ["| agent", "| rule", "| teacher", "| dagger", "| shipped"]
     assert all(row[1] == "1" for row in rows[1:5])  # every run on the same one episode
-    # The two copies of one checkpoint score the same on the same episode.
+    # The two copies of one checkpoint score the same on the same episode: the runs are deterministic.
     assert rows[2][2:] == rows[3][2:]
+    # Weights rewritten since (a training run's checkpoint) are not read back as the old run's episodes.
+    shutil.copy(
+        SCRIPT.parents[1] / "src" / "signnav" / "checkpoints" / "start-small.safetensors",
+        stage1 / "dagger.safetensors",
+    )
+    changed = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
+    assert changed.returncode != 0 and "the file has changed since" in changed.stderr.strip().splitlines()[-1]
+    assert "Traceback" not in changed.stderr

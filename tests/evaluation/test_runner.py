@@ -171,7 +171,13 @@ def test_the_machines_that_ran_are_recorded_once_each_and_a_read_back_run_adds_n
     summary = evaluate(_options(tiny_dataset, out, episodes=4))
     recorded = json.loads((out / "run.json").read_text())["machines"]
     assert summary["machines"] == recorded == [other, here]
-    assert "another CPU (avx2), " in (out / "report.md").read_text()
+    report = (out / "report.md").read_text()
+    assert "Ran on: another CPU " in report and " (avx2), " in report
+    # A folder from before machines were named: its earlier episodes' machine is said to be unknown.
+    (out / "run.json").write_text(json.dumps({k: v for k, v in run.items() if k != "machines"}))
+    summary = evaluate(_options(tiny_dataset, out, episodes=5))
+    assert summary["machines"] == [{"cpu": "not recorded"}, here]
+    assert "Ran on: a machine not recorded; then " in (out / "report.md").read_text()
 
 
 def test_a_folder_of_another_evaluation_is_refused(tiny_dataset: Path, tmp_path: Path) -> None:

@@ -120,10 +120,49 @@ def test_a_killed_run_resumes_to_the_same_result(tiny_dataset: Path, tmp_path: P
     assert summary["finished"] and summary["pieces"] == 3
     a, b = _weights(whole / "best.safetensors"), _weights(pieces / "best.safetensors")
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    assert training.train(_config(tiny_dataset, pieces, dagger_iterations=0, teacher_epochs=2))["pieces"] == 3
     made = [json.loads(line) for line in (pieces / "pieces.jsonl").read_text().splitlines()]
     assert [p["piece"] for p in made] == [1, 2, 3] and made[0]["from_update"] == 0
     assert 4 <= made[1]["from_update"] <= 5 and made[2]["from_update"] == made[1]["from_update"] + 1
     assert all(p["threads"] == 1 and p["processes"] == 1 and isinstance(p["bf16"], bool) for p in made)
+
+
+def test_a_piece_after_a_torn_line_is_numbered_on_and_written_whole(tmp_path: Path) -> None:
+    config = TrainConfig(data=str(tmp_path), out=str(tmp_path), threads=2)
+    (tmp_path / "pieces.jsonl").write_text(json.dumps({"piece": 1, "from_update": 0}) + '\n{"piece": 2, "be')
+    training._record_piece(tmp_path, 7, False, config, 1)
+    lines = (tmp_path / "pieces.jsonl").read_text().splitlines()
+    assert len(lines) == 3 and lines[1] == '{"piece": 2, "be'  # the torn line is left alone, on its own
+    piece = json.loads(lines[2])
+    assert (
+        piece["piece"] == 2 and piece["from_update"] == 7 and piece["bf16"] is False and piece["threads"] == 2
+    )
+    assert piece["cpu"] and piece["cpu_capability"] and piece["torch"] == torch.__version__.split("+")[0]
+
+
+def test_each_stage_keeps_its_best_phase_and_a_worse_later_one_does_not_replace_it(
+    tmp_path: Path, monkeypatch
+) -> None:
+    from signnav.models import StartModel
+
+    config = TrainConfig(data=str(tmp_path), out=str(tmp_path), model_overrides=TINY)
+    model = StartModel(config.model_config())
+    scores = iter([0.5, 0.3, 0.6, 0.4])  # teacher-e0, teacher-e1, dagger-1, dagger-2
+    monkeypatch.setattr(training, "score_policy", lambda *a, **k: {"sr": next(scores), "spl": 0.0})
+    progress = {"updates": 0}
+    for phase in [("teacher", 0, 0), ("teacher", 0, 1), ("dagger", 1, 0), ("dagger", 2, 0)]:
+        training._finish_phase(tmp_path, config, training.Phase(*phase), model, progress, None)
+    kept = {
+        name: load_checkpoint(tmp_path / f"{name}.safetensors")[1]["phase"]
+        for name in ("teacher", "dagger", "best")
+    }
+    assert kept == {"teacher": "teacher-e0", "dagger": "dagger-1-e0", "best": "dagger-1-e0"}
+    # A run begun before dagger.safetensors was kept, whose best is a DAgger phase: its copy starts the file.
+    (tmp_path / "dagger.safetensors").unlink()
+    older = {k: v for k, v in progress.items() if k != "best_dagger"}
+    training._keep_best_dagger(tmp_path, older)
+    assert (tmp_path / "dagger.safetensors").read_bytes() == (tmp_path / "best.safetensors").read_bytes()
+    assert older["best_dagger"]["phase"] == "dagger-1-e0"
 
 
 def test_dagger_mixes_by_p_to_the_i() -> None:

@@ -7,7 +7,8 @@ per scene and per reference-length bin), ``report.md``, ``config.json`` and ``pi
 Episodes run over ``workers`` local processes or a Ray cluster (:mod:`signnav.runs.parallel`). Each
 episode's result depends only on the episode, the agent and the seed, so results do not depend on the worker
 count; ``episodes.jsonl`` is rewritten in episode order when the run completes. A learned agent's results
-also depend a little on the CPU (:mod:`signnav.machine`): ``summary.json`` names the machines that ran.
+also depend a little on the CPU (:mod:`signnav.machine`): ``summary.json`` names the machines that drove
+the run (with Ray, its workers may be others).
 """
 
 from __future__ import annotations
@@ -48,6 +49,10 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
     folder = RunFolder(config)
     done = folder.prepare()
     todo = [e for e in episodes if e.episode_id not in done]
+    here = describe()  # the machine that drives the run (Ray's workers may be others)
+    if todo and here not in folder.machines:  # named before the episodes run, so that a stop keeps it
+        folder.machines.append(here)
+        folder.save_run(float(folder.read_run().get("seconds", 0.0)))
     start = time.perf_counter()
     jobs = [(config, ids) for ids in scene_chunks(todo)]
     with open(folder.log, "a", encoding="utf-8") as log:
@@ -57,9 +62,6 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
             log.flush()
             done[record["episode_id"]] = record
     run_seconds = time.perf_counter() - start
-    here = describe()  # the machine that ran this piece (Ray's workers may be others)
-    if todo and here not in folder.machines:
-        folder.machines.append(here)
     seconds = run_seconds + float(folder.read_run().get("seconds", 0.0))
     records = [done[e.episode_id] for e in episodes]
     folder.write_records(records)

@@ -99,8 +99,11 @@ def _machines(machines: list[dict[str, Any]]) -> list[str]:
     if not machines:
         return []
     names = [
-        f"{m.get('cpu')} ({', '.join(m.get('instruction_sets') or []) or 'none of AVX2, AVX-512, AMX'}), "
+        f"{m.get('cpu')}{' ' + m['cpu_id'] if m.get('cpu_id') else ''} "
+        f"({', '.join(m.get('instruction_sets') or []) or 'none of AVX2, AVX-512, AMX'}), "
         f"{m.get('cpus')} CPUs, torch {m.get('torch')}"
+        if m.get("cpu") != "not recorded"
+        else "a machine not recorded"
         for m in machines
     ]
     return [f"Ran on: {'; then '.join(names)}.", ""]

@@ -9,6 +9,7 @@ always refused.
 
 from __future__ import annotations
 
+import hashlib
 import json
 from pathlib import Path
 from typing import Any
@@ -19,6 +20,7 @@ from signnav.evaluation.records import RECORD_FIELDS
 from signnav.fileio import atomic_write_bytes, make_folder, read_json_object, write_json
 
 RUN_FILE = "run.json"
+NOT_RECORDED = "not recorded"  # the machine of episodes run before evaluations named it
 EPISODES_FILE = "episodes.jsonl"
 
 
@@ -44,10 +46,19 @@ class RunFolder:
             raise SignnavError(f"{out} is a dataset folder; write the evaluation to another folder")
         earlier = self.read_run()
         key = {"agent_options": {}, **(earlier.get("key") or {})}  # runs saved before agent options had none
+        given = self.run_key()
+        recorded = key.get("checkpoint_sha256")
+        if recorded is None:  # runs saved before the checkpoint's contents were recorded
+            given.pop("checkpoint_sha256", None)
         if self.config.overwrite:
             self.log.unlink(missing_ok=True)
             earlier = {}
-        elif earlier and key != self.config.run_key():
+        elif earlier and recorded is not None and recorded != given.get("checkpoint_sha256"):
+            raise SignnavError(
+                f"{out}: its episodes ran another {self.config.checkpoint} (the file has changed since); "
+                "use another folder or overwrite"
+            )
+        elif earlier and key != given:
             raise SignnavError(
                 f"{out}: holds another evaluation ({earlier.get('key')}); use another folder or overwrite"
             )
@@ -57,6 +68,8 @@ class RunFolder:
             )
         make_folder(out, "evaluation folder")
         self.machines = list(earlier.get("machines") or [])
+        if earlier and "machines" not in earlier and self.log.exists():  # run before machines were named
+            self.machines = [{"cpu": NOT_RECORDED}]
         self.save_run(float(earlier.get("seconds", 0.0)))
         write_json(out / "config.json", self.config.to_dict())
         return self._read_records()
@@ -70,9 +83,19 @@ class RunFolder:
         except SignnavError as error:
             raise SignnavError(f"{error}; overwrite to start the evaluation again") from None
 
+    def run_key(self) -> dict[str, Any]:
+        """What must match for a run to resume an earlier one here: the config's key and, for a checkpoint,
+        a digest of its contents, so that episodes of weights rewritten since (a training run's
+        ``best.safetensors``) are neither read back nor mixed with new ones."""
+        key = self.config.run_key()
+        if self.config.checkpoint is not None and Path(self.config.checkpoint).is_file():
+            digest = hashlib.sha256(Path(self.config.checkpoint).read_bytes()).hexdigest()
+            key["checkpoint_sha256"] = digest
+        return key
+
     def save_run(self, seconds: float) -> None:
         run = {
-            "key": self.config.run_key(),
+            "key": self.run_key(),
             "config": self.config.to_dict(),
             "seconds": round(seconds, 3),
             "machines": self.machines,

@@ -17,7 +17,7 @@ Run folder::
     RUN/progress.json            where the run is; last-*.safetensors, optimizer-*.safetensors: its state
     RUN/ema-*.safetensors        the moving average of the weights, with ``ema_decay``
     RUN/best.safetensors         the model chosen on val_seen; teacher.safetensors: the best before DAgger,
-                                 dagger.safetensors: the best of DAgger's iterations
+                                 dagger.safetensors: the best of DAgger's phases
     RUN/history.jsonl            each phase's val_seen scores and losses
     RUN/pieces.jsonl             each piece the run was made in: when it began, from which update, on what
                                  CPU, threads and float (bf16 ``None`` is decided again by each piece's CPU)
@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from signnav.errors import SignnavError
-from signnav.fileio import make_folder, read_json_object, write_json
+from signnav.fileio import atomic_write_bytes, make_folder, read_json_object, write_json
 from signnav.training import checkpoints
 from signnav.training.config import DAGGER_FIELDS, HOW_IT_RUNS, TrainConfig
 from signnav.training.replicas import Replicas
@@ -153,8 +153,10 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 f"{out / 'frames'}: episodes collected before signnav recorded the expert's second opinion, "
                 "so alternative_labels has nothing to learn from; start a new run folder"
             )
-    if group.first:
+    if group.first and progress["phase"] < end:  # a finished run (or stage) run again trains nothing
         _record_piece(out, progress["updates"], bf16, config, group.world)
+    if group.first and resumed is not None:
+        _keep_best_dagger(out, progress)
     trained = group.wrap(model)
     writer = _tensorboard(out) if group.first else None
     done_updates = 0
@@ -197,7 +199,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 if group.first:
                     checkpoints.save_run(out, model, optimizer, progress, _module(average))
                 group.finish(out, model)
-                pieces = len(_lines(out / "pieces.jsonl"))
+                pieces = len(_pieces(out))
                 return {
                     "finished": False,
                     "updates": progress["updates"],
@@ -224,7 +226,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
         "updates": progress["updates"],
         "best": progress.get("best"),
         "bf16": bf16,
-        "pieces": len(_lines(out / "pieces.jsonl")),
+        "pieces": len(_pieces(out)),
     }
 
 
@@ -616,27 +618,52 @@ def _finish_phase(
 def _record_piece(out: Path, updates: int, bf16: bool, config: TrainConfig, world: int) -> None:
     """Add this process's piece of the run to ``RUN/pieces.jsonl``, so that a run made in many resumed pieces
     says how many, when, and on what machine each ran (:func:`signnav.machine.describe`; the float is decided
-    by each piece's CPU when ``bf16`` is None, so pieces on different machines may differ in it)."""
+    by each piece's CPU when ``bf16`` is None, so pieces on different machines may differ in it). Under DDP
+    the first process's machine stands for all. A torn last line (a stop while writing) is passed over."""
     import datetime
 
     from signnav.machine import describe
 
+    path = out / "pieces.jsonl"
+    earlier = _pieces(out)
     record = {
-        "piece": len(_lines(out / "pieces.jsonl")) + 1,
+        "piece": max((p.get("piece", 0) for p in earlier), default=0) + 1,
         "began": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "from_update": updates,
         "bf16": bf16,
         "threads": config.threads,
         "processes": world,
-        "cpu_capability": torch.backends.cpu.get_cpu_capability(),
-        **describe(),
+        **describe(),  # with torch's CPU capability, torch being loaded
     }
-    with open(out / "pieces.jsonl", "a", encoding="utf-8") as log:
-        log.write(json.dumps(record) + "\n")
+    torn = path.is_file() and path.stat().st_size > 0 and not path.read_bytes().endswith(b"\n")
+    with open(path, "a", encoding="utf-8") as log:
+        log.write(("\n" if torn else "") + json.dumps(record) + "\n")
 
 
-def _lines(path: Path) -> list[str]:
-    return path.read_text(encoding="utf-8").splitlines() if path.is_file() else []
+def _pieces(out: Path) -> list[dict[str, Any]]:
+    """The pieces recorded in ``RUN/pieces.jsonl`` (lines that are not a whole record passed over)."""
+    path = out / "pieces.jsonl"
+    pieces = []
+    for line in path.read_text(encoding="utf-8").splitlines() if path.is_file() else []:
+        try:
+            piece = json.loads(line)
+        except json.JSONDecodeError:
+            continue
+        if isinstance(piece, dict):
+            pieces.append(piece)
+    return pieces
+
+
+def _keep_best_dagger(out: Path, progress: dict[str, Any]) -> None:
+    """A run begun before ``dagger.safetensors`` was kept: where the run's best is a DAgger phase, that is
+    also the best DAgger phase so far, so its copy starts the file (otherwise the best DAgger weights so far
+    were not kept, and the file starts with the next DAgger phase)."""
+    best = progress.get("best")
+    if "best_dagger" in progress or not best or not str(best.get("phase", "")).startswith("dagger"):
+        return
+    if (out / "best.safetensors").is_file() and not (out / "dagger.safetensors").exists():
+        atomic_write_bytes(out / "dagger.safetensors", (out / "best.safetensors").read_bytes())
+        progress["best_dagger"] = dict(best)
 
 
 def _tensorboard(out: Path):
