@@ -28,7 +28,7 @@ from pathlib import Path
 from signnav.cli.runs import agent_options
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig, evaluate
-from signnav.evaluation.runfolder import NOT_RECORDED
+from signnav.machine import NOT_RECORDED
 
 # The paper's START (Table I): SR, NDTW, SDTW.
 PAPER = {"val_seen": (0.90, 0.80, 0.76), "val_unseen": (0.80, 0.74, 0.67)}

@@ -21,6 +21,7 @@ from typing import Any
 
 # The /proc/cpuinfo flags that decide which float kernels run (x86-64; an ARM CPU lists none of these).
 INSTRUCTION_SETS = ("avx2", "avx512f", "avx512_bf16", "amx_tile", "amx_bf16")
+NOT_RECORDED = "not recorded"  # the "cpu" of a machine unknown: episodes run before evaluations named it
 CPU_ID = ("cpu family", "model", "stepping")  # "26/2/1": a Zen 5 EPYC, where the model name says "AMD EPYC"
 
 

@@ -18,9 +18,9 @@ from signnav.errors import SignnavError
 from signnav.evaluation.config import EvalConfig, same_folder
 from signnav.evaluation.records import RECORD_FIELDS
 from signnav.fileio import atomic_write_bytes, make_folder, read_json_object, write_json
+from signnav.machine import NOT_RECORDED
 
 RUN_FILE = "run.json"
-NOT_RECORDED = "not recorded"  # the machine of episodes run before evaluations named it
 EPISODES_FILE = "episodes.jsonl"
 
 

@@ -199,13 +199,12 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 if group.first:
                     checkpoints.save_run(out, model, optimizer, progress, _module(average))
                 group.finish(out, model)
-                pieces = len(_pieces(out))
                 return {
                     "finished": False,
                     "updates": progress["updates"],
                     "phase": phase.name,
                     "bf16": bf16,
-                    "pieces": pieces,
+                    "pieces": len(_pieces(out)),
                 }
             if batches.index >= budget:
                 break
