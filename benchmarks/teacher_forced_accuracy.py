@@ -10,9 +10,10 @@ causal history window it trains with, and the share of steps whose most likely a
 printed (``either``: counting the expert's second opinion, ``oracle_alternatives``, as right too, where
 the store has it): over all steps, with a hint in view or not, by how many steps ago a hint was last in view
 (is the history window long enough?), where the expert changes action or repeats it, and by the expert's
-action. The expert's actions here are the labels the run learnt from. A low share on the ``expert`` tag is
-what the model cannot fit; a lower one on a DAgger tag is what it has not learnt of the states it gets itself
-into.
+action, and over the steps where the model would stop (``model STOP``: its accuracy there is the share
+of its stops the expert agrees with). The expert's actions here are the labels the run learnt from. A low
+share on the ``expert`` tag is what the model cannot fit; a lower one on a DAgger tag is what it has not
+learnt of the states it gets itself into.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ import json
 import torch
 
 from signnav.episodes.format import spread_evenly
+from signnav.geometry import Action
 from signnav.models import StartInputs, load_checkpoint
 from signnav.training.batches import EpisodeBatches, cut_episode
 from signnav.training.store import FrameStore
@@ -83,6 +85,9 @@ def main() -> None:
                 "expert changes action": scored & changes,
                 "expert repeats action": scored & ~changes,
                 **{f"expert {name}": scored & (label == a) for a, name in enumerate(NAMES)},
+                # the share of the model's STOPs the expert agrees with (its STOP precision); the steps
+                # against the expert's STOP steps say how much more often the model would stop
+                "model STOP": scored & (predicted == Action.STOP),
             }
             for name, where in groups.items():
                 total = counts.setdefault(name, [0, 0, 0])
