@@ -4,7 +4,9 @@
 # choices are made) and val_unseen (reported). Needs stage 1 of scripts/train_start_small.sh, finished, which
 # leaves RUNS/start-small/teacher.safetensors and dagger.safetensors (the best teacher-forced and the best
 # DAgger phase's weights on val_seen). Every evaluation resumes where it was stopped, so run the script again
-# after a stop; finished runs are read back, not run again. Tables go to RUNS/eval/table4/{split}.md.
+# after a stop; finished runs are read back, not run again. Tables go to RUNS/eval/table4/{split}.md, the two
+# rows named by their phases (teacher-e4, dagger-2-e0), so a run given more DAgger iterations since scores
+# its new best beside, not over, the old one's folder.
 # RUNS (default runs) is relative to the project root.
 #
 #   bash scripts/table4.sh                          # all 800 val_unseen and all 3,200 val_seen episodes
@@ -40,6 +42,13 @@ for name in teacher dagger; do
     exit 2
   fi
 done
+# The phases the two files are from, as progress.json names them (older runs without them: teacher, dagger).
+rows=$("$python" -c '
+import json, sys
+progress = json.loads(open(sys.argv[1]).read())
+print(*(str((progress.get("best_" + name) or {}).get("phase") or name) for name in ("teacher", "dagger")))
+' "$stage1/progress.json")
+read -r teacher_row dagger_row <<< "$rows"
 mkdir -p "$runs/eval/table4"
 episodes=()
 [ -z "${EPISODES:-}" ] || episodes=(--episodes "$EPISODES")
@@ -47,8 +56,8 @@ for split in ${SPLITS:-val_unseen val_seen}; do
   table=$runs/eval/table4/$split.md
   # ${episodes[@]+...}: an empty array under set -u, which bash before 4.4 calls unbound
   "$python" benchmarks/start_vs_rule.py --data "$runs/lsi" --split "$split" --workers "${WORKERS:-2}" \
-    ${episodes[@]+"${episodes[@]}"} --start "teacher=$stage1/teacher.safetensors" \
-    --start "dagger=$stage1/dagger.safetensors" --start shipped=src/signnav/checkpoints/start-small.safetensors \
+    ${episodes[@]+"${episodes[@]}"} --start "$teacher_row=$stage1/teacher.safetensors" \
+    --start "$dagger_row=$stage1/dagger.safetensors" --start shipped=src/signnav/checkpoints/start-small.safetensors \
     --out "$runs/eval/table4" > "$table.tmp"
   mv "$table.tmp" "$table"
   cat "$table"

@@ -48,13 +48,14 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
         f"table4: {stage1} has finished 1 of its 2 phases; run stage 1 of scripts/train_start_small.sh again "
         "to finish it"
     )
-    (stage1 / "progress.json").write_text(json.dumps({"phase": 2}))
+    best = {"best_teacher": {"phase": "teacher-e0"}, "best_dagger": {"phase": "dagger-1-e0"}}
+    (stage1 / "progress.json").write_text(json.dumps({"phase": 2, **best}))
     done = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
     assert done.returncode == 0, done.stderr
     table = (runs / "eval" / "table4" / "val_seen.md").read_text()
     assert done.stdout == table and not (runs / "eval" / "table4" / "val_seen.md.tmp").exists()
     rows = [line.split(" | ") for line in table.splitlines() if line.startswith("| ") and "---" not in line]
-    assert [row[0] for row in rows[:5]] == ["| agent", "| rule", "| teacher", "| dagger", "| shipped"]
+    assert [row[0] for row in rows[:5]] == ["| agent", "| rule", "| teacher-e0", "| dagger-1-e0", "| shipped"]
     assert all(row[1] == "1" for row in rows[1:5])  # every run on the same one episode
     # The two copies of one checkpoint score the same on the same episode: the runs are deterministic.
     assert rows[2][2:] == rows[3][2:]
@@ -66,3 +67,17 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     changed = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
     assert changed.returncode != 0 and "the file has changed since" in changed.stderr.strip().splitlines()[-1]
     assert "Traceback" not in changed.stderr
+    # A run given more DAgger iterations names its new best: it is scored beside the old one's folder.
+    best["best_dagger"] = {"phase": "dagger-3-e0"}
+    (stage1 / "progress.json").write_text(json.dumps({"phase": 4, **best}))
+    config = TrainConfig(data=str(runs / "lsi"), out=str(stage1), teacher_epochs=1, dagger_iterations=3)
+    (stage1 / "config.json").write_text(json.dumps({"config": config.to_dict()}))
+    extended = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
+    assert extended.returncode == 0, extended.stderr
+    rows = [
+        line.split(" | ")[0]
+        for line in extended.stdout.splitlines()
+        if line.startswith("| ") and "---" not in line
+    ]
+    assert rows[2:4] == ["| teacher-e0", "| dagger-3-e0"]
+    assert (runs / "eval" / "table4" / "val_seen" / "dagger-1-e0" / "summary.json").is_file()
