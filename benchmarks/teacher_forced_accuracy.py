@@ -86,7 +86,7 @@ def main() -> None:
                 "expert repeats action": scored & ~changes,
                 **{f"expert {name}": scored & (label == a) for a, name in enumerate(NAMES)},
                 # the share of the model's STOPs the expert agrees with (its STOP precision); the steps
-                # against the expert's STOP steps say how much more often the model would stop
+                # against the expert's STOP steps say how much more or less often the model stops
                 "model STOP": scored & (predicted == Action.STOP),
             }
             for name, where in groups.items():

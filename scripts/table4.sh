@@ -5,8 +5,8 @@
 # leaves RUNS/start-small/teacher.safetensors and dagger.safetensors (the best teacher-forced and the best
 # DAgger phase's weights on val_seen). Every evaluation resumes where it was stopped, so run the script again
 # after a stop; finished runs are read back, not run again. Tables go to RUNS/eval/table4/{split}.md, the two
-# rows named by their phases (teacher-e4, dagger-2-e0), so a run given more DAgger iterations since scores
-# its new best beside, not over, the old one's folder.
+# rows named by their phases (teacher-e4, dagger-2-e0), so that after more DAgger iterations the new best
+# is scored in a folder of its own instead of being refused.
 # RUNS (default runs) is relative to the project root.
 #
 #   bash scripts/table4.sh                          # all 800 val_unseen and all 3,200 val_seen episodes

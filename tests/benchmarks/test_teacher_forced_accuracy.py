@@ -10,8 +10,10 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("torch")  # the learning stage's extra
+torch = pytest.importorskip("torch")  # the learning stage's extra
 
+from signnav.geometry import Action  # noqa: E402
+from signnav.models import load_checkpoint, save_checkpoint  # noqa: E402
 from signnav.training import train as training  # noqa: E402
 from tests.training.test_train import _config  # noqa: E402
 
@@ -35,6 +37,17 @@ def run(tiny_dataset: Path, tmp_path_factory) -> Path:
     return out
 
 
+def _always(run: Path, action: Action, out: Path) -> Path:
+    """The run's model with its action head made to pick ``action`` at every step."""
+    model, _ = load_checkpoint(run / "best.safetensors")
+    last = model.head[-1]
+    with torch.no_grad():
+        last.weight.zero_()
+        last.bias.fill_(-10.0)
+        last.bias[int(action)] = 10.0
+    return save_checkpoint(out, model)
+
+
 def test_the_shares_add_up_and_the_models_stops_are_counted(run: Path) -> None:
 
     done = _run("--run", str(run), "--checkpoint", str(run / "best.safetensors"), "--episodes", "4")
@@ -50,9 +63,27 @@ def test_the_shares_add_up_and_the_models_stops_are_counted(run: Path) -> None:
     # One STOP an episode for the expert; a step the model and the expert both call STOP is counted alike
     # from the expert's side and from the model's.
     assert row["expert STOP"]["steps"] == 4
-    assert row["model STOP"]["steps"] <= steps
     assert _right(row, "model STOP") == _right(row, "expert STOP")
-    assert 0.0 <= row["model STOP"]["accuracy"] <= 1.0
+
+    # A model that always stops stops at every step, and the expert agrees at the expert's stops only; one
+    # that never stops has no such steps.
+    stops = _run(
+        "--run", str(run), "--checkpoint", str(_always(run, Action.STOP, run.parent / "stop.safetensors"))
+    )
+    (stopper,) = [json.loads(line) for line in stops.stdout.splitlines()]
+    assert stopper["model STOP"]["steps"] == stopper["all"]["steps"]
+    assert stopper["model STOP"]["accuracy"] == round(
+        stopper["expert STOP"]["steps"] / stopper["all"]["steps"], 3
+    )
+    assert stopper["expert STOP"]["accuracy"] == 1.0
+    walks = _run(
+        "--run",
+        str(run),
+        "--checkpoint",
+        str(_always(run, Action.MOVE_FORWARD, run.parent / "fwd.safetensors")),
+    )
+    (walker,) = [json.loads(line) for line in walks.stdout.splitlines()]
+    assert walker["model STOP"]["steps"] == 0 and walker["expert FORWARD"]["accuracy"] == 1.0
 
 
 def test_a_tag_the_store_lacks_is_one_line(run: Path) -> None:
