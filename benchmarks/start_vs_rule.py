@@ -28,7 +28,7 @@ from pathlib import Path
 from signnav.cli.runs import agent_options
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig, evaluate
-from signnav.machine import NOT_RECORDED
+from signnav.machine import NOT_RECORDED, label
 
 # The paper's START (Table I): SR, NDTW, SDTW.
 PAPER = {"val_seen": (0.90, 0.80, 0.76), "val_unseen": (0.80, 0.74, 0.67)}
@@ -102,7 +102,7 @@ def main() -> None:
         cells += [f"{summary['nav_error_m']:.2f}", str(summary["ended_by_max_steps"])]
         lines.append(f"| {name} | {summary['episodes']} | " + " | ".join(cells) + " |")
         by_kind[name] = summary.get("by_kind", {})
-        machines[name] = [_machine(m) for m in summary.get("machines") or [{"cpu": NOT_RECORDED}]]
+        machines[name] = [label(m) for m in summary.get("machines") or [{"cpu": NOT_RECORDED}]]
     preset = json.loads((Path(args.data) / "manifest.json").read_text()).get("preset")
     if args.split in PAPER and preset == "lsi":  # the paper's figures are for its dataset, our lsi preset
         sr, ndtw, sdtw = PAPER[args.split]
@@ -124,14 +124,6 @@ def main() -> None:
         lines += ["", f"The runs {said} (compare learned agents on one: signnav.machine):"]
         lines += [f"- {name}: {'; then '.join(ran)}" for name, ran in machines.items()]
     print("\n".join(lines))
-
-
-def _machine(machine: dict) -> str:
-    """A machine as the note names it: the CPU, its family/model/stepping and instruction sets."""
-    if machine.get("cpu") == NOT_RECORDED:
-        return NOT_RECORDED
-    sets = ", ".join(machine.get("instruction_sets") or []) or "none of AVX2, AVX-512, AMX"
-    return f"{machine.get('cpu')} {machine.get('cpu_id') or ''} ({sets})".replace("  ", " ")
 
 
 if __name__ == "__main__":

@@ -22,19 +22,22 @@ for file in "$runs/lsi/manifest.json" "$stage1/config.json" "$stage1/progress.js
     exit 2
   fi
 done
-# Stage 1 must have finished: training rewrites both checkpoints while it runs.
-"$python" -c '
+# Stage 1 must have finished (training rewrites both checkpoints while it runs); the phases its two files are
+# from, as progress.json names them (older runs without them: teacher, dagger), name their rows.
+rows=$("$python" -c '
 import json, sys
 from pathlib import Path
 from signnav.training.config import TrainConfig
 from signnav.training.train import plan
 run = Path(sys.argv[1])
 config = TrainConfig.from_dict(json.loads((run / "config.json").read_text())["config"])
-done, phases = json.loads((run / "progress.json").read_text())["phase"], len(plan(config))
+progress = json.loads((run / "progress.json").read_text())
+done, phases = progress["phase"], len(plan(config))
 if done < phases:
     sys.exit(f"table4: {run} has finished {done} of its {phases} phases; run stage 1 of "
              "scripts/train_start_small.sh again to finish it")
-' "$stage1"
+print(*(str((progress.get("best_" + name) or {}).get("phase") or name) for name in ("teacher", "dagger")))
+' "$stage1")
 for name in teacher dagger; do
   if [ ! -f "$stage1/$name.safetensors" ]; then
     echo "table4: $stage1/$name.safetensors is missing: that run kept no such weights (a run made before" \
@@ -42,12 +45,6 @@ for name in teacher dagger; do
     exit 2
   fi
 done
-# The phases the two files are from, as progress.json names them (older runs without them: teacher, dagger).
-rows=$("$python" -c '
-import json, sys
-progress = json.loads(open(sys.argv[1]).read())
-print(*(str((progress.get("best_" + name) or {}).get("phase") or name) for name in ("teacher", "dagger")))
-' "$stage1/progress.json")
 read -r teacher_row dagger_row <<< "$rows"
 mkdir -p "$runs/eval/table4"
 episodes=()

@@ -33,9 +33,7 @@ def describe() -> dict[str, Any]:
     torch = sys.modules.get("torch")
     return {
         "cpu": info.get("model name") or platform.processor() or platform.machine(),
-        "cpu_id": "/".join(info.get(key, "?") for key in ("cpu family", "model", "stepping"))
-        if info
-        else None,
+        "cpu_id": "/".join(info.get(key, "?") for key in CPU_ID) if info else None,
         "instruction_sets": [flag for flag in INSTRUCTION_SETS if flag in flags],
         "cpu_capability": torch.backends.cpu.get_cpu_capability() if torch is not None else None,
         "cpus": os.cpu_count(),
@@ -44,6 +42,16 @@ def describe() -> dict[str, Any]:
         "torch": _version("torch"),
         "signnav": _version("signnav"),
     }
+
+
+def label(machine: dict[str, Any]) -> str:
+    """A machine as a note names it: the CPU, its family/model/stepping and instruction sets, or
+    ``NOT_RECORDED``."""
+    if machine.get("cpu") == NOT_RECORDED:
+        return NOT_RECORDED
+    sets = ", ".join(machine.get("instruction_sets") or []) or "none of AVX2, AVX-512, AMX"
+    cpu_id = f" {machine['cpu_id']}" if machine.get("cpu_id") else ""
+    return f"{machine.get('cpu')}{cpu_id} ({sets})"
 
 
 def _cpuinfo() -> tuple[dict[str, str], set[str]]:

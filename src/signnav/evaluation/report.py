@@ -11,7 +11,7 @@ import numpy as np
 
 from signnav.evaluation.records import SUMMARY_KEYS
 from signnav.fileio import atomic_write_bytes, make_folder
-from signnav.machine import NOT_RECORDED
+from signnav.machine import NOT_RECORDED, label
 
 _HEADERS = ("SR", "NDTW", "SDTW", "NDTW 3m", "SDTW 3m", "SPL", "PL (m)", "NE (m)", "OSR", "RMSE (m)")
 
@@ -100,9 +100,7 @@ def _machines(machines: list[dict[str, Any]]) -> list[str]:
     if not machines:
         return []
     names = [
-        f"{m.get('cpu')}{' ' + m['cpu_id'] if m.get('cpu_id') else ''} "
-        f"({', '.join(m.get('instruction_sets') or []) or 'none of AVX2, AVX-512, AMX'}), "
-        f"{m.get('cpus')} CPUs, torch {m.get('torch')}"
+        f"{label(m)}, {m.get('cpus')} CPUs, torch {m.get('torch')}"
         if m.get("cpu") != NOT_RECORDED
         else "a machine not recorded"
         for m in machines

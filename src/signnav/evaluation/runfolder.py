@@ -31,6 +31,7 @@ class RunFolder:
         self.config = config
         self.path = Path(config.out)
         self.machines: list[dict[str, Any]] = []  # what ran its episodes (signnav.machine.describe), in order
+        self._digest: str | None = None  # the checkpoint's sha256, read once per evaluation
 
     @property
     def log(self) -> Path:
@@ -85,12 +86,15 @@ class RunFolder:
 
     def run_key(self) -> dict[str, Any]:
         """What must match for a run to resume an earlier one here: the config's key and, for a checkpoint,
-        a digest of its contents, so that episodes of weights rewritten since (a training run's
-        ``best.safetensors``) are neither read back nor mixed with new ones."""
+        a digest of its contents (read once, when the evaluation begins), so that episodes of weights
+        rewritten since (a training run's ``best.safetensors``) are neither read back nor mixed with new
+        ones."""
         key = self.config.run_key()
-        if self.config.checkpoint is not None and Path(self.config.checkpoint).is_file():
-            digest = hashlib.sha256(Path(self.config.checkpoint).read_bytes()).hexdigest()
-            key["checkpoint_sha256"] = digest
+        checkpoint = self.config.checkpoint
+        if self._digest is None and checkpoint is not None and Path(checkpoint).is_file():
+            self._digest = hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest()
+        if self._digest is not None:
+            key["checkpoint_sha256"] = self._digest
         return key
 
     def save_run(self, seconds: float) -> None:
