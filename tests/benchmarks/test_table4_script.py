@@ -81,3 +81,14 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     ]
     assert rows[2:4] == ["| teacher-e0", "| dagger-3-e0"]
     assert (runs / "eval" / "table4" / "val_seen" / "dagger-1-e0" / "summary.json").is_file()
+    # A run made before progress.json named its best phases: the rows fall back to the files' names.
+    (stage1 / "progress.json").write_text(json.dumps({"phase": 4}))
+    older = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
+    assert older.returncode == 0, older.stderr
+    rows = [
+        line.split(" | ")[0]
+        for line in older.stdout.splitlines()
+        if line.startswith("| ") and "---" not in line
+    ]
+    assert rows[2:4] == ["| teacher", "| dagger"]
+    assert (runs / "eval" / "table4" / "val_seen" / "teacher" / "summary.json").is_file()
