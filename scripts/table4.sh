@@ -7,7 +7,10 @@
 # after a stop; finished runs are read back, not run again. Tables go to RUNS/eval/table4/{split}.md, the two
 # rows named by their phases (teacher-e4, dagger-2-e0), so that after more DAgger iterations the new best
 # is scored in a folder of its own instead of being refused.
-# RUNS (default runs) is relative to the project root.
+# RUNS (default runs) is relative to the project root. The paper trains ten DAgger iterations, the script's
+# stage 1 two; the Table IV in benchmarks/README.md took that run on to ten first, with stage 1's command
+# and `--set dagger_iterations=10` (it resumes after the second), which rewrites the run's best.safetensors:
+# do it once the script's later stages, which start from that file, are done.
 #
 #   bash scripts/table4.sh                          # all 800 val_unseen and all 3,200 val_seen episodes
 #   EPISODES=400 SPLITS=val_seen bash scripts/table4.sh
