@@ -24,6 +24,11 @@ def _table4(runs: Path, **env: str) -> subprocess.CompletedProcess:
     return subprocess.run(["bash", str(SCRIPT)], capture_output=True, text=True, timeout=600, env=settings)
 
 
+def _rows(table: str) -> list[list[str]]:
+    """The cells of every Markdown table row in ``table``, header rows included."""
+    return [line.split(" | ") for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+
+
 def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     tiny_dataset: Path, tmp_path: Path, checkpoint: Path
 ) -> None:
@@ -54,7 +59,7 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     assert done.returncode == 0, done.stderr
     table = (runs / "eval" / "table4" / "val_seen.md").read_text()
     assert done.stdout == table and not (runs / "eval" / "table4" / "val_seen.md.tmp").exists()
-    rows = [line.split(" | ") for line in table.splitlines() if line.startswith("| ") and "---" not in line]
+    rows = _rows(table)
     assert [row[0] for row in rows[:5]] == ["| agent", "| rule", "| teacher-e0", "| dagger-1-e0", "| shipped"]
     assert all(row[1] == "1" for row in rows[1:5])  # every run on the same one episode
     # The two copies of one checkpoint score the same on the same episode: the runs are deterministic.
@@ -74,21 +79,11 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     (stage1 / "config.json").write_text(json.dumps({"config": config.to_dict()}))
     extended = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
     assert extended.returncode == 0, extended.stderr
-    rows = [
-        line.split(" | ")[0]
-        for line in extended.stdout.splitlines()
-        if line.startswith("| ") and "---" not in line
-    ]
-    assert rows[2:4] == ["| teacher-e0", "| dagger-3-e0"]
+    assert [row[0] for row in _rows(extended.stdout)][2:4] == ["| teacher-e0", "| dagger-3-e0"]
     assert (runs / "eval" / "table4" / "val_seen" / "dagger-1-e0" / "summary.json").is_file()
     # A run made before progress.json named its best phases: the rows fall back to the files' names.
     (stage1 / "progress.json").write_text(json.dumps({"phase": 4}))
     older = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1")
     assert older.returncode == 0, older.stderr
-    rows = [
-        line.split(" | ")[0]
-        for line in older.stdout.splitlines()
-        if line.startswith("| ") and "---" not in line
-    ]
-    assert rows[2:4] == ["| teacher", "| dagger"]
+    assert [row[0] for row in _rows(older.stdout)][2:4] == ["| teacher", "| dagger"]
     assert (runs / "eval" / "table4" / "val_seen" / "teacher" / "summary.json").is_file()
