@@ -6,6 +6,8 @@
 #
 #   bash scripts/train_start_small.sh            # run folders under runs/
 #   RUNS=/scratch/me bash scripts/train_start_small.sh
+#   RUNS=runs/other INIT=runs/start-small/table4-dagger-6.safetensors DATA=runs/lsi \
+#       bash scripts/train_start_small.sh   # stages 2-6 from a stage-1 file made elsewhere
 #
 # The result is RUNS/start-memtemp/best.safetensors; copy it over the shipped file to replace it.
 set -euo pipefail
@@ -13,17 +15,27 @@ cd "$(dirname "$0")/.."
 signnav=.venv/bin/signnav
 python=.venv/bin/python
 runs=${RUNS:-runs}
-common=(--data "$runs/lsi" --workers 2 --threads 2)
+data=${DATA:-$runs/lsi}
+init=${INIT:-}
+common=(--data "$data" --workers 2 --threads 2)
+if [ -n "$init" ] && [ ! -f "$init" ]; then
+    echo "train_start_small: INIT=$init is not a file" >&2
+    exit 2
+fi
 
-[ -f "$runs/lsi/manifest.json" ] || "$signnav" dataset build --preset lsi --seed 0 --out "$runs/lsi" --workers 2
+[ -f "$data/manifest.json" ] || "$signnav" dataset build --preset lsi --seed 0 --out "$data" --workers 2
 
 # 1. Six epochs of teacher forcing with inflection weighting, then DAgger iterations 1 and 2 (p = 0.75,
 #    the expert's episodes in each DAgger epoch capped at 800): the first shipped checkpoint.
-"$signnav" train --config small "${common[@]}" --out "$runs/start-small" \
-    --set dagger_iterations=2 --set dagger_updates=150 --set dagger_expert_episodes=800
+#    With INIT set, stage 1 is skipped and stage 2 starts from that file.
+if [ -z "$init" ]; then
+    "$signnav" train --config small "${common[@]}" --out "$runs/start-small" \
+        --set dagger_iterations=2 --set dagger_updates=150 --set dagger_expert_episodes=800
+    init=$runs/start-small/best.safetensors
+fi
 
 # 2. DAgger continued from it: three iterations, beta = 0.42^i, no expert episodes.
-"$signnav" train --config small --init "$runs/start-small/best.safetensors" "${common[@]}" \
+"$signnav" train --config small --init "$init" "${common[@]}" \
     --out "$runs/start-dagger" --set teacher_epochs=0 --set dagger_p=0.42 --set dagger_iterations=3 \
     --set dagger_updates=150 --set val_episodes=200
 
