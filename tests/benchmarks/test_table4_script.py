@@ -87,3 +87,12 @@ def test_table4_scores_both_stages_beside_the_shipped_file_and_the_rule_agent(
     assert older.returncode == 0, older.stderr
     assert [row[0] for row in _rows(older.stdout)][2:4] == ["| teacher", "| dagger"]
     assert (runs / "eval" / "table4" / "val_seen" / "teacher" / "summary.json").is_file()
+    # A phase chosen elsewhere (on more val_seen episodes) takes the DAgger row under its own name.
+    picked = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1", DAGGER=f"dagger-6-e0={checkpoint}")
+    assert picked.returncode == 0, picked.stderr
+    assert [row[0] for row in _rows(picked.stdout)][2:4] == ["| teacher", "| dagger-6-e0"]
+    assert (runs / "eval" / "table4" / "val_seen" / "dagger-6-e0" / "summary.json").is_file()
+    for given in ("dagger-6-e0", f"dagger-6-e0={tmp_path / 'nowhere.safetensors'}"):
+        wrong = _table4(runs, EPISODES="1", SPLITS="val_seen", WORKERS="1", DAGGER=given)
+        assert wrong.returncode == 2
+        assert wrong.stderr.strip() == f"table4: DAGGER={given} must be NAME=PATH naming a checkpoint file"
