@@ -75,7 +75,8 @@ def markdown(rows: list[dict], max_steps: int) -> str:
     lines = [header, "| --- " * 9 + "|"]
     for r in rows:
         lines.append(
-            f"| {r['tag']} | {r['episodes']} | {r['frames']} | {r['median_length']:.0f} / {r['p90_length']:.0f} "
+            f"| {r['tag']} | {r['episodes']} | {r['frames']} "
+            f"| {r['median_length']:.0f} / {r['p90_length']:.0f} "
             f"| {r['at_step_limit']:.3f} | {shares(r['oracle'])} | {shares(r['executed'])} "
             f"| {r['not_the_oracles']:.3f} | {r['oracle_asked_stop']:.3f} |"
         )
