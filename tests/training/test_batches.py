@@ -215,9 +215,9 @@ def test_replicas_share_each_round_and_load_only_their_own_batch(store, monkeypa
     loaded: list[int] = []
     real_load = EpisodeBatches.load
 
-    def load(self, pieces):
+    def load(self, pieces, mirrored=None):
         loaded.append(self.rank)
-        return real_load(self, pieces)
+        return real_load(self, pieces, mirrored)
 
     monkeypatch.setattr(EpisodeBatches, "load", load)
     state = {**plain.state_dict(), "epoch": 0, "index": 0}
@@ -247,3 +247,56 @@ def test_an_epoch_with_fewer_batches_than_replicas_is_an_error_not_zero_updates(
     ):
         EpisodeBatches.from_state(store, state, replica=(0, count + 1))  # up front, before any update
     assert len(list(EpisodeBatches.from_state(store, state, replica=(0, count)))) == 1  # one whole round
+
+
+def _swap_turns(actions: np.ndarray) -> np.ndarray:
+    return np.select([actions == 2, actions == 3], [3, 2], actions)
+
+
+def test_a_mirrored_piece_is_the_stored_one_flipped_with_left_and_right_swapped(store) -> None:
+    settings = dict(batch_frames=24, max_len=8, seed=5, context=3, epochs=1)
+    plain = list(EpisodeBatches(store, **settings))
+    mirrored = list(EpisodeBatches(store, **settings, mirror=1.0))
+    assert len(plain) == len(mirrored)
+    flipped_boxes = 0
+    for a, b in zip(plain, mirrored, strict=True):
+        for key in ("episode_id", "first_step", "mask", "loss_mask", "weights", "hint_visible"):
+            assert torch.equal(a[key], b[key]), key  # the same pieces, the same inflection weights
+        for key in ("rgb", "depth", "hint"):
+            assert torch.equal(b[key], a[key].flip(-1)), key
+        for key in ("actions", "alternatives", "prev_action"):
+            assert np.array_equal(b[key].numpy(), _swap_turns(a[key].numpy())), key
+        assert bool((b["prev_action"][:, 0][a["first_step"] == 0] == START_ACTION).all())
+        visible = a["hint_visible"] & a["mask"]
+        box, box_m = a["hint_box"][visible], b["hint_box"][visible]
+        assert torch.allclose(box_m[:, 0], 1 - box[:, 2]) and torch.allclose(box_m[:, 2], 1 - box[:, 0])
+        assert torch.equal(box_m[:, [1, 3, 4]], box[:, [1, 3, 4]])
+        assert torch.equal(b["hint_box"][~visible], a["hint_box"][~visible])  # no hint: no box to flip
+        flipped_boxes += len(box)
+    assert flipped_boxes > 0
+
+
+def test_mirroring_a_share_is_seeded_per_epoch_and_survives_a_resume(store) -> None:
+    settings = dict(batch_frames=20, max_len=8, seed=9, context=2)
+    uninterrupted = EpisodeBatches(store, **settings, mirror=0.5)
+    plain = EpisodeBatches(store, **settings)
+    per_epoch = uninterrupted.batches_in_epoch(0)
+    expected = [next(uninterrupted) for _ in range(2 * per_epoch)]
+    reference = [next(plain) for _ in range(2 * per_epoch)]
+
+    def flipped(got: dict, want: dict) -> list[bool]:
+        return [not torch.equal(got["rgb"][i], want["rgb"][i]) for i in range(len(got["rgb"]))]
+
+    first, second = (
+        [f for k in range(e * per_epoch, (e + 1) * per_epoch) for f in flipped(expected[k], reference[k])]
+        for e in (0, 1)
+    )
+    assert 0 < sum(first) < len(first) and first != second  # some pieces, drawn afresh each epoch
+    again = EpisodeBatches(store, **settings, mirror=0.5)
+    for _ in range(3):
+        next(again)
+    resumed = EpisodeBatches.from_state(store, json.loads(json.dumps(again.state_dict())), prefetch=True)
+    for got, want in zip([next(resumed) for _ in range(2 * per_epoch - 3)], expected[3:], strict=True):
+        assert all(torch.equal(got[key], want[key]) for key in got)
+    with pytest.raises(ValueError, match="mirror must be in"):
+        EpisodeBatches(store, **settings, mirror=1.5)

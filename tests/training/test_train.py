@@ -196,11 +196,29 @@ def test_another_run_in_the_folder_and_bad_fields_are_one_line(
         (["--set", 'oracle_overrides={"look_ahead": 1}'], "oracle_overrides: unknown field(s) look_ahead"),
         (["--set", 'oracle_overrides={"lookahead_m": -1}'], "OracleConfig.lookahead_m must be in"),
         (["--set", "ema_decay=1.0"], "ema_decay must be in (0, 1)"),
+        (["--set", "mirror=1.5"], "mirror must be in [0.0, 1.0], got 1.5"),
+        (["--set", "mirror=half"], "mirror must be in [0.0, 1.0], got half"),
     ]:
         code = main(["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), *argv, "--quiet"])
         err = capsys.readouterr().err.strip()
         assert code == 2 and expected in err and "\n" not in err, err
     assert not (tmp_path / "x").exists()
+
+
+def test_mirror_reaches_the_batches_a_run_trains_on(tiny_dataset: Path, tmp_path: Path) -> None:
+    from safetensors.torch import load_file
+
+    plain = training.train(_config(tiny_dataset, tmp_path / "plain", stage="teacher", max_updates=2))
+    mirrored = training.train(
+        _config(tiny_dataset, tmp_path / "mirror", stage="teacher", max_updates=2, mirror=1.0)
+    )
+    assert plain["updates"] == mirrored["updates"] == 2
+    record = json.loads((tmp_path / "mirror" / "config.json").read_text())
+    assert record["key"]["mirror"] == 1.0
+    progress = json.loads((tmp_path / "mirror" / "progress.json").read_text())
+    assert progress["batches"]["mirror"] == 1.0  # a resumed piece mirrors the same pieces
+    weights = [load_file(next((tmp_path / run).glob("last-*.safetensors"))) for run in ("plain", "mirror")]
+    assert any(not torch.equal(weights[0][k], weights[1][k]) for k in weights[0])
 
 
 def test_dagger_updates_caps_each_dagger_epoch(tiny_dataset: Path, tmp_path: Path) -> None:

@@ -7,6 +7,12 @@ steps before it (k - 1 for a window of k), which the model sees but whose loss i
 step is trained once and with its whole window. Pieces of about the same length are grouped so that a
 batch holds about ``batch_frames`` steps, padding included.
 
+With ``mirror``, a share of the pieces is taught as the building's mirror image: frames, depth and the hint
+crop flipped left to right, the hint's box with them, and LEFT and RIGHT swapped in the targets, the second
+opinions and the past actions (a left arrow's mirror image is a right arrow, so a mirrored episode is one of
+a mirrored building; :func:`signnav.models.policy.mirrored` is the same flip of one observation). Which
+pieces, like the order, is a pure function of the seed and the epoch.
+
 The order is a pure function of a seed (drawn once from the ``rng`` given) and the epoch, so the iterator's
 position (:meth:`EpisodeBatches.state_dict`) restores to the same next batch in a new process
 (:meth:`EpisodeBatches.from_state`). The store's sequences are taken in the order of (tag, episode id),
@@ -44,6 +50,7 @@ import numpy as np
 import torch
 
 from signnav.errors import SignnavError
+from signnav.models.policy import MIRRORED_ACTION
 from signnav.training.store import FrameStore
 from signnav.training.weighting import inflection_coefficient, inflection_weights
 
@@ -117,6 +124,8 @@ class EpisodeBatches:
             subset drawn from ``seed``, the same in every epoch; tags not named are taken whole.
         episodes: only the sequences of these episode ids, of every tag (a run's ``train_episodes`` when
             the store holds more); None: all of them.
+        mirror: the share of pieces, drawn afresh each epoch, taught as their mirror image (see the module);
+            0: none.
         replica: (rank, world) of a DDP run: the batches go in rounds of ``world``, and this process loads
             and gives only batch ``rank`` of each whole round (a last, partial round of an epoch is left out,
             so that every replica makes the same number of updates); the position then advances by a round,
@@ -139,9 +148,13 @@ class EpisodeBatches:
         tag_limits: dict[str, int] | None = None,
         replica: tuple[int, int] = (0, 1),
         episodes: Iterable[int] | None = None,
+        mirror: float = 0.0,
     ) -> None:
         if batch_frames < 1:
             raise ValueError(f"batch_frames must be >= 1, got {batch_frames}")
+        if not 0.0 <= mirror <= 1.0:
+            raise ValueError(f"mirror must be in [0, 1], got {mirror}")
+        self.mirror = float(mirror)
         rank, world = (int(v) for v in replica)
         if not 0 <= rank < world:
             raise ValueError(f"replica must be (rank, world) with 0 <= rank < world, got {replica}")
@@ -165,6 +178,7 @@ class EpisodeBatches:
         self.pieces = [p for e in entries for p in cut_episode(e.index, e.length, max_len, context)]
         self._lengths = np.array([p.length for p in self.pieces])
         self._plan: tuple[int, list[list[int]]] | None = None
+        self._flips: tuple[int, np.ndarray] | None = None
         self.prefetch = prefetch
         self._pool = None
         self._ahead = None
@@ -197,8 +211,17 @@ class EpisodeBatches:
         keys = ("batch_frames", "max_len", "seed", "context", "coefficient", "epochs", "epoch", "index")
         limits = state.get("tag_limits")  # (absent from states saved before tag limits existed)
         episodes = state.get("episodes")  # (absent from states saved before the episode filter: all)
+        mirror = state.get("mirror", 0.0)  # (absent from states saved before mirroring: none)
         fields = {key: state[key] for key in keys}
-        return cls(store, **fields, prefetch=prefetch, tag_limits=limits, replica=replica, episodes=episodes)
+        return cls(
+            store,
+            **fields,
+            prefetch=prefetch,
+            tag_limits=limits,
+            replica=replica,
+            episodes=episodes,
+            mirror=mirror,
+        )
 
     def state_dict(self) -> dict[str, Any]:
         """What restores this iterator to its next batch (JSON-able)."""
@@ -214,6 +237,7 @@ class EpisodeBatches:
             "sequences": len(self.store),
             "tag_limits": self.tag_limits,
             "episodes": self.episodes,
+            "mirror": self.mirror,
         }
 
     def batches_in_epoch(self, epoch: int) -> int:
@@ -251,11 +275,21 @@ class EpisodeBatches:
         epoch, index = position
         return [self.pieces[i] for i in self._epoch(epoch)[index]]
 
+    def _mirrored_at(self, position: tuple[int, int]) -> list[bool] | None:
+        """Which pieces of the batch at ``position`` are mirrored (None: none), from the seed and epoch."""
+        if self.mirror == 0.0:
+            return None
+        epoch, index = position
+        if self._flips is None or self._flips[0] != epoch:
+            rng = np.random.default_rng([self.seed, 31, epoch])
+            self._flips = (epoch, rng.random(len(self.pieces)) < self.mirror)
+        return [bool(self._flips[1][i]) for i in self._epoch(epoch)[index]]
+
     def _take(self, position: tuple[int, int]) -> dict[str, torch.Tensor]:
         ahead, self._ahead = self._ahead, None
         if ahead is not None and ahead[0] == position:
             return ahead[1].result()
-        return self.load(self._pieces_at(position))
+        return self.load(self._pieces_at(position), self._mirrored_at(position))
 
     def _read_ahead(self, position: tuple[int, int] | None) -> None:
         """Start loading the batch at ``position`` in a thread, while the caller trains on this one (the
@@ -268,15 +302,15 @@ class EpisodeBatches:
 
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="signnav-batches")
         pieces = self._pieces_at(position)  # the plan is made here, in the caller's thread
-        self._ahead = (position, self._pool.submit(self.load, pieces))
+        self._ahead = (position, self._pool.submit(self.load, pieces, self._mirrored_at(position)))
 
     def _epoch(self, epoch: int) -> list[list[int]]:
         if self._plan is None or self._plan[0] != epoch:
             self._plan = (epoch, epoch_plan(self._lengths, self.batch_frames, self.seed, epoch))
         return self._plan[1]
 
-    def load(self, pieces: list[Piece]) -> dict[str, torch.Tensor]:
-        """The batch of ``pieces`` (the module's table)."""
+    def load(self, pieces: list[Piece], mirrored: list[bool] | None = None) -> dict[str, torch.Tensor]:
+        """The batch of ``pieces`` (the module's table); those marked in ``mirrored`` as mirror images."""
         sim = self.store.sim
         h, w, c = sim.camera.height, sim.camera.width, sim.hints.crop_size
         b, t = len(pieces), max(p.length for p in pieces)
@@ -310,7 +344,22 @@ class EpisodeBatches:
             weights = inflection_weights(sequence.oracle_actions, self.coefficient)[steps]
             out["weights"][i, :n] = np.where(out["loss_mask"][i, :n], weights, 0.0)
             out["episode_id"][i], out["first_step"][i] = sequence.episode_id, piece.start
+            if mirrored is not None and mirrored[i]:
+                _mirror_row(out, i, n)
         return {key: torch.from_numpy(value) for key, value in out.items()}
+
+
+def _mirror_row(batch: dict[str, np.ndarray], i: int, n: int) -> None:
+    """Row ``i`` (its first ``n`` steps) of ``batch`` as the building's mirror image, in place: the images
+    flipped about their vertical centre line, the visible hints' boxes with them (x0, x1 = 1 - x1, 1 - x0),
+    LEFT and RIGHT swapped in the actions (the inflection weights stay: a swap keeps which steps change)."""
+    for key in ("rgb", "depth", "hint"):
+        batch[key][i, :n] = batch[key][i, :n, :, :, ::-1].copy()
+    box, visible = batch["hint_box"][i, :n], batch["hint_visible"][i, :n]
+    x0, x1 = box[:, 0].copy(), box[:, 2].copy()
+    box[:, 0], box[:, 2] = np.where(visible, 1.0 - x1, x0), np.where(visible, 1.0 - x0, x1)
+    for key in ("prev_action", "actions", "alternatives"):
+        batch[key][i, :n] = MIRRORED_ACTION[batch[key][i, :n]]
 
 
 def _limit_tags(entries: list, limits: dict[str, int], seed: int) -> list:

@@ -128,6 +128,14 @@ class TrainConfig:
             from a checkpoint trained without it, on the same data, val_seen SR after one iteration was 0.53
             against 0.6225 (400 episodes); from nothing, 0.04 against 0.24 after two teacher epochs (100).
             False: the expert's action alone, as the paper's.
+        mirror: the share of training pieces (teacher forcing's and DAgger's), drawn afresh each epoch, taught
+            as the building's mirror image: frames and hint crops flipped left to right, the hint's box with
+            them, LEFT and RIGHT swapped in the labels and past actions (:class:`~signnav.training.batches.
+            EpisodeBatches`). A left arrow's mirror image is a right arrow, so a mirrored episode is one of a
+            mirrored building: the data holds no side a policy could lean to. In stage 1's DAgger the
+            policy's turns swung from side to side, more each iteration, until it spun in place
+            (benchmarks/README.md "Why iterations 8-10 collapse"); 0.5 gives each side the same labels.
+            0: none, as the paper's.
         train_only: train only the parameters whose names begin with one of these (e.g. ``("memory_",
             "no_memory")``, or ``--set train_only=memory_,no_memory``: the hint memory's, for a checkpoint
             reconfigured with ``hint_memory``); the rest
@@ -176,6 +184,7 @@ class TrainConfig:
     ema_decay: float | None = None
     unstick: bool = False
     alternative_labels: bool = False
+    mirror: float = 0.0
     train_only: tuple[str, ...] = ()
     bf16: bool | None = None
     seed: int = 0
@@ -213,8 +222,9 @@ class TrainConfig:
         for name in ("train_episodes", "max_updates", "dagger_updates", "dagger_expert_episodes"):
             if getattr(self, name) is not None:
                 _integer(name, getattr(self, name), 1)
-        for name, low, high in (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0)):
-            if not low <= getattr(self, name) <= high:
+        ranges = (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0))
+        for name, low, high in (*ranges, ("mirror", 0.0, 1.0)):
+            if not (_number(getattr(self, name)) and low <= getattr(self, name) <= high):
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
         for name in ("unstick", "alternative_labels"):
             if not isinstance(getattr(self, name), bool):

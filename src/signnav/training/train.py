@@ -511,6 +511,7 @@ def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any],
         tag_limits=limits,
         replica=replica,
         episodes=_episode_filter(config),
+        mirror=config.mirror,
     )
 
 
