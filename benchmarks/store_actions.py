@@ -66,8 +66,11 @@ def tag_rows(store: FrameStore, every: int = 1) -> list[dict]:
     return rows
 
 
+def _shares(values: list[float]) -> str:
+    return " / ".join(f"{v:.3f}" for v in values)
+
+
 def markdown(rows: list[dict], max_steps: int) -> str:
-    shares = lambda values: " / ".join(f"{v:.3f}" for v in values)  # noqa: E731
     header = (
         f"| tag | episodes | frames | length median / p90 | at {max_steps} steps | oracle {'/'.join(NAMES)} "
         f"| executed {'/'.join(NAMES)} | executed not the oracle's | oracle asked to stop |"
@@ -77,7 +80,7 @@ def markdown(rows: list[dict], max_steps: int) -> str:
         lines.append(
             f"| {r['tag']} | {r['episodes']} | {r['frames']} "
             f"| {r['median_length']:.0f} / {r['p90_length']:.0f} "
-            f"| {r['at_step_limit']:.3f} | {shares(r['oracle'])} | {shares(r['executed'])} "
+            f"| {r['at_step_limit']:.3f} | {_shares(r['oracle'])} | {_shares(r['executed'])} "
             f"| {r['not_the_oracles']:.3f} | {r['oracle_asked_stop']:.3f} |"
         )
     return "\n".join(lines)

@@ -132,9 +132,9 @@ class TrainConfig:
             as the building's mirror image: frames and hint crops flipped left to right, the hint's box with
             them, LEFT and RIGHT swapped in the labels and past actions (:class:`~signnav.training.batches.
             EpisodeBatches`). A left arrow's mirror image is a right arrow, so a mirrored episode is one of a
-            mirrored building: the data holds no side a policy could lean to. In stage 1's DAgger the
-            policy's turns swung from side to side, more each iteration, until it spun in place
-            (benchmarks/README.md "Why iterations 8-10 collapse"); 0.5 gives each side the same labels.
+            mirrored building. In stage 1's DAgger the policy's turns swung from side to side, more each
+            iteration, until it spun in place (benchmarks/README.md "Why iterations 8-10 collapse"); with
+            0.5 each stored piece is as likely to be taught turning one way as the other (not yet measured).
             0: none, as the paper's.
         train_only: train only the parameters whose names begin with one of these (e.g. ``("memory_",
             "no_memory")``, or ``--set train_only=memory_,no_memory``: the hint memory's, for a checkpoint
@@ -222,8 +222,12 @@ class TrainConfig:
         for name in ("train_episodes", "max_updates", "dagger_updates", "dagger_expert_episodes"):
             if getattr(self, name) is not None:
                 _integer(name, getattr(self, name), 1)
-        ranges = (("dagger_p", 0.0, 1.0), ("dagger_lr_scale", 0.0, 10.0), ("lr", 1e-7, 1.0))
-        for name, low, high in (*ranges, ("mirror", 0.0, 1.0)):
+        for name, low, high in (
+            ("dagger_p", 0.0, 1.0),
+            ("dagger_lr_scale", 0.0, 10.0),
+            ("lr", 1e-7, 1.0),
+            ("mirror", 0.0, 1.0),
+        ):
             if not (_number(getattr(self, name)) and low <= getattr(self, name) <= high):
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
         for name in ("unstick", "alternative_labels"):
