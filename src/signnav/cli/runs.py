@@ -1,4 +1,5 @@
-"""``signnav render``, ``signnav eval`` and ``signnav bench sim``: running agents and measuring them."""
+"""``signnav render``, ``signnav eval``, ``signnav compare`` and ``signnav bench sim``: running agents and
+measuring them."""
 
 from __future__ import annotations
 
@@ -9,7 +10,8 @@ from typing import Any
 
 
 def add_run_commands(commands, bench, agents) -> None:
-    """``render episode``, ``eval`` and ``bench sim``; ``agents`` names the agents for the help."""
+    """``render episode``, ``eval``, ``compare`` and ``bench sim``; ``agents`` names the agents for the
+    help."""
     render = commands.add_parser("render", help="videos of agents in the simulator").add_subparsers(
         title="render commands"
     )
@@ -65,6 +67,16 @@ def add_run_commands(commands, bench, agents) -> None:
     ev.add_argument("--overwrite", action="store_true", help="discard an earlier run in --out")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(run=_eval)
+
+    cmp = commands.add_parser(
+        "compare",
+        help="evaluation folders side by side, paired by episode (differences, intervals, McNemar's test)",
+    )
+    cmp.add_argument("baseline", type=Path, help="an evaluation folder (signnav eval --out): the baseline")
+    cmp.add_argument("runs", type=Path, nargs="+", help="evaluation folders of the same episodes")
+    cmp.add_argument("--json", action="store_true", help="print JSON (with SR per scene) instead of Markdown")
+    cmp.add_argument("--out", type=Path, default=None, help="also write the output here")
+    cmp.set_defaults(run=_compare)
 
     sim = bench.add_parser(
         "sim", help="frames per second of the renderers and steps per second of the env (JSON)"
@@ -161,6 +173,19 @@ def _eval(args: argparse.Namespace) -> int:
     )
     summary = evaluate(options)
     print(json.dumps(summary, indent=1, sort_keys=True))
+    return 0
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from signnav.evaluation.compare import compare_runs, markdown
+
+    result = compare_runs([args.baseline, *args.runs])
+    text = json.dumps(result, indent=1) + "\n" if args.json else markdown(result)
+    if args.out is not None:
+        from signnav.fileio import atomic_write_bytes
+
+        atomic_write_bytes(args.out, text.encode())
+    print(text, end="")
     return 0
 
 
