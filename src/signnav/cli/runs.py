@@ -177,8 +177,11 @@ def _eval(args: argparse.Namespace) -> int:
 
 
 def _compare(args: argparse.Namespace) -> int:
+    from signnav.errors import SignnavError
     from signnav.evaluation.compare import compare_runs, markdown
 
+    if args.out is not None and args.out.is_dir():
+        raise SignnavError(f"--out {args.out} is a folder; give a file to write the comparison to")
     result = compare_runs([args.baseline, *args.runs])
     text = json.dumps(result, indent=1) + "\n" if args.json else markdown(result)
     if args.out is not None:

@@ -1,17 +1,24 @@
 """``signnav compare``: evaluation folders set side by side, episode by episode.
 
 Two agents run on the same episodes differ by less than their figures' spread suggests, because most
-episodes are as easy or as hard for both: pairing by episode takes that shared part out. For each folder
-after the first (the baseline), over the episodes both ran:
+episodes are as easy or as hard for both: pairing by episode takes that shared part out. Over the episodes
+every folder ran, for each folder after the first (the baseline):
 
-- every metric's mean in both and the mean of the paired differences, with its 95 % interval (Student's t
-  over the per-episode differences);
-- for success, McNemar's test: the episodes only one of the two reached, ``z = (b - c) / sqrt(b + c)``
-  and the exact two-sided p (a binomial test of ``b`` in ``b + c`` at one half). Only these discordant
-  episodes say which agent is better; a difference in SR whose z is under 2 is within the spread.
+- every metric's mean and the mean of its paired differences from the baseline (the run minus the
+  baseline), with its 95 % interval (Student's t over the per-episode differences);
+- for success, McNemar's test on the discordant episodes: ``c`` reached by the baseline only, ``b`` by the
+  run only, ``z = (b - c) / sqrt(b + c)`` (the direction and size) and the exact two-sided p of a binomial
+  test of ``b`` in ``b + c`` at one half. Read the p: with few discordant episodes a z of 2 is not rare
+  (0 against 4 gives z 2.0 and p 0.125). Several runs against one baseline are several tests; the p of
+  each is not adjusted for the others.
 
-The folders must have run the same episodes: the same split, and for every episode id both ran, the same
-scene and reference path length (another dataset, or another seed's episodes, is refused).
+A navigation error is infinite where an episode ends where the goal cannot be reached (recorded as null);
+its mean is taken over the episodes where it is finite in every folder, and each folder's count of
+infinite ones is given, as the summary gives it (``nav_error_infinite``).
+
+The folders must have run the same episodes: the same split, and for every episode id two of them ran, the
+same scene and reference path length (another dataset is refused). Episodes that not every folder ran are
+left out, and counted.
 """
 
 from __future__ import annotations
@@ -42,154 +49,192 @@ METRICS = (
 def compare_runs(folders: Sequence[str | Path]) -> dict[str, Any]:
     """The paired comparison of evaluation folders (``signnav eval --out``), each against the first.
 
-    Returns ``{"baseline": name, "split": split, "runs": [...]}``, one entry per folder after the first:
-    its ``name`` (the folder's name), ``episodes`` (the episodes both ran), ``only_baseline`` and
-    ``only_run`` (episodes one of the two ran and the other did not, left out), ``metrics`` (per column of
-    :data:`METRICS`: ``baseline``, ``run``, ``diff``, ``ci95``: the run minus the baseline, and
-    ``episodes``, fewer than the run's where a navigation error is infinite in either),
-    ``mcnemar`` (``baseline_only`` and ``run_only`` successes, ``z``, ``p``) and ``by_scene`` (per scene:
-    episodes, the baseline's SR, the run's SR).
+    Returns ``{"baseline": ..., "split": ..., "episodes": ..., "left_out": {name: n}, "runs": [...]}``:
+    ``episodes`` every folder ran (the ones compared), ``left_out`` each folder's episodes outside them,
+    ``baseline`` the first folder's ``name``, ``means`` (per column of :data:`METRICS`) and
+    ``nav_error_infinite``; then one entry per later folder, with those three and ``diffs`` (per column:
+    ``diff``, the run minus the baseline, ``ci95``, half its 95 % interval, and ``episodes``, fewer than
+    all for ``nav_error_m`` where it is infinite in some folder), ``mcnemar`` (``baseline_only`` and
+    ``run_only`` successes, ``z``, ``p``) and ``by_scene`` (per scene: episodes, the baseline's SR, the
+    run's SR). A mean or interval with no episode to take it over is None.
 
     Raises:
-        SignnavError: fewer than two folders, a folder that is not an evaluation, folders of other splits
-            or other episodes, or no episode in common.
+        SignnavError: fewer than two folders, one folder given twice, a folder that is not an evaluation,
+            folders of other splits or other episodes, or no episode that every folder ran.
     """
     if len(folders) < 2:
         raise SignnavError("compare needs at least two evaluation folders (the first is the baseline)")
+    paths = [Path(folder) for folder in folders]
+    resolved = [path.resolve() for path in paths]
+    for i, path in enumerate(resolved):
+        if path in resolved[:i]:
+            raise SignnavError(f"{folders[i]} is given twice; compare each folder once")
     runs = [_read_run(folder) for folder in folders]
-    names = _names([Path(folder) for folder in folders])
-    base = runs[0]
-    out = []
+    names = _names(resolved)
     for name, run in zip(names[1:], runs[1:], strict=True):
-        if run["split"] != base["split"]:
+        if run["split"] != runs[0]["split"]:
             raise SignnavError(
-                f"{name} ran {run['split']!r} and {names[0]} ran {base['split']!r}: not the same episodes"
+                f"{name} ran {run['split']!r} and {names[0]} ran {runs[0]['split']!r}: not the same episodes"
             )
-        out.append(_compare(names[0], base, name, run))
-    return {"baseline": names[0], "split": base["split"], "runs": out}
+    _check_same_episodes(names, runs)
+    common = sorted(set.intersection(*(set(run["records"]) for run in runs)))
+    if not common:
+        raise SignnavError(f"{', '.join(names)}: no episode that every folder ran")
+    columns = {field: [[run["records"][i][field] for i in common] for run in runs] for field, _ in METRICS}
+    base = runs[0]["records"]
+    out = []
+    for k, (name, run) in enumerate(zip(names[1:], runs[1:], strict=True), start=1):
+        diffs = {}
+        for field, column in METRICS:
+            x, y = _finite_pairs(columns[field], 0, k)
+            diffs[column] = {
+                "diff": _mean(y - x),
+                "ci95": _half_interval(y - x),
+                "episodes": len(x),
+            }
+        other = run["records"]
+        won = sum(bool(other[i]["success"]) and not bool(base[i]["success"]) for i in common)
+        lost = sum(bool(base[i]["success"]) and not bool(other[i]["success"]) for i in common)
+        out.append(
+            {
+                **_summary(name, columns, k),
+                "diffs": diffs,
+                "mcnemar": _mcnemar(lost, won),
+                "by_scene": _by_scene(base, other, common),
+            }
+        )
+    return {
+        "baseline": _summary(names[0], columns, 0),
+        "split": runs[0]["split"],
+        "episodes": len(common),
+        "left_out": {name: len(run["records"]) - len(common) for name, run in zip(names, runs, strict=True)},
+        "runs": out,
+    }
 
 
 def markdown(result: dict[str, Any]) -> str:
-    """The comparison as Markdown: one table of each run's paired differences, then McNemar's counts."""
-    base = result["baseline"]
-    head = f"Paired against `{base}` ({result['split']}): the run's mean, and the run minus `{base}` "
-    lines = [head + "with its 95 % interval.", ""]
+    """The comparison as Markdown: each folder's means with the run minus the baseline and its 95 %
+    interval, then McNemar's test, then what was left out."""
+    base = result["baseline"]["name"]
     columns = [column for _, column in METRICS]
-    lines.append("| run | episodes | " + " | ".join(columns) + " |")
-    lines.append("| --- | --- | " + " | ".join("---" for _ in columns) + " |")
-    first = result["runs"][0]
-    lines.append(
-        f"| {base} | {first['episodes']} | "
-        + " | ".join(f"{first['metrics'][c]['baseline']:.3f}" for c in columns)
-        + " |"
-    )
+    lines = [
+        f"{result['episodes']} {result['split']} episodes, paired against `{base}`: each run's mean, then "
+        f"the run minus `{base}` with its 95 % interval.",
+        "",
+        "| run | " + " | ".join(columns) + " |",
+        "| --- | " + " | ".join("---" for _ in columns) + " |",
+        f"| {base} | " + " | ".join(_number(result["baseline"]["means"][c]) for c in columns) + " |",
+    ]
     for run in result["runs"]:
-        cells = []
-        for column in columns:
-            m = run["metrics"][column]
-            cells.append(f"{m['run']:.3f} ({m['diff']:+.3f} ± {m['ci95']:.3f})")
-        lines.append(f"| {run['name']} | {run['episodes']} | " + " | ".join(cells) + " |")
-    lines += ["", f"| run | reached only by `{base}` | reached only by the run | McNemar z | p |"]
+        diffs = run["diffs"]
+        cells = [
+            f"{_number(run['means'][c])} ({_signed(diffs[c]['diff'])} ± {_number(diffs[c]['ci95'])})"
+            for c in columns
+        ]
+        lines.append(f"| {run['name']} | " + " | ".join(cells) + " |")
+    lines += ["", f"| run | reached only by `{base}` | reached only by the run | McNemar z | exact p |"]
     lines.append("| --- | --- | --- | --- | --- |")
     for run in result["runs"]:
         t = run["mcnemar"]
-        counts = f"{t['baseline_only']} | {t['run_only']} | {t['z']:+.2f} | {t['p']:.3g}"
-        lines.append(f"| {run['name']} | {counts} |")
-    for run in result["runs"]:
-        if run["only_baseline"] or run["only_run"]:
-            lines.append(
-                f"\n{run['name']}: {run['only_baseline']} episodes only in `{base}` and "
-                f"{run['only_run']} only in the run are left out."
-            )
-    return "\n".join(lines) + "\n"
+        lines.append(
+            f"| {run['name']} | {t['baseline_only']} | {t['run_only']} | {t['z']:+.2f} | {t['p']:.3g} |"
+        )
+    notes = []
+    infinite = {r["name"]: r["nav_error_infinite"] for r in [result["baseline"], *result["runs"]]}
+    if any(infinite.values()):
+        counted = result["runs"][0]["diffs"]["nav_error_m"]["episodes"]
+        listed = ", ".join(f"{name} {n}" for name, n in infinite.items())
+        notes.append(f"Infinite navigation errors (left out of nav_error_m, taken over {counted}): {listed}.")
+    left = {name: n for name, n in result["left_out"].items() if n}
+    if left:
+        listed = ", ".join(f"{name} {n}" for name, n in left.items())
+        notes.append(f"Episodes not every folder ran, left out: {listed}.")
+    return "\n".join(lines + ([""] + notes if notes else [])) + "\n"
 
 
 def _read_run(folder: str | Path) -> dict[str, Any]:
     path = Path(folder)
-    if not path.is_dir():
+    if not path.exists():
         raise SignnavError(f"{folder}: no such evaluation folder")
+    if not path.is_dir():
+        raise SignnavError(f"{folder} is not a folder (give a `signnav eval --out` folder)")
     records = {int(r["episode_id"]): r for r in read_records(path)}
     if not records:
         raise SignnavError(f"{folder}: its episodes.jsonl holds no finished episode")
     config_path = path / "config.json"
     if not config_path.is_file():
         raise SignnavError(f"{folder}: no config.json here (not a `signnav eval --out` folder)")
-    config = read_json_object(config_path, "evaluation config")
-    split = config.get("split")
+    split = read_json_object(config_path, "evaluation config").get("split")
     if not isinstance(split, str):
         raise SignnavError(f"{config_path}: names no split")
     return {"records": records, "split": split}
 
 
 def _names(paths: list[Path]) -> list[str]:
-    """Each folder's name, or its path where two folders share a name."""
+    """Each folder's name, or, where two folders share a name, the path of those two."""
     names = [path.name or str(path) for path in paths]
-    if len(set(names)) < len(names):
-        names = [str(path) for path in paths]
-    return names
+    return [str(path) if names.count(name) > 1 else name for name, path in zip(names, paths, strict=True)]
 
 
-def _compare(base_name: str, base: dict[str, Any], name: str, run: dict[str, Any]) -> dict[str, Any]:
-    a, b = base["records"], run["records"]
-    common = sorted(set(a) & set(b))
-    if not common:
-        raise SignnavError(f"{name} and {base_name} have no episode in common")
-    for i in common:
-        same = a[i]["scene_id"] == b[i]["scene_id"] and math.isclose(
-            float(a[i]["reference_length_m"]), float(b[i]["reference_length_m"]), abs_tol=1e-3
-        )
-        if not same:
-            raise SignnavError(
-                f"{name}: episode {i} is not {base_name}'s episode {i} (another dataset or seed?)"
+def _check_same_episodes(names: list[str], runs: list[dict[str, Any]]) -> None:
+    """Every episode id that two folders ran is the same episode: the same scene and reference length."""
+    seen: dict[int, tuple[str, dict[str, Any]]] = {}
+    for name, run in zip(names, runs, strict=True):
+        for i, record in run["records"].items():
+            if i not in seen:
+                seen[i] = (name, record)
+                continue
+            first, earlier = seen[i]
+            same = record["scene_id"] == earlier["scene_id"] and math.isclose(
+                float(record["reference_length_m"]), float(earlier["reference_length_m"]), abs_tol=1e-3
             )
-    metrics = {}
+            if not same:
+                raise SignnavError(f"{name}: episode {i} is not {first}'s episode {i} (another dataset?)")
+
+
+def _summary(name: str, columns: dict[str, list[list[Any]]], k: int) -> dict[str, Any]:
+    """Folder ``k``'s name, its means over the compared episodes (the navigation error's over those where it
+    is finite in every folder) and its count of infinite navigation errors."""
+    means = {}
     for field, column in METRICS:
-        # An infinite navigation error (an end where the goal cannot be reached) is recorded as null: the
-        # pairs with one are left out of that metric, as the summary's mean leaves them out.
-        pairs = [(a[i][field], b[i][field]) for i in common]
-        pairs = [(float(x), float(y)) for x, y in pairs if x is not None and y is not None]
-        x, y = (
-            (np.array(v, dtype=np.float64) for v in zip(*pairs, strict=True)) if pairs else (np.zeros(0),) * 2
-        )
-        metrics[column] = {
-            "baseline": float(x.mean()) if pairs else math.nan,
-            "run": float(y.mean()) if pairs else math.nan,
-            "diff": float((y - x).mean()) if pairs else math.nan,
-            "ci95": _half_interval(y - x),
-            "episodes": len(pairs),
-        }
-    won = sum(bool(b[i]["success"]) and not bool(a[i]["success"]) for i in common)
-    lost = sum(bool(a[i]["success"]) and not bool(b[i]["success"]) for i in common)
-    by_scene: dict[str, list[float]] = {}
+        values, _ = _finite_pairs(columns[field], k, k)
+        means[column] = _mean(values)
+    infinite = sum(value is None for value in columns["nav_error_m"][k])
+    return {"name": name, "means": means, "nav_error_infinite": infinite}
+
+
+def _finite_pairs(values: list[list[Any]], j: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """Folders ``j``'s and ``k``'s values over the episodes where no folder's is null (infinite)."""
+    keep = [n for n in range(len(values[0])) if all(v[n] is not None for v in values)]
+    return (np.array([float(values[m][n]) for n in keep], dtype=np.float64) for m in (j, k))
+
+
+def _by_scene(base: dict, other: dict, common: list[int]) -> dict[str, dict[str, Any]]:
+    rows: dict[str, list[float]] = {}
     for i in common:
-        row = by_scene.setdefault(str(a[i]["scene_id"]), [0, 0.0, 0.0])
+        row = rows.setdefault(str(base[i]["scene_id"]), [0, 0.0, 0.0])
         row[0] += 1
-        row[1] += float(bool(a[i]["success"]))
-        row[2] += float(bool(b[i]["success"]))
+        row[1] += float(bool(base[i]["success"]))
+        row[2] += float(bool(other[i]["success"]))
     return {
-        "name": name,
-        "episodes": len(common),
-        "only_baseline": len(set(a) - set(b)),
-        "only_run": len(set(b) - set(a)),
-        "metrics": metrics,
-        "mcnemar": _mcnemar(lost, won),
-        "by_scene": {
-            scene: {"episodes": n, "baseline_sr": s / n, "run_sr": t / n}
-            for scene, (n, s, t) in sorted(by_scene.items())
-        },
+        scene: {"episodes": n, "baseline_sr": s / n, "run_sr": t / n}
+        for scene, (n, s, t) in sorted(rows.items())
     }
 
 
-def _half_interval(diffs: np.ndarray) -> float:
-    """Half the width of the 95 % interval of the mean of ``diffs`` (Student's t); 0 for one value or
-    none that differ."""
+def _mean(values: np.ndarray) -> float | None:
+    return float(values.mean()) if len(values) else None
+
+
+def _half_interval(diffs: np.ndarray) -> float | None:
+    """Half the width of the 95 % interval of the mean of ``diffs`` (Student's t); None for fewer than two
+    values (no interval can be had)."""
     from scipy import stats
 
     n = len(diffs)
     if n < 2:
-        return 0.0
-    spread = float(diffs.std(ddof=1))
-    return float(stats.t.ppf(0.975, n - 1) * spread / math.sqrt(n))
+        return None
+    return float(stats.t.ppf(0.975, n - 1) * diffs.std(ddof=1) / math.sqrt(n))
 
 
 def _mcnemar(baseline_only: int, run_only: int) -> dict[str, Any]:
@@ -200,4 +245,12 @@ def _mcnemar(baseline_only: int, run_only: int) -> dict[str, Any]:
         return {"baseline_only": 0, "run_only": 0, "z": 0.0, "p": 1.0}
     z = (run_only - baseline_only) / math.sqrt(discordant)
     p = float(stats.binomtest(run_only, discordant, 0.5).pvalue)
-    return {"baseline_only": baseline_only, "run_only": run_only, "z": z, "p": min(p, 1.0)}
+    return {"baseline_only": baseline_only, "run_only": run_only, "z": z, "p": p}
+
+
+def _number(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3f}"
+
+
+def _signed(value: float | None) -> str:
+    return "-" if value is None else f"{value:+.3f}"
