@@ -134,8 +134,10 @@ class TrainConfig:
             EpisodeBatches`). A left arrow's mirror image is a right arrow, so a mirrored episode is one of a
             mirrored building. In stage 1's DAgger the policy's turns swung from side to side, more each
             iteration, until it spun in place (benchmarks/README.md "Why iterations 8-10 collapse"); with
-            0.5 each stored piece is as likely to be taught turning one way as the other (not yet measured).
-            0: none, as the paper's.
+            0.5 each stored piece is as likely to be taught turning one way as the other. Measured once, on
+            stage 6's recipe from the shipped file (encoders frozen): its best iteration read 0.723 on 400
+            val_seen episodes against the file's 0.772 (benchmarks/README.md "Mirror training from the
+            shipped file"); on stage 1, where the swing was seen, not yet. 0: none, as the paper's.
         train_only: train only the parameters whose names begin with one of these (e.g. ``("memory_",
             "no_memory")``, or ``--set train_only=memory_,no_memory``: the hint memory's, for a checkpoint
             reconfigured with ``hint_memory``); the rest
