@@ -9,11 +9,13 @@ Usage: python benchmarks/start_vs_rule.py --data runs/lsi --split val_unseen --w
 Runs ``signnav eval`` through the library (:func:`signnav.evaluation.evaluate`) for the rule agent and for
 each ``--start NAME=CHECKPOINT`` (with agent options ``--agent-set NAME:OPTION=VALUE``), over the same N
 episodes (all of the split by default) with the same seed;
-each run's folder is ``OUT/{name}`` and is resumed if it holds that run, so a long comparison can be stopped
-and taken up again. Prints the table, with the paper's START figures for the split (on an lsi dataset),
-then SR per kind of building where the buildings run are of several kinds, and one JSON line per run on
-stderr. Each agent sees images of its own size (START its model's, the rule agent 128 x 128). Where the runs
-read back were made on different machines, says which (a learned agent's figures depend a little on the CPU).
+each run's folder is ``OUT/{split}/{name}`` and is resumed if it holds that run, so a long comparison can be
+stopped and taken up again. Prints the table, with the paper's START figures for the split (on an lsi
+dataset), then SR per kind of building where the buildings run are of several kinds, then every run against
+the first paired by episode (``signnav compare``: the differences with their 95 % intervals, McNemar's exact
+p), and one JSON line per run on stderr. Each agent sees images of its own size (START its model's, the rule
+agent 128 x 128). Where the runs read back were made on different machines, says which (a learned agent's
+figures depend a little on the CPU).
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ from pathlib import Path
 from signnav.cli.runs import agent_options
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig, evaluate
+from signnav.evaluation.compare import compare_runs
+from signnav.evaluation.compare import markdown as paired_markdown
 from signnav.machine import NOT_RECORDED, label
 
 # The paper's START (Table I): SR, NDTW, SDTW.
@@ -116,6 +120,9 @@ def main() -> None:
             count = next(split[kind]["episodes"] for split in by_kind.values() if kind in split)
             cells = [f"{by_kind[n][kind]['sr']:.3f}" if kind in by_kind[n] else "-" for n in names]
             lines.append(f"| {kind} | {count} | " + " | ".join(cells) + " |")
+    if len(runs) > 1:  # each run against the first (the rule agent, unless left out), paired by episode
+        result = compare_runs([args.out / args.split / name for name, _, _ in runs])
+        lines += ["", paired_markdown(result).rstrip()]
     # A learned agent's figures depend a little on the CPU: say so where the runs may not share one.
     known = {tuple(m for m in ran if m != NOT_RECORDED) for ran in machines.values()} - {()}
     unknown = any(NOT_RECORDED in ran for ran in machines.values())

@@ -37,6 +37,10 @@ def test_start_vs_rule_tables_every_run_on_the_same_episodes_and_resumes(
     # The tiny preset's val_seen spreads the 2 episodes over its two seen buildings, of two kinds.
     kinds = [line.split(" | ") for line in by_kind.splitlines()[2:]]
     assert len(kinds) == 2 and all(row[1] == "1" and len(row) == 5 for row in kinds)
+    # Then each START run against the rule agent, paired by episode (signnav compare's table).
+    paired = done.stdout.split("paired against `rule`")[1]
+    mcnemar = paired.split("McNemar z")[1].splitlines()[2:4]
+    assert [row.split(" | ")[0] for row in mcnemar] == ["| plain", "| mirror"]
     runs = [json.loads(line) for line in done.stderr.splitlines() if line.startswith("{")]
     assert [run["name"] for run in runs] == ["rule", "plain", "mirror"]
     assert runs[2]["options"] == ["mirror=true"]
