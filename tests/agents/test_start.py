@@ -269,6 +269,16 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert run(tmp_path / "bad3", "stop_threshold=1.5") == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "stop_threshold must be a probability" in err
+    # An ensemble: a list of other checkpoints, each of which must be one.
+    assert run(tmp_path / "ens", f'ensemble=["{checkpoint}"]') == 0
+    capsys.readouterr()
+    for bad, message in (
+        (f"ensemble={checkpoint}", "must be a list of checkpoint paths"),
+        (f'ensemble=["{tmp_path / "none.safetensors"}"]', "no such START checkpoint (in ensemble)"),
+    ):
+        assert run(tmp_path / "bad-ens", bad) == 2
+        err = capsys.readouterr().err.strip()
+        assert "\n" not in err and message in err
 
 
 def test_a_stop_threshold_stops_only_where_the_model_is_that_sure() -> None:

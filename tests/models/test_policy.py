@@ -159,3 +159,46 @@ def test_a_mirrored_hint_box_is_the_box_of_the_flipped_crop() -> None:
         ].tolist()
         == [0.0] * 5
     )
+
+
+def test_an_ensemble_takes_the_action_of_its_models_mean_log_probabilities(
+    tiny_config, make_inputs, make_model
+) -> None:
+    """``partners``: each model keeps its own history of the actions taken; the action is the argmax of the
+    mean of their log-probabilities, which the models' whole-sequence forwards over those actions give."""
+    config = tiny_config()
+    torch.manual_seed(1)
+    first = make_model(config)
+    torch.manual_seed(2)
+    second = make_model(config)
+    inputs = make_inputs(config, 1, 8)
+    frames = [_observations(inputs, t, 0) for t in range(8)]
+    ensemble = StartPolicy(first, partners=[second])
+    ensemble.reset("Radiology")
+    taken = [ensemble.act(frame) for frame in frames]
+    actions = torch.as_tensor([taken])
+    replay = type(inputs)(
+        **{**inputs.__dict__, "prev_action": torch.cat([torch.full((1, 1), 4), actions[:, :-1]], 1)}
+    )
+    with torch.inference_mode():
+        both = [model(replay).float().log_softmax(-1) for model in (first, second)]
+    assert ((both[0] + both[1]).argmax(-1) == actions).all()
+    alone = [StartPolicy(model) for model in (first, second)]
+    for policy in alone:
+        policy.reset("Radiology")
+    apart = [[policy.act(frame) for frame in frames] for policy in alone]
+    assert apart[0] != apart[1]  # two models that disagree, so the mean is tested
+    # A model with itself as its partner acts as it does alone.
+    twice = StartPolicy(first, partners=[first])
+    twice.reset("Radiology")
+    single = StartPolicy(first)
+    single.reset("Radiology")
+    assert [twice.act(f) for f in frames] == [single.act(f) for f in frames]
+
+
+def test_an_ensemble_refuses_models_of_other_sizes_and_the_mirror(tiny_config, make_model) -> None:
+    model = make_model(tiny_config())
+    with pytest.raises(ValueError, match="the same frames"):
+        StartPolicy(model, partners=[make_model(tiny_config(hint_size=24))])
+    with pytest.raises(ValueError, match="cannot be combined"):
+        StartPolicy(model, mirror=True, partners=[model])

@@ -39,6 +39,10 @@ the STOPs it removed were a lost policy's, and became step-limit endings (benchm
 the action of their mean (:class:`~signnav.models.policy.StartPolicy`). Off by default: on 400 val_seen
 episodes with the stage-4 checkpoint it gave SR 0.7225 against 0.7375 (benchmarks/README.md "The frame and
 its mirror image").
+
+``ensemble=["other.safetensors", ...]`` runs those checkpoints beside the main one, each with its own
+history, and takes the action of the mean of all the models' log-probabilities (an ensemble; the models
+must take the same image and hint sizes). Off by default.
 """
 
 from __future__ import annotations
@@ -71,7 +75,12 @@ class StartAgent:
         stop_threshold: float | None = None,
         unstick: bool = True,
         mirror: bool = False,
+        ensemble: list[str] | None = None,
     ) -> None:
+        if ensemble is not None and (
+            not isinstance(ensemble, list) or not all(isinstance(p, str) for p in ensemble)
+        ):
+            raise SignnavError(f"ensemble must be a list of checkpoint paths, got {ensemble!r}")
         for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick), ("mirror", mirror)):
             if not isinstance(value, bool):
                 raise SignnavError(f"{name} must be true or false, got {value!r}")
@@ -93,9 +102,22 @@ class StartAgent:
             torch.set_num_threads(int(threads))
         self.model, self.extra = load_checkpoint(path)
         self.checkpoint = str(path)
-        self.policy = StartPolicy(
-            self.model, bf16=bf16, stop_threshold=stop_threshold, unstick=unstick, mirror=mirror
-        )
+        partners = []
+        for other in ensemble or []:
+            if not Path(other).is_file():
+                raise SignnavError(f"{other}: no such START checkpoint (in ensemble)")
+            partners.append(load_checkpoint(other)[0])
+        try:
+            self.policy = StartPolicy(
+                self.model,
+                bf16=bf16,
+                stop_threshold=stop_threshold,
+                unstick=unstick,
+                mirror=mirror,
+                partners=partners,
+            )
+        except ValueError as error:
+            raise SignnavError(f"START agent: {error}") from None
         self.model = self.policy.model  # the network it runs: with bf16 the copy, the float32 one let go
         self.look_for_sign = look_for_sign
         self.unstick = unstick

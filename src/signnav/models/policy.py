@@ -13,6 +13,7 @@ spends longer casting the weights than it saves.)
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -108,6 +109,16 @@ def mirror_mean(logits: torch.Tensor) -> torch.Tensor:
     return ((log_p[0] + log_p[1, swap]) / 2)[None]
 
 
+def ensemble_mean(logits: Sequence[torch.Tensor]) -> torch.Tensor:
+    """(n, 4) logits of each of several models -> (n, 4): the mean of their log-probabilities."""
+    return torch.stack([x.float().log_softmax(dim=-1) for x in logits]).mean(dim=0)
+
+
+def _sizes(model: StartModel) -> tuple[int, int, int]:
+    c = model.config
+    return (int(c.image_height), int(c.image_width), int(c.hint_size))
+
+
 class WallReflex:
     """What a robot's base does when it drives into something: it stops trying that heading, and turns away.
 
@@ -167,7 +178,11 @@ class StartPolicy:
     each with a history of its own (the mirrored one with left and right swapped in its past actions), and
     takes the action of the two runs' mean log-probabilities (:func:`mirror_mean`): a building and its mirror
     image are equally likely, so a policy should turn left in one where it turns right in the other, and the
-    mean cancels the part of its choice that does not. The two frames are one batch of two."""
+    mean cancels the part of its choice that does not. The two frames are one batch of two.
+
+    ``partners`` (other START models of the same image and hint sizes) make an ensemble: each runs on the
+    frame with a history of its own (the same actions taken), and the action is that of the mean of all the
+    models' log-probabilities (:func:`ensemble_mean`)."""
 
     def __init__(
         self,
@@ -176,16 +191,29 @@ class StartPolicy:
         stop_threshold: float | None = None,
         unstick: bool = False,
         mirror: bool = False,
+        partners: Sequence[StartModel] = (),
     ) -> None:
+        if partners and mirror:
+            raise ValueError("an ensemble (partners) and mirror=True cannot be combined")
         self.model = inference_model(model, bf16)
+        sizes = _sizes(model)
+        for partner in partners:
+            if _sizes(partner) != sizes:
+                raise ValueError(
+                    f"a partner model takes images, hints of {_sizes(partner)} and this one {sizes}; "
+                    "an ensemble's models must see the same frames"
+                )
+        self.partners = [inference_model(partner, bf16) for partner in partners]
         self.stop_threshold = stop_threshold
         self.reflex = WallReflex() if unstick else None
         self.mirror = mirror
         self._state = None
+        self._partner_states: list = []
         self._previous = START_ACTION
 
     def reset(self, destination: str, seed: int | None = None) -> None:
         self._state = self.model.new_state(2 if self.mirror else 1)
+        self._partner_states = [partner.new_state(1) for partner in self.partners]
         self._previous = START_ACTION
         if self.reflex is not None:
             self.reflex.reset()
@@ -204,6 +232,12 @@ class StartPolicy:
             inputs = batch_from_observations(observation, self._previous)
         with torch.inference_mode():
             logits, self._state = self.model.step(self._state, inputs)
+            if self.partners:
+                every = [logits]
+                for i, partner in enumerate(self.partners):
+                    more, self._partner_states[i] = partner.step(self._partner_states[i], inputs)
+                    every.append(more)
+                logits = ensemble_mean(every)
         if self.mirror:
             logits = mirror_mean(logits)
         action = int(choose(logits, self.stop_threshold)[0])
