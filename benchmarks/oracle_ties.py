@@ -12,9 +12,10 @@ For ``--episodes`` episodes of each tag of the run's frame store (spread evenly)
 from the episode's start with the executed actions (the run's own ``SimConfig``, noise-free; nothing is
 rendered), and at each the oracle's weighing of its 24 headings is done again to tell whether its label
 was a tie: its chosen turn count had a mirror twin within the slack (``+k`` and ``-k``), or was the half
-turn. One Markdown row per tag: the steps replayed, the share of labels that are ties, of LEFT labels and
-RIGHT labels that are, and of ties that are half turns; and how many steps the replay gave the stored label
-(it should be all of them).
+turn. One Markdown row per tag: the steps replayed, the share of labels that are ties, of LEFT labels that
+are (a tie is broken to the left, so no RIGHT label is one), and of ties that are half turns; and how many
+steps the replay gave the stored label (it should be all of them). ``--data`` must be the dataset the store
+was collected on (its manifest is checked).
 """
 
 from __future__ import annotations
@@ -23,12 +24,14 @@ import argparse
 import math
 import sys
 from collections import defaultdict
+from pathlib import Path
 
 import numpy as np
 
 from signnav.env.data import Dataset
 from signnav.episodes.format import spread_evenly
 from signnav.errors import SignnavError
+from signnav.fileio import sha256_file
 from signnav.geometry import Action, Pose2
 from signnav.sim.agent import motion_grid, move_kernel
 from signnav.sim.agent import step as move
@@ -78,6 +81,8 @@ def choice(oracle: Oracle, pose: Pose2) -> tuple[int, bool, bool]:
 def tag_rows(store: FrameStore, dataset: Dataset, episodes: int) -> list[dict]:
     sim = store.sim
     by_id = {e.episode_id: e for e in dataset.episodes(store.split)}
+    if sha256_file(Path(dataset.root) / "manifest.json") != store.manifest_sha256:
+        raise SignnavError(f"{dataset.root} is not the dataset the store's episodes were collected on")
     picked: dict[str, list] = defaultdict(list)
     for index, entry in enumerate(store.entries):
         picked[entry.tag].append((index, entry))
@@ -85,11 +90,11 @@ def tag_rows(store: FrameStore, dataset: Dataset, episodes: int) -> list[dict]:
     rows = []
     for tag in store.tags:
         chosen = sorted(spread_evenly(picked[tag], episodes), key=lambda item: item[1].scene_id)
-        counts = dict.fromkeys(
-            ("steps", "agreed", "ties", "half", "left", "left_ties", "right", "right_ties"), 0
-        )
+        counts = dict.fromkeys(("steps", "agreed", "ties", "half", "left", "left_ties"), 0)
         for index, entry in chosen:
-            episode = by_id[entry.episode_id]
+            episode = by_id.get(entry.episode_id)
+            if episode is None or episode.scene_id != entry.scene_id:
+                raise SignnavError(f"episode {entry.episode_id} of the store is not in {dataset.root}")
             assets = dataset.assets(episode.scene_id, sim)
             goal = np.asarray(episode.goal.position, dtype=np.float64)[:2]
             field = fields.field(assets.scene_id, assets.grid, goal)
@@ -105,12 +110,9 @@ def tag_rows(store: FrameStore, dataset: Dataset, episodes: int) -> list[dict]:
                 counts["agreed"] += code == label
                 counts["ties"] += tie
                 counts["half"] += half
-                if code == Action.TURN_LEFT:
+                if code == Action.TURN_LEFT:  # a tie is broken to the left, so no RIGHT label is one
                     counts["left"] += 1
                     counts["left_ties"] += tie
-                elif code == Action.TURN_RIGHT:
-                    counts["right"] += 1
-                    counts["right_ties"] += tie
                 pose = move(assets.grid, pose, Action(executed), sim.motion).pose
         rows.append({"tag": tag, "episodes": len(chosen), **counts})
     return rows
@@ -122,12 +124,12 @@ def _share(row: dict, part: str, whole: str) -> str:
 
 def markdown(rows: list[dict]) -> str:
     lines = [
-        "| tag | episodes | steps | labels that are ties | LEFT labels that are | RIGHT labels that are "
+        "| tag | episodes | steps | labels that are ties | LEFT labels that are "
         "| ties that are half turns | replay gave the stored label |",
-        "| --- " * 8 + "|",
+        "| --- " * 7 + "|",
     ]
     for r in rows:
-        shares = [("ties", "steps"), ("left_ties", "left"), ("right_ties", "right"), ("half", "ties")]
+        shares = [("ties", "steps"), ("left_ties", "left"), ("half", "ties")]
         cells = [str(r["episodes"]), str(r["steps"])] + [_share(r, a, b) for a, b in shares]
         lines.append(f"| {r['tag']} | " + " | ".join([*cells, _share(r, "agreed", "steps")]) + " |")
     return "\n".join(lines) + "\n"
@@ -140,10 +142,11 @@ def main() -> int:
     parser.add_argument("--episodes", type=int, default=100, help="episodes per tag, spread evenly")
     args = parser.parse_args()
     try:
-        store = FrameStore(f"{args.run}/frames") if not args.run.endswith("frames") else FrameStore(args.run)
+        folder = Path(args.run)
+        store = FrameStore(folder if (folder / "index.json").is_file() else folder / "frames")
         dataset = Dataset(args.data, max_scenes=2)
         rows = tag_rows(store, dataset, args.episodes)
-    except (SignnavError, FileNotFoundError) as error:
+    except (SignnavError, OSError, ValueError) as error:
         print(f"oracle_ties: {error}", file=sys.stderr)
         return 2
     print(markdown(rows), end="")

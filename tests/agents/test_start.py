@@ -269,9 +269,22 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert run(tmp_path / "bad3", "stop_threshold=1.5") == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "stop_threshold must be a probability" in err
-    # An ensemble: a list of other checkpoints, each of which must be one.
-    assert run(tmp_path / "ens", f'ensemble=["{checkpoint}"]') == 0
+    # An ensemble: a list of other checkpoints, each of which must be one; a run is not resumed once one
+    # of them has changed.
+    partner = tmp_path / "partner.safetensors"
+    partner.write_bytes(checkpoint.read_bytes())
+    assert run(tmp_path / "ens", f'ensemble=["{partner}"]') == 0
+    assert run(tmp_path / "ens", f'ensemble=["{partner}"]') == 0  # resumed: nothing left to run
     capsys.readouterr()
+    from signnav.models import load_checkpoint, save_checkpoint
+
+    model, _ = load_checkpoint(checkpoint)
+    with torch.no_grad():
+        next(model.parameters()).add_(0.01)  # other weights: training has rewritten the file
+    save_checkpoint(partner, model)
+    assert run(tmp_path / "ens", f'ensemble=["{partner}"]') == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "other ensemble checkpoints" in err
     for bad, message in (
         (f"ensemble={checkpoint}", "must be a list of checkpoint paths"),
         (f'ensemble=["{tmp_path / "none.safetensors"}"]', "no such START checkpoint (in ensemble)"),

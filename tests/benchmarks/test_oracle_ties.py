@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import math
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -108,3 +109,17 @@ def test_the_script_replays_a_store_to_its_labels(tmp_path: Path, tiny_dataset: 
     )
     assert missing.returncode == 2 and missing.stderr.startswith("oracle_ties:")
     assert missing.stderr.count("\n") == 1
+    # Another dataset than the store's (here the same one with its manifest rewritten) is refused.
+    other = tmp_path / "other"
+    shutil.copytree(tiny_dataset, other)
+    (other / "manifest.json").write_text((other / "manifest.json").read_text() + "\n")
+    wrong = subprocess.run(
+        [sys.executable, str(SCRIPT), str(tmp_path / "run" / "frames"), "--data", str(other)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert (
+        wrong.returncode == 2 and "is not the dataset the store's episodes were collected on" in wrong.stderr
+    )
+    assert wrong.stderr.count("\n") == 1

@@ -183,6 +183,8 @@ def test_an_ensemble_takes_the_action_of_its_models_mean_log_probabilities(
     with torch.inference_mode():
         both = [model(replay).float().log_softmax(-1) for model in (first, second)]
     assert ((both[0] + both[1]).argmax(-1) == actions).all()
+    # Neither model alone would have taken all of those actions: the mean decided some of them.
+    assert all((b.argmax(-1) != actions).any() for b in both)
     alone = [StartPolicy(model) for model in (first, second)]
     for policy in alone:
         policy.reset("Radiology")

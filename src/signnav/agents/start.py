@@ -42,7 +42,10 @@ its mirror image").
 
 ``ensemble=["other.safetensors", ...]`` runs those checkpoints beside the main one, each with its own
 history, and takes the action of the mean of all the models' log-probabilities (an ensemble; the models
-must take the same image and hint sizes). Off by default.
+must take the same image and hint sizes; not with ``mirror=True``). With an ensemble, ``stop_threshold`` is
+read off the mean's softmax. Off by default: the shipped file with a weaker DAgger run's best beside it
+scored between the two on 400 val_seen episodes (benchmarks/README.md "Mirror training from the shipped
+file").
 """
 
 from __future__ import annotations

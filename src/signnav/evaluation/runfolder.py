@@ -32,6 +32,7 @@ class RunFolder:
         self.path = Path(config.out)
         self.machines: list[dict[str, Any]] = []  # what ran its episodes (signnav.machine.describe), in order
         self._digest: str | None = None  # the checkpoint's sha256, read once per evaluation
+        self._partner_digests: list[str | None] | None = None  # an ensemble's other checkpoints
 
     @property
     def log(self) -> Path:
@@ -51,12 +52,21 @@ class RunFolder:
         recorded = key.get("checkpoint_sha256")
         if recorded is None:  # runs saved before the checkpoint's contents were recorded
             given.pop("checkpoint_sha256", None)
+        if "ensemble_sha256" not in key:  # nor an ensemble's
+            given.pop("ensemble_sha256", None)
         if self.config.overwrite:
             self.log.unlink(missing_ok=True)
             earlier = {}
         elif earlier and recorded is not None and recorded != given.get("checkpoint_sha256"):
             raise SignnavError(
                 f"{out}: its episodes ran another {self.config.checkpoint} (the file has changed since); "
+                "use another folder or overwrite"
+            )
+        elif earlier and key.get("ensemble_sha256", given.get("ensemble_sha256")) != given.get(
+            "ensemble_sha256"
+        ):
+            raise SignnavError(
+                f"{out}: its episodes ran other ensemble checkpoints (a file has changed since); "
                 "use another folder or overwrite"
             )
         elif earlier and key != given:
@@ -88,13 +98,21 @@ class RunFolder:
         """What must match for a run to resume an earlier one here: the config's key and, for a checkpoint,
         a digest of its contents (read once, when the evaluation begins), so that episodes of weights
         rewritten since (a training run's ``best.safetensors``) are neither read back nor mixed with new
-        ones."""
+        ones. The same for the checkpoints of an ensemble (the agent option ``ensemble``, a list of paths)."""
         key = self.config.run_key()
         checkpoint = self.config.checkpoint
         if self._digest is None and checkpoint is not None and Path(checkpoint).is_file():
             self._digest = hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest()
         if self._digest is not None:
             key["checkpoint_sha256"] = self._digest
+        partners = (self.config.agent_options or {}).get("ensemble")
+        if isinstance(partners, list):
+            if self._partner_digests is None:
+                self._partner_digests = [
+                    hashlib.sha256(Path(p).read_bytes()).hexdigest() if Path(str(p)).is_file() else None
+                    for p in partners
+                ]
+            key["ensemble_sha256"] = self._partner_digests
         return key
 
     def save_run(self, seconds: float) -> None:
