@@ -359,3 +359,19 @@ def test_a_bf16_agent_keeps_one_copy_of_the_model(checkpoint, monkeypatch) -> No
         agent.reset("Ward 1")
     agree = [plain.act(f) == fast.act(f) for f in frames]
     assert sum(agree) >= 6  # bfloat16 logits differ in the third digit: a near tie may flip
+
+
+def test_an_ensemble_may_be_given_as_paths_and_refuses_another_image_size(checkpoint, tmp_path: Path) -> None:
+    from signnav.agents import make_agent
+    from signnav.errors import SignnavError
+    from signnav.models import StartModel, save_checkpoint, start_config
+
+    agent = make_agent("start", checkpoint=checkpoint, ensemble=(checkpoint, Path(checkpoint)))
+    assert len(agent.policy.partners) == 2
+    other = tmp_path / "other.safetensors"
+    config = agent.model.config
+    save_checkpoint(other, StartModel(start_config("small", image_height=config.image_height * 2)))
+    with pytest.raises(SignnavError, match="an ensemble's models must see the same frames"):
+        make_agent("start", checkpoint=checkpoint, ensemble=[str(other)])
+    with pytest.raises(SignnavError, match="cannot be combined"):
+        make_agent("start", checkpoint=checkpoint, ensemble=[str(checkpoint)], mirror=True)

@@ -78,10 +78,11 @@ class StartAgent:
         stop_threshold: float | None = None,
         unstick: bool = True,
         mirror: bool = False,
-        ensemble: list[str] | None = None,
+        ensemble: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...] | None = None,
     ) -> None:
         if ensemble is not None and (
-            not isinstance(ensemble, list) or not all(isinstance(p, str) for p in ensemble)
+            not isinstance(ensemble, (list, tuple))
+            or not all(isinstance(p, (str, os.PathLike)) for p in ensemble)
         ):
             raise SignnavError(f"ensemble must be a list of checkpoint paths, got {ensemble!r}")
         for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick), ("mirror", mirror)):

@@ -106,7 +106,7 @@ class RunFolder:
         if self._digest is not None:
             key["checkpoint_sha256"] = self._digest
         partners = (self.config.agent_options or {}).get("ensemble")
-        if isinstance(partners, list):
+        if isinstance(partners, (list, tuple)):
             if self._partner_digests is None:
                 self._partner_digests = [
                     hashlib.sha256(Path(p).read_bytes()).hexdigest() if Path(str(p)).is_file() else None
