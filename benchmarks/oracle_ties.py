@@ -10,8 +10,8 @@ mirrored building would still have turned left: at those states the mirrored and
 
 For ``--episodes`` episodes of each tag of the run's frame store (spread evenly), the poses are replayed
 from the episode's start with the executed actions (the run's own ``SimConfig``, noise-free; nothing is
-rendered), and at each the oracle's weighing of its 24 headings is done again to tell whether its label
-was a tie: its chosen turn count had a mirror twin within the slack (``+k`` and ``-k``), or was the half
+rendered), and at each the oracle's weighing of its 24 headings (:meth:`Oracle.weigh`) tells whether its
+label was a tie: its chosen turn count had a mirror twin within the slack (``+k`` and ``-k``), or was the half
 turn. One Markdown row per tag: the steps replayed, the share of labels that are ties, of LEFT labels that
 are (a tie is broken to the left, so no RIGHT label is one), and of ties that are half turns; and how many
 steps the replay gave the stored label (it should be all of them). ``--data`` must be the dataset the store
@@ -33,39 +33,15 @@ from signnav.episodes.format import spread_evenly
 from signnav.errors import SignnavError
 from signnav.fileio import sha256_file
 from signnav.geometry import Action, Pose2
-from signnav.sim.agent import motion_grid, move_kernel
 from signnav.sim.agent import step as move
-from signnav.sim.oracle import GoalFieldCache, Oracle, _field_at, _path_direction
+from signnav.sim.oracle import GoalFieldCache, Oracle
 from signnav.training.store import FrameStore
 
 
 def choice(oracle: Oracle, pose: Pose2) -> tuple[int, bool, bool]:
     """The oracle's action code at ``pose`` (as :meth:`Oracle.action`), whether it was a tie between a turn
-    left and one right, and whether it was the half turn; redone from its rules (``_decide``'s)."""
-    rules, grid = oracle._rules, motion_grid(oracle.grid)
-    index, tiles = oracle.field.index, oracle.field.tiles
-    distance = _field_at(index, tiles, grid, pose.x, pose.y)
-    if distance <= rules.stop_distance or not math.isfinite(distance):
-        return int(Action.STOP), False, False
-    turns = rules.turns
-    headings = pose.heading + turns * rules.turn_angle
-    motions = np.stack([np.cos(headings), np.sin(headings)], axis=1) * rules.forward_step
-    ends = np.empty((len(turns), 2))
-    collided = np.empty(len(turns), dtype=np.bool_)
-    move_kernel(grid, float(pose.x), float(pose.y), motions, rules.slide, ends, collided)
-    progress = np.array([distance - _field_at(index, tiles, grid, e[0], e[1]) for e in ends])
-    score, slack = None, 0.0
-    if oracle._path is not None:
-        direction = _path_direction(grid, rules, oracle._path, float(pose.x), float(pose.y))
-        if not math.isnan(direction):
-            gap = (headings - direction + math.pi) % (2.0 * math.pi) - math.pi
-            score = np.where((progress > 0) & ~collided, -np.abs(gap), -np.inf)
-            slack = rules.heading_slack
-            if not np.isfinite(score).any():
-                score = None  # no move on the path makes progress: the off-path rule
-    if score is None:
-        score = np.where(progress > 0, progress - rules.collision_penalty * collided, -np.inf)
-        slack = rules.progress_slack
+    left and one right, and whether it was the half turn, from its weighing (:meth:`Oracle.weigh`)."""
+    turns, score, slack = oracle.weigh(pose)
     if not np.isfinite(score).any():
         return int(Action.STOP), False, False
     within = turns[score >= score.max() - slack]
@@ -73,7 +49,7 @@ def choice(oracle: Oracle, pose: Pose2) -> tuple[int, bool, bool]:
     chosen = fewest if fewest in within else -fewest  # left (positive) on a tie, as the oracle
     if chosen == 0:
         return int(Action.MOVE_FORWARD), False, False
-    half = abs(chosen) * rules.turn_angle >= math.pi - 1e-9
+    half = abs(chosen) * oracle.motion.turn_angle >= math.pi - 1e-9
     tie = half or (fewest in within and -fewest in within)
     return int(Action.TURN_LEFT if chosen > 0 else Action.TURN_RIGHT), tie, half
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from signnav.env.config import sim_config
 from signnav.env.data import Dataset
+from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
 from signnav.geometry import Action, Pose2, wrap_angle
 from signnav.sim.oracle import Oracle, OracleConfig
 from signnav.training.data import START_ACTION, EpisodeSequence
@@ -44,6 +45,21 @@ def test_the_redone_choice_is_the_oracles_action_everywhere(small_building_world
             assert choice(oracle, pose)[0] == int(oracle.action(pose))
             checked += 1
     assert checked == 180
+    # On and near reference paths too, where the path's rule (and its fall-back to the geodesic one) decides.
+    sampler = EpisodeSampler("test-building", world.scene.plan.places, world.grid, world.planner)
+    config = EpisodeSamplingConfig(min_geodesic=4.0, max_geodesic=20.0)
+    on_path = 0
+    for episode in sampler.sample(4, config, np.random.default_rng(3)):
+        oracle = Oracle(world.grid, episode.goal.position, episode.reference_path)
+        for point in np.asarray(episode.reference_path)[:, :2]:
+            for offset in (0.0, 0.3, 0.8):
+                xy = point + rng.uniform(-offset, offset, 2)
+                if not world.grid.is_navigable(xy[None])[0]:
+                    continue
+                pose = Pose2(float(xy[0]), float(xy[1]), float(rng.uniform(-math.pi, math.pi)))
+                assert choice(oracle, pose)[0] == int(oracle.action(pose))
+                on_path += oracle.distance_to_path(xy) <= oracle.config.on_path_m
+    assert on_path > 20
 
 
 def test_a_tie_and_a_half_turn_are_told_apart(plus_world) -> None:

@@ -62,9 +62,7 @@ class RunFolder:
                 f"{out}: its episodes ran another {self.config.checkpoint} (the file has changed since); "
                 "use another folder or overwrite"
             )
-        elif earlier and key.get("ensemble_sha256", given.get("ensemble_sha256")) != given.get(
-            "ensemble_sha256"
-        ):
+        elif earlier and key.get("ensemble_sha256") != given.get("ensemble_sha256"):
             raise SignnavError(
                 f"{out}: its episodes ran other ensemble checkpoints (a file has changed since); "
                 "use another folder or overwrite"
@@ -109,7 +107,7 @@ class RunFolder:
         if isinstance(partners, (list, tuple)):
             if self._partner_digests is None:
                 self._partner_digests = [
-                    hashlib.sha256(Path(p).read_bytes()).hexdigest() if Path(str(p)).is_file() else None
+                    hashlib.sha256(Path(p).read_bytes()).hexdigest() if Path(p).is_file() else None
                     for p in partners
                 ]
             key["ensemble_sha256"] = self._partner_digests

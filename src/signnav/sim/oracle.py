@@ -119,6 +119,21 @@ class OracleRules(NamedTuple):
     collision_penalty: float
 
 
+class OracleWeighing(NamedTuple):
+    """How the oracle weighs its headings at one pose (:meth:`Oracle.weigh`).
+
+    Attributes:
+        turns: (n,) signed turn counts of the headings (left positive; a half turn counted as left).
+        score: (n,) each heading's score (higher is better; ``-inf`` where the oracle stops or for a move it
+            does not take).
+        slack: the oracle takes the heading needing the fewest turns among those within this of the best.
+    """
+
+    turns: np.ndarray
+    score: np.ndarray
+    slack: float
+
+
 class ExpertRollout(NamedTuple):
     """The expert driving from a pose to its STOP (:meth:`Oracle.rollout`).
 
@@ -249,22 +264,31 @@ class Oracle:
                 return ExpertRollout(False, pose, np.array(positions), actions)
             action = self.action(pose)
 
+    def weigh(self, pose: Pose2) -> OracleWeighing:
+        """How the oracle weighs its headings at ``pose``: the score of each (all ``-inf`` where it stops)
+        and the slack within which it takes the one needing the fewest turns (left on a tie), which is
+        :meth:`action`'s choice. For looking into its labels (``benchmarks/oracle_ties.py``)."""
+        score, slack, _ = _weigh(*self._decision_arguments(pose))
+        return OracleWeighing(self._rules.turns, score, slack)
+
     def _decide(self, pose: Pose2, both: bool = False) -> tuple[Action, Action]:
-        path = self._path
         slack = self._alternative_slack if both else -1.0  # -1: no second choice to weigh
-        first, second = _decide(
+        first, second = _decide(*self._decision_arguments(pose), slack)
+        return Action(first), Action(second)
+
+    def _decision_arguments(self, pose: Pose2) -> tuple:
+        path = self._path
+        return (
             motion_grid(self.grid),
             self.field.index,
             self.field.tiles,
             self._rules,
-            slack,
             _NO_PATH if path is None else path,
             path is not None,
             float(pose.x),
             float(pose.y),
             float(pose.heading),
         )
-        return Action(first), Action(second)
 
 
 _NO_PATH = ReferencePolyline(np.zeros((1, 2)), np.ones(2), np.zeros(2))
@@ -295,20 +319,35 @@ def _fewest_turns(turns, score, slack) -> int:
 
 
 @numba.njit(cache=True)
-def _decide(grid, field_index, field_tiles, rules, second_slack, path, has_path, px, py, heading):
+def _decide(grid, field_index, field_tiles, rules, path, has_path, px, py, heading, second_slack):
     """The oracle's action code (see the module's rules), compiled: 0 STOP, 1 FORWARD, 2 LEFT, 3 RIGHT; and
     the code the same rules give with a heading slack of ``second_slack`` (the second opinion), from the
-    same weighing of the moves: the first code again where ``second_slack`` is not above the rules' own.
+    same weighing of the moves: the first code again where ``second_slack`` is not above the rules' own, or
+    off the path.
 
     ``grid`` is a :class:`~signnav.sim.agent.MotionGrid`, ``field_index``/``field_tiles`` the goal's
     geodesic field on it (a :class:`~signnav.navigation.tiled_field.TiledField`'s arrays),
     ``rules`` an :class:`OracleRules`, ``path`` a :class:`ReferencePolyline` (followed if ``has_path``).
     """
-    distance = _field_at(field_index, field_tiles, grid, px, py)
-    if distance <= rules.stop_distance or not math.isfinite(distance):
-        return 0, 0
+    score, slack, on_path = _weigh(grid, field_index, field_tiles, rules, path, has_path, px, py, heading)
+    first = _fewest_turns(rules.turns, score, slack)
+    second = first
+    if on_path and second_slack > rules.heading_slack:
+        second = _fewest_turns(rules.turns, score, second_slack)
+    return _code(first), _code(second)
+
+
+@numba.njit(cache=True)
+def _weigh(grid, field_index, field_tiles, rules, path, has_path, px, py, heading):
+    """The score of each heading of ``rules.turns`` and the slack the choice among them is made within, and
+    whether the path's rule made them (``_decide``'s arguments): all ``-inf`` within the stop distance or
+    where the goal cannot be reached; on the path, the path's rule unless no move on it makes progress; off
+    it, the geodesic rule."""
     turns = rules.turns
     n = turns.shape[0]
+    distance = _field_at(field_index, field_tiles, grid, px, py)
+    if distance <= rules.stop_distance or not math.isfinite(distance):
+        return np.full(n, -np.inf), 0.0, False
     headings = np.empty(n)
     motions = np.empty((n, 2))
     for k in range(n):
@@ -323,14 +362,10 @@ def _decide(grid, field_index, field_tiles, rules, second_slack, path, has_path,
         progress[k] = distance - _field_at(field_index, field_tiles, grid, ends[k, 0], ends[k, 1])
     direction = _path_direction(grid, rules, path, px, py) if has_path else np.nan
     if not math.isnan(direction):
-        first = _path_turns(rules, rules.heading_slack, direction, headings, progress, collided)
-        if first != -999:  # else no move on the path makes progress: the off-path rule, for both
-            second = first
-            if second_slack > rules.heading_slack:
-                second = _path_turns(rules, second_slack, direction, headings, progress, collided)
-            return _code(first), _code(second)
-    first = _off_path_turns(rules, progress, collided)
-    return _code(first), _code(first)
+        score = _path_scores(direction, headings, progress, collided)
+        if np.isfinite(score).any():  # else no move on the path makes progress: the off-path rule
+            return score, rules.heading_slack, True
+    return _off_path_scores(rules, progress, collided), rules.progress_slack, False
 
 
 @numba.njit(cache=True, inline="always")
@@ -344,14 +379,14 @@ def _code(chosen) -> int:
 
 
 @numba.njit(cache=True)
-def _off_path_turns(rules, progress, collided) -> int:
-    """Off the path: the turn count of the heading whose move lowers the geodesic distance most (less the
-    collision penalty), within the progress slack; -999 if no move gets closer."""
+def _off_path_scores(rules, progress, collided) -> np.ndarray:
+    """Off the path: each heading's score is the progress its move makes towards the goal (less the
+    collision penalty); ``-inf`` for a move that gets no closer."""
     n = progress.shape[0]
     score = np.empty(n)
     for k in range(n):
         score[k] = progress[k] - rules.collision_penalty * collided[k] if progress[k] > 0 else -np.inf
-    return _fewest_turns(rules.turns, score, rules.progress_slack)
+    return score
 
 
 @numba.njit(cache=True)
@@ -388,10 +423,9 @@ def _path_direction(grid, rules, path, px, py) -> float:
 
 
 @numba.njit(cache=True)
-def _path_turns(rules, slack, direction, headings, progress, collided) -> int:
-    """On the path, the turn count of the heading closest to ``direction`` (within ``slack`` radians, the
-    fewest turns) among the moves (to ``headings``) that make ``progress`` and do not collide; -999 with
-    none."""
+def _path_scores(direction, headings, progress, collided) -> np.ndarray:
+    """On the path: each heading's score is minus its angle from ``direction``, among the moves that make
+    progress and do not collide (``-inf`` for the others)."""
     n = headings.shape[0]
     score = np.empty(n)
     for k in range(n):
@@ -400,7 +434,7 @@ def _path_turns(rules, slack, direction, headings, progress, collided) -> int:
             score[k] = -abs(g)
         else:
             score[k] = -np.inf
-    return _fewest_turns(rules.turns, score, slack)
+    return score
 
 
 class GoalFieldCache:
