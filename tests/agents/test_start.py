@@ -217,6 +217,108 @@ def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: 
         make_agent("start", checkpoint=str(path), unstick="yes")
 
 
+def test_looking_again_turns_a_full_circle_after_steps_without_a_sign(tmp_path: Path) -> None:
+    from signnav.agents import make_agent
+    from signnav.agents.start import FULL_TURN
+
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a model that always wants to drive on
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = tmp_path / "forward.safetensors"
+    save_checkpoint(path, model)
+    rng = np.random.default_rng(2)
+    blank, sign = _observation(0, rng), _observation(1, rng)
+    forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
+    agent = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=False, look_again=3)
+    agent.reset("Ward 1")
+    # Two steps without a sign are the model's; the third starts a full circle; then the count starts again.
+    got = [agent.act(blank) for _ in range(2 + FULL_TURN + 2 + 1)]
+    assert got == [forward] * 2 + [left] * FULL_TURN + [forward] * 2 + [left]
+    # A sign in view ends the circle and the count: the model has the episode again.
+    agent.reset("Ward 1")
+    got = [agent.act(f) for f in (blank, blank, blank, blank, sign, blank, blank, blank)]
+    assert got == [forward, forward, left, left, forward, forward, forward, left]
+    # The turns are in the model's history: its next input is the turn it made, not what it chose.
+    told: list[int] = []
+    real = agent.policy.executed
+    agent.policy.executed = lambda action: (told.append(action), real(action))
+    agent.reset("Ward 1")
+    [agent.act(blank) for _ in range(4)]
+    assert told == [left, left] and agent.policy._previous == left
+    for bad in (0, -2, 1.5, True, "3"):
+        with pytest.raises(Exception, match="look_again must be a whole number of steps >= 1"):
+            make_agent("start", checkpoint=str(path), look_again=bad)
+
+
+def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path) -> None:
+    from signnav.agents import make_agent
+    from signnav.agents.rule import RuleAgent
+
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a model that always wants to drive on
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = tmp_path / "forward.safetensors"
+    save_checkpoint(path, model)
+    rng = np.random.default_rng(3)
+    blanks = [_observation(0, rng) for _ in range(30)]
+    sign = _observation(1, rng)
+    agent = make_agent("start", checkpoint=str(path), explore=True, unstick=False)
+    rule = RuleAgent()
+    agent.reset("Ward 1")
+    rule.reset("Ward 1")
+    # No sign yet: the rule agent's actions (its look round, then its way), whatever the model would do.
+    got = [agent.act(f) for f in blanks]
+    assert got == [rule.act(f) for f in blanks] and got[0] == int(Action.TURN_LEFT)
+    # The first sign hands the episode to the model for good, with a history that starts there.
+    plain = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=False)
+    plain.reset("Ward 1")
+    rest = [sign, *blanks[:3]]
+    assert [agent.act(f) for f in rest] == [plain.act(f) for f in rest] == [int(Action.MOVE_FORWARD)] * 4
+    # An action overridden while exploring reaches the rule agent's odometry, not the model's history.
+    agent.reset("Ward 1")
+    agent.act(blanks[0])
+    agent.executed(int(Action.TURN_RIGHT))
+    assert agent._explorer.memory.last_action == Action.TURN_RIGHT
+    with pytest.raises(Exception, match="explore must be true or false"):
+        make_agent("start", checkpoint=str(path), explore="yes")
+
+
+def test_exploring_and_looking_again_hand_a_lost_robot_to_the_rule_agent(tmp_path: Path) -> None:
+    from signnav.agents import make_agent
+    from signnav.agents.rule import RuleAgent
+    from signnav.agents.start import FULL_TURN
+
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a model that always wants to drive on
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = tmp_path / "forward.safetensors"
+    save_checkpoint(path, model)
+    rng = np.random.default_rng(4)
+    sign = _observation(1, rng)
+    blanks = [_observation(0, rng) for _ in range(2 + FULL_TURN + 12)]
+    forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
+    agent = make_agent("start", checkpoint=str(path), explore=True, look_again=3, unstick=False)
+    rule = RuleAgent()  # fed what the agent's rule agent is fed: every frame, the action taken
+    agent.reset("Ward 1")
+    rule.reset("Ward 1")
+    got, ruled = [], []
+    for i, frame in enumerate([sign, *blanks]):
+        ruled.append(rule.act(frame))
+        got.append(agent.act(frame))
+        if i == 3:  # the third step without a sign starts the look round, the rule agent's too
+            rule.look_round()
+        rule.executed(got[-1])
+    # The model drives from the first sign; two steps without one, then a full circle; then the rule agent.
+    assert got[: 3 + FULL_TURN] == [forward] * 3 + [left] * FULL_TURN
+    assert got[3 + FULL_TURN :] == ruled[3 + FULL_TURN :]
+    assert set(got[3 + FULL_TURN :]) != {forward}  # not the model's wish (random depth: the rule agent turns)
+    # A sign in view again: the model has the robot back.
+    assert agent.act(sign) == forward
+
+
 def test_an_action_carried_out_during_the_search_for_a_sign_is_not_the_models(checkpoint) -> None:
     from signnav.agents import make_agent
     from signnav.agents.start import FULL_TURN

@@ -79,13 +79,20 @@ class StartAgent:
         unstick: bool = True,
         mirror: bool = False,
         ensemble: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...] | None = None,
+        look_again: int | None = None,
+        explore: bool = False,
     ) -> None:
         if ensemble is not None and (
             not isinstance(ensemble, (list, tuple))
             or not all(isinstance(p, (str, os.PathLike)) for p in ensemble)
         ):
             raise SignnavError(f"ensemble must be a list of checkpoint paths, got {ensemble!r}")
-        for name, value in (("look_for_sign", look_for_sign), ("unstick", unstick), ("mirror", mirror)):
+        for name, value in (
+            ("look_for_sign", look_for_sign),
+            ("unstick", unstick),
+            ("mirror", mirror),
+            ("explore", explore),
+        ):
             if not isinstance(value, bool):
                 raise SignnavError(f"{name} must be true or false, got {value!r}")
         if stop_threshold is not None and (
@@ -94,6 +101,10 @@ class StartAgent:
             or not 0.0 <= stop_threshold <= 1.0
         ):
             raise SignnavError(f"stop_threshold must be a probability in [0, 1], got {stop_threshold!r}")
+        if look_again is not None and (
+            isinstance(look_again, bool) or not isinstance(look_again, int) or look_again < 1
+        ):
+            raise SignnavError(f"look_again must be a whole number of steps >= 1, got {look_again!r}")
         import torch
 
         from signnav.models import load_checkpoint
@@ -127,6 +138,17 @@ class StartAgent:
         self.unstick = unstick
         self._search_turns = 0  # turns left to make looking for a sign; 0 once the model has the episode
         self._searched = False  # the last action was a search turn, not the model's
+        self.look_again = look_again
+        self.explore = explore
+        self._explorer = None
+        if explore:
+            from signnav.agents.rule import RuleAgent
+
+            self._explorer = RuleAgent()
+        self._exploring = False  # the rule agent drives: no hint has been in view yet this episode
+        self._unseen = 0  # the model's steps since a hint was last in view
+        self._again_turns = 0  # turns left to make looking again
+        self._lost = False  # a look again showed no sign: the rule agent drives until one is in view
 
     @property
     def image_width(self) -> int:
@@ -138,28 +160,79 @@ class StartAgent:
 
     def reset(self, destination: str, seed: int | None = None) -> None:
         self.policy.reset(destination, seed)
-        self._search_turns = FULL_TURN if self.look_for_sign else 0
+        self._search_turns = FULL_TURN if self.look_for_sign and not self.explore else 0
         self._searched = False
+        if self._explorer is not None:
+            self._explorer.reset(destination, seed)
+            self._exploring = True
+        self._unseen = 0
+        self._again_turns = 0
+        self._lost = False
 
     def act(self, observation: dict[str, Any]) -> int:
+        try:
+            action = self._act(observation, bool(int(observation["hint_visible"])))
+        except (RuntimeError, ValueError) as error:
+            raise SignnavError(f"START agent: {error}") from None
+        if self._explorer is not None:
+            self._explorer.executed(action)  # its odometry counts what was done, whoever chose it
+        return action
+
+    def _act(self, observation: dict[str, Any], visible: bool) -> int:
+        # With explore, the rule agent sees every frame, so that its odometry and what it has read keep up.
+        wanted = None if self._explorer is None else self._explorer.act(observation)
+        if self._exploring:  # the model has not seen a frame yet: its history starts with the first hint
+            if not visible:
+                self._searched = True
+                return int(wanted)  # type: ignore[arg-type]
+            self._exploring = False
         if self._search_turns > 0:  # the model has not seen a frame yet: its history starts here
-            if not int(observation["hint_visible"]):
+            if not visible:
                 self._search_turns -= 1
                 self._searched = True
                 return int(Action.TURN_LEFT)
             self._search_turns = 0
         self._searched = False
-        try:
-            return self.policy.act(observation)
-        except (RuntimeError, ValueError) as error:
-            raise SignnavError(f"START agent: {error}") from None
+        action = self.policy.act(observation)
+        if self.look_again is None:
+            return action
+        chosen = self._look_again(visible, action, wanted)
+        if chosen != action:
+            self.policy.executed(chosen)
+        return chosen
+
+    def _look_again(self, visible: bool, action: int, wanted: int | None) -> int:
+        """The model's ``action``, or a turn left of a search for a sign: once ``look_again`` of the model's
+        steps in a row have had no hint in view, the agent turns a full circle in place, until a hint comes
+        into view. With ``explore``, a circle that shows none hands the robot to the rule agent (its action
+        ``wanted``), which has looked round with it, until a hint is in view again."""
+        if visible:
+            self._unseen, self._again_turns, self._lost = 0, 0, False
+            return action
+        if self._lost:
+            return int(wanted)  # type: ignore[arg-type]
+        if self._again_turns == 0:
+            self._unseen += 1
+            if self._unseen < self.look_again:
+                return action
+            self._unseen, self._again_turns = 0, FULL_TURN
+            if self._explorer is not None:
+                self._explorer.look_round()
+        if action == int(Action.STOP):  # the model's own decision to end the episode stands
+            return action
+        self._again_turns -= 1
+        self._lost = self._again_turns == 0 and self._explorer is not None
+        return int(Action.TURN_LEFT)
 
     def executed(self, action: int) -> None:
         """Tell the agent that ``action``, not the one :meth:`act` returned, was carried out (a safety layer
-        or an operator overrode it), so that the model's history and the wall reflex count the action
-        taken. After a turn of the search for a sign the model has no history yet: nothing to tell."""
+        or an operator overrode it), so that the model's history, the wall reflex and (with ``explore``) the
+        rule agent's odometry count the action taken. Before the model's first step (the search for a sign,
+        or the rule agent's exploring) the model has no history yet: nothing to tell it."""
         try:
             Action(action)
+            if self._explorer is not None:
+                self._explorer.executed(action)
             if not self._searched:
                 self.policy.executed(action)
         except (RuntimeError, ValueError) as error:

@@ -76,6 +76,19 @@ class RuleAgent:
         memory.step += 1
         return int(action)
 
+    def executed(self, action: int) -> None:
+        """Tell the agent that ``action``, not the one :meth:`act` returned, was carried out (a safety layer
+        or another controller chose it), so that its odometry counts the action taken."""
+        self.memory.last_action = Action(action)
+
+    def look_round(self) -> None:
+        """Look round from the next step on: a full turn in place that records the obstacles round about,
+        then the way to explore from here (as after ``explore_rescan_m`` or when stuck)."""
+        memory = self.memory
+        memory.scan_turns = BINS
+        memory.panorama[:] = np.nan
+        memory.trail.clear()
+
     # -- odometry and memory ---------------------------------------------------------------------------------
 
     def _integrate(self, stuck: bool) -> None:
@@ -300,9 +313,7 @@ class RuleAgent:
         stuck = len(memory.trail) > 30 and np.linalg.norm(memory.trail[-30] - here) < 0.5
         limit = self.config.explore_rescan_m * (1.5 if memory.directive is not None else 1.0)
         if memory.explore_heading is None or np.linalg.norm(here - memory.explore_from) > limit or stuck:
-            memory.scan_turns = BINS
-            memory.panorama[:] = np.nan
-            memory.trail.clear()
+            self.look_round()
             return self._decide()
         if memory.explore_target is not None:
             offset = memory.explore_target - here
