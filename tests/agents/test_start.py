@@ -14,6 +14,9 @@ from signnav.cli import main  # noqa: E402
 from signnav.geometry import Action  # noqa: E402
 from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
 
+# The network alone: every behaviour of the agent around the model off.
+BARE = {"look_for_sign": False, "unstick": False, "explore": False, "look_again": None}
+
 TINY = {
     "image_height": 32,
     "image_width": 32,
@@ -165,8 +168,8 @@ def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> No
 
     rng = np.random.default_rng(0)
     frames = [_observation(0, rng) for _ in range(3)] + [_observation(1, rng) for _ in range(4)]
-    looking = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True, unstick=False)
-    plain = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False)
+    looking = make_agent("start", checkpoint=str(checkpoint), **{**BARE, "look_for_sign": True})
+    plain = make_agent("start", checkpoint=str(checkpoint), **BARE)
     looking.reset("Ward 1")
     plain.reset("Ward 1")
     assert [looking.act(f) for f in frames[:3]] == [int(Action.TURN_LEFT)] * 3
@@ -191,8 +194,8 @@ def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: 
     save_checkpoint(path, model)
     rng = np.random.default_rng(1)
     wall, moved, further = _observation(0, rng), _observation(0, rng), _observation(0, rng)
-    plain = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=False)
-    unstick = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=True)
+    plain = make_agent("start", checkpoint=str(path), **BARE)
+    unstick = make_agent("start", checkpoint=str(path), **{**BARE, "unstick": True})
     for agent in (plain, unstick):
         agent.reset("Ward 1")
     forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
@@ -230,7 +233,7 @@ def test_looking_again_turns_a_full_circle_after_steps_without_a_sign(tmp_path: 
     rng = np.random.default_rng(2)
     blank, sign = _observation(0, rng), _observation(1, rng)
     forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
-    agent = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=False, look_again=3)
+    agent = make_agent("start", checkpoint=str(path), **{**BARE, "look_again": 3})
     agent.reset("Ward 1")
     # Two steps without a sign are the model's; the third starts a full circle; then the count starts again.
     got = [agent.act(blank) for _ in range(2 + FULL_TURN + 2 + 1)]
@@ -272,7 +275,7 @@ def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path
     got = [agent.act(f) for f in blanks]
     assert got == [rule.act(f) for f in blanks] and got[0] == int(Action.TURN_LEFT)
     # The first sign hands the episode to the model for good, with a history that starts there.
-    plain = make_agent("start", checkpoint=str(path), look_for_sign=False, unstick=False)
+    plain = make_agent("start", checkpoint=str(path), **BARE)
     plain.reset("Ward 1")
     rest = [sign, *blanks[:3]]
     assert [agent.act(f) for f in rest] == [plain.act(f) for f in rest] == [int(Action.MOVE_FORWARD)] * 4
@@ -323,7 +326,7 @@ def test_an_action_carried_out_during_the_search_for_a_sign_is_not_the_models(ch
     from signnav.agents import make_agent
     from signnav.agents.start import FULL_TURN
 
-    agent = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True)
+    agent = make_agent("start", checkpoint=str(checkpoint), look_for_sign=True, explore=False)
     told: list[int] = []
     real = agent.policy.executed
     agent.policy.executed = lambda action: (told.append(action), real(action))
@@ -451,8 +454,8 @@ def test_a_bf16_agent_keeps_one_copy_of_the_model(checkpoint, monkeypatch) -> No
     monkeypatch.setattr(signnav.models, "load_checkpoint", load)
     rng = np.random.default_rng(0)
     frames = [_observation(t % 2, rng) for t in range(8)]
-    plain = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False)
-    fast = make_agent("start", checkpoint=str(checkpoint), look_for_sign=False, unstick=False, bf16=True)
+    plain = make_agent("start", checkpoint=str(checkpoint), **BARE)
+    fast = make_agent("start", checkpoint=str(checkpoint), **BARE, bf16=True)
     gc.collect()
     assert loaded[0]() is plain.model and loaded[1]() is None  # the float32 model it loaded is gone
     assert plain.model.dtype == torch.float32 and fast.model.dtype == torch.bfloat16

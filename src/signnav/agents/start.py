@@ -11,10 +11,10 @@ most likely action (greedy), as the paper's evaluation does. The environment mus
 image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
 to it. ``bf16=True`` runs a copy of the model with bfloat16 weights (see :mod:`signnav.models.policy`).
 
-Two behaviours of a robot around the model are on by default, as a deployed robot would have them
-(``look_for_sign=False, unstick=False`` gives the bare model, the paper's START); each chosen on 400 val_seen
-episodes with the shipped checkpoint of the time (stage 4 of src/signnav/checkpoints/README.md;
-benchmarks/README.md "The wall reflex"):
+Four behaviours of a robot around the model are on by default, as a deployed robot would have them
+(``look_for_sign=False, unstick=False, explore=False, look_again=None`` gives the bare model, the paper's
+START); each chosen on 400 val_seen episodes with the shipped checkpoint of its time (benchmarks/README.md
+"The wall reflex" and "When no sign is in view"):
 
 ``look_for_sign=True`` does what a person does first in a building they do not know: at the start of an
 episode the agent turns left in place until a hint is in view (at most a full turn), and only then hands the
@@ -28,6 +28,21 @@ not move the agent (the depth image stayed the same), it does not drive into tha
 and turns away, the way the model prefers, until a forward step moves it. The expert never drives into a
 wall, so the model has not learnt to leave one; without the reflex most of its failed episodes end in a loop
 at a wall (forward, a turn, forward, the turn back) until the step limit.
+
+``explore=True`` runs the rule agent (:class:`~signnav.agents.rule.RuleAgent`) beside the model, fed every
+frame and told every action taken, and lets it drive while no sign guides the model: from the start until
+the first hint is in view (its first move is a look round, so it stands in for ``look_for_sign``), and, with
+``look_again``, after a look round that showed none, until a hint is in view again. It heads for the open
+way that leads farthest into places it has not been, and follows what signs it has read, kept in its own
+odometry frame. A fifth of the lsi val_seen episodes (two fifths in the airports) start where no sign is in
+view from the start in any direction; the model, which learnt from an expert that knows the way, guesses
+there.
+
+``look_again=N`` turns a full circle in place, looking for a sign, once N of the model's steps in a row have
+had no hint in view (the model sees every frame of it, and its history counts the turns); the circle ends
+as soon as a hint is in view. Default 60, with ``explore``: 0.815 on 400 val_seen episodes against 0.8125
+at 40 (and higher NDTW, SDTW and SPL). Alone, without ``explore``: 0.795 at 40, 0.785 at 60, and 0.700 at
+20, where the circles broke the model's way more often than they found a sign (0.772 without any).
 
 ``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
 most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
@@ -79,8 +94,8 @@ class StartAgent:
         unstick: bool = True,
         mirror: bool = False,
         ensemble: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...] | None = None,
-        look_again: int | None = None,
-        explore: bool = False,
+        look_again: int | None = 60,
+        explore: bool = True,
     ) -> None:
         if ensemble is not None and (
             not isinstance(ensemble, (list, tuple))
