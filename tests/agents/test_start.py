@@ -254,9 +254,30 @@ def test_looking_again_turns_a_full_circle_after_steps_without_a_sign(tmp_path: 
             make_agent("start", checkpoint=str(path), look_again=bad)
 
 
+class _Scripted:
+    """Stands in for the agent's rule agent: always ``action``, and a record of what it is told."""
+
+    def __init__(self, action: int) -> None:
+        self.action, self.frames, self.told, self.look_rounds = action, 0, [], []
+
+    def reset(self, destination: str, seed=None) -> None:
+        self.frames, self.told, self.look_rounds = 0, [], []
+
+    def act(self, observation: dict) -> int:
+        self.frames += 1
+        return self.action
+
+    def executed(self, action: int) -> None:
+        self.told.append(int(action))
+
+    def look_round(self) -> None:
+        self.look_rounds.append(self.frames)  # how many frames it had seen when the look round began
+
+
 def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path) -> None:
     from signnav.agents import make_agent
     from signnav.agents.rule import RuleAgent
+    from signnav.models.inputs import START_ACTION
 
     torch.manual_seed(0)
     model = StartModel(start_config("small", **TINY))
@@ -267,23 +288,28 @@ def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path
     rng = np.random.default_rng(3)
     blanks = [_observation(0, rng) for _ in range(30)]
     sign = _observation(1, rng)
-    agent = make_agent("start", checkpoint=str(path), explore=True, unstick=False)
+    forward, right = int(Action.MOVE_FORWARD), int(Action.TURN_RIGHT)
+    agent = make_agent("start", checkpoint=str(path), explore=True, unstick=False, look_again=None)
     rule = RuleAgent()
     agent.reset("Ward 1")
     rule.reset("Ward 1")
     # No sign yet: the rule agent's actions (its look round, then its way), whatever the model would do.
     got = [agent.act(f) for f in blanks]
     assert got == [rule.act(f) for f in blanks] and got[0] == int(Action.TURN_LEFT)
-    # The first sign hands the episode to the model for good, with a history that starts there.
-    plain = make_agent("start", checkpoint=str(path), **BARE)
-    plain.reset("Ward 1")
-    rest = [sign, *blanks[:3]]
-    assert [agent.act(f) for f in rest] == [plain.act(f) for f in rest] == [int(Action.MOVE_FORWARD)] * 4
+    assert agent.policy._previous == START_ACTION  # the model has not been stepped: no history yet
+    # The first sign hands the episode to the model for good, its history starting there.
+    assert agent.act(sign) == forward and agent.policy._previous == forward
     # An action overridden while exploring reaches the rule agent's odometry, not the model's history.
     agent.reset("Ward 1")
     agent.act(blanks[0])
-    agent.executed(int(Action.TURN_RIGHT))
+    agent.executed(right)
     assert agent._explorer.memory.last_action == Action.TURN_RIGHT
+    assert agent.policy._previous == START_ACTION
+    # Without look_again the rule agent never drives again, so it is not run once the model has the robot.
+    stub = agent._explorer = _Scripted(right)
+    agent.reset("Ward 1")
+    assert [agent.act(f) for f in (blanks[0], blanks[1], sign, blanks[2])] == [right, right, forward, forward]
+    assert stub.frames == 3 and stub.told == [right, right, forward]  # up to the frame of the hand-over
     with pytest.raises(Exception, match="explore must be true or false"):
         make_agent("start", checkpoint=str(path), explore="yes")
 
@@ -301,25 +327,49 @@ def test_exploring_and_looking_again_hand_a_lost_robot_to_the_rule_agent(tmp_pat
     save_checkpoint(path, model)
     rng = np.random.default_rng(4)
     sign = _observation(1, rng)
-    blanks = [_observation(0, rng) for _ in range(2 + FULL_TURN + 12)]
-    forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
+    blanks = [_observation(0, rng) for _ in range(2 + FULL_TURN + 5)]
+    stop, forward, left, right = (int(a) for a in Action)
+    agent = make_agent("start", checkpoint=str(path), explore=True, look_again=3, unstick=False)
+    stub = agent._explorer = _Scripted(right)  # a rule agent that always turns right
+    agent.reset("Ward 1")
+    got = [agent.act(f) for f in [sign, *blanks]]
+    # The model drives from the first sign; two steps without one, then a full circle, the rule agent's look
+    # round beginning with it (on the circle's first frame, the fourth it sees); then the rule agent drives.
+    circle_end = 3 + FULL_TURN
+    assert got == [forward] * 3 + [left] * FULL_TURN + [right] * (len(got) - circle_end)
+    assert stub.look_rounds == [3] and stub.frames == len(got)
+    assert stub.told == got  # its odometry counts every action taken
+    assert agent.policy._previous == right  # the model is stepped all along and told what was done
+    # An override while the rule agent drives reaches both.
+    agent.executed(forward)
+    assert stub.told[-1] == forward and agent.policy._previous == forward
+    # A sign in view again: the model has the robot back, and the count starts again.
+    assert [agent.act(f) for f in (sign, blanks[0], blanks[1], blanks[2])] == [
+        forward,
+        forward,
+        forward,
+        left,
+    ]
+    # The model's own STOP during a circle stands.
+    agent.reset("Ward 1")
+    [agent.act(f) for f in (sign, blanks[0], blanks[1], blanks[2])]  # the circle has begun
+    real = agent.policy.act
+    agent.policy.act = lambda observation: (real(observation), stop)[1]
+    assert agent.act(blanks[3]) == stop
+    # A real rule agent ends its look round with the circle: the first step after it is its choice of way.
     agent = make_agent("start", checkpoint=str(path), explore=True, look_again=3, unstick=False)
     rule = RuleAgent()  # fed what the agent's rule agent is fed: every frame, the action taken
     agent.reset("Ward 1")
     rule.reset("Ward 1")
-    got, ruled = [], []
     for i, frame in enumerate([sign, *blanks]):
-        ruled.append(rule.act(frame))
-        got.append(agent.act(frame))
-        if i == 3:  # the third step without a sign starts the look round, the rule agent's too
+        if i == 3:  # the third step without a sign starts the circle: the look round begins with it
             rule.look_round()
-        rule.executed(got[-1])
-    # The model drives from the first sign; two steps without one, then a full circle; then the rule agent.
-    assert got[: 3 + FULL_TURN] == [forward] * 3 + [left] * FULL_TURN
-    assert got[3 + FULL_TURN :] == ruled[3 + FULL_TURN :]
-    assert set(got[3 + FULL_TURN :]) != {forward}  # not the model's wish (random depth: the rule agent turns)
-    # A sign in view again: the model has the robot back.
-    assert agent.act(sign) == forward
+        expected = rule.act(frame)
+        taken = agent.act(frame)
+        if i > circle_end - 1:
+            assert taken == expected
+        rule.executed(taken)
+    assert rule.memory.scan_turns == 0 and agent._explorer.memory.scan_turns == 0
 
 
 def test_an_action_carried_out_during_the_search_for_a_sign_is_not_the_models(checkpoint) -> None:
@@ -365,6 +415,25 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert json.loads((tmp_path / "look" / "config.json").read_text())["agent_options"] == {
         "look_for_sign": True
     }
+    # A folder made before explore and look_again existed ran the defaults of then: the agent of today's
+    # defaults does not resume it, the same agent given those options does.
+    old = tmp_path / "old"
+    assert run(old, "explore=false", "look_again=null") == 0
+    capsys.readouterr()
+    record = json.loads((old / "run.json").read_text())
+    assert record["key"]["behaviours"] == {
+        "look_for_sign": True,
+        "unstick": True,
+        "explore": False,
+        "look_again": None,
+    }
+    del record["key"]["behaviours"]
+    record["key"]["agent_options"] = {}
+    (old / "run.json").write_text(json.dumps(record))
+    assert run(old) == 2
+    err = capsys.readouterr().err.strip()
+    assert "\n" not in err and "holds another evaluation" in err
+    assert run(old, "explore=false", "look_again=null", "look_for_sign=true") == 0  # nothing left to run
     assert run(tmp_path / "bad", "no_such_option=1") == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "no_such_option" in err
@@ -423,6 +492,7 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
 
     agent = make_agent("start")  # a robot's behaviours around the model are on unless turned off
     assert agent.look_for_sign and agent.policy.reflex is not None
+    assert agent.explore and agent.look_again == 60
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
     # the small preset with a memory of the last hint, trained (DAgger, chosen on val_seen)
     assert model.config == start_config("small", hint_memory=True)

@@ -75,6 +75,12 @@ from signnav.geometry import TURN_ANGLE, Action
 
 FULL_TURN = round(2 * math.pi / TURN_ANGLE)  # turns in place that make a full turn (24 of 15 degrees)
 
+# The behaviours around the model and their defaults (the constructor's). An evaluation's run key holds
+# them resolved (signnav.evaluation.runfolder), so that a folder is resumed only by the same agent.
+BEHAVIOURS = {"look_for_sign": True, "unstick": True, "explore": True, "look_again": 60}
+# The defaults until 2026-12-24 (session 30 added explore and look_again): what older folders ran.
+EARLIER_BEHAVIOURS = {"look_for_sign": True, "unstick": True, "explore": False, "look_again": None}
+
 # The project's trained ``small`` START, shipped inside the package (see its README.md beside it).
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "start-small.safetensors"
 
@@ -185,17 +191,31 @@ class StartAgent:
         self._lost = False
 
     def act(self, observation: dict[str, Any]) -> int:
-        try:
-            action = self._act(observation, bool(int(observation["hint_visible"])))
-        except (RuntimeError, ValueError) as error:
-            raise SignnavError(f"START agent: {error}") from None
-        if self._explorer is not None:
-            self._explorer.executed(action)  # its odometry counts what was done, whoever chose it
+        visible = bool(int(observation["hint_visible"]))
+        explorer = self._explorer
+        wanted = None
+        if explorer is not None and (self._exploring or self.look_again is not None):
+            # The rule agent sees every frame while it may drive again, so that its odometry and what it has
+            # read keep up; a circle that starts now is its look round too, from this frame on.
+            if self._circle_starts(visible):
+                explorer.look_round()
+            wanted = explorer.act(observation)
+        action = self._act(observation, visible, wanted)
+        if wanted is not None:
+            explorer.executed(action)  # type: ignore[union-attr]  # what was done, whoever chose it
         return action
 
-    def _act(self, observation: dict[str, Any], visible: bool) -> int:
-        # With explore, the rule agent sees every frame, so that its odometry and what it has read keep up.
-        wanted = None if self._explorer is None else self._explorer.act(observation)
+    def _circle_starts(self, visible: bool) -> bool:
+        """Whether this step, the model's, starts a circle of ``look_again``."""
+        return (
+            not visible
+            and not self._exploring
+            and not self._lost
+            and self._again_turns == 0
+            and self._unseen + 1 >= self.look_again  # type: ignore[operator]
+        )
+
+    def _act(self, observation: dict[str, Any], visible: bool, wanted: int | None) -> int:
         if self._exploring:  # the model has not seen a frame yet: its history starts with the first hint
             if not visible:
                 self._searched = True
@@ -208,7 +228,10 @@ class StartAgent:
                 return int(Action.TURN_LEFT)
             self._search_turns = 0
         self._searched = False
-        action = self.policy.act(observation)
+        try:
+            action = self.policy.act(observation)
+        except (RuntimeError, ValueError) as error:
+            raise SignnavError(f"START agent: {error}") from None
         if self.look_again is None:
             return action
         chosen = self._look_again(visible, action, wanted)
@@ -228,11 +251,9 @@ class StartAgent:
             return int(wanted)  # type: ignore[arg-type]
         if self._again_turns == 0:
             self._unseen += 1
-            if self._unseen < self.look_again:
+            if self._unseen < self.look_again:  # type: ignore[operator]
                 return action
             self._unseen, self._again_turns = 0, FULL_TURN
-            if self._explorer is not None:
-                self._explorer.look_round()
         if action == int(Action.STOP):  # the model's own decision to end the episode stands
             return action
         self._again_turns -= 1
@@ -246,7 +267,7 @@ class StartAgent:
         or the rule agent's exploring) the model has no history yet: nothing to tell it."""
         try:
             Action(action)
-            if self._explorer is not None:
+            if self._explorer is not None and (self._exploring or self.look_again is not None):
                 self._explorer.executed(action)
             if not self._searched:
                 self.policy.executed(action)

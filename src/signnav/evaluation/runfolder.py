@@ -14,6 +14,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from signnav.agents.start import BEHAVIOURS, EARLIER_BEHAVIOURS
 from signnav.errors import SignnavError
 from signnav.evaluation.config import EvalConfig, same_folder
 from signnav.evaluation.records import RECORD_FIELDS
@@ -48,6 +49,8 @@ class RunFolder:
             raise SignnavError(f"{out} is a dataset folder; write the evaluation to another folder")
         earlier = self.read_run()
         key = {"agent_options": {}, **(earlier.get("key") or {})}  # runs saved before agent options had none
+        if earlier:  # a START run saved before its behaviours were resolved ran the defaults of then
+            key = start_behaviours(key, EARLIER_BEHAVIOURS)
         given = self.run_key()
         recorded = key.get("checkpoint_sha256")
         if recorded is None:  # runs saved before the checkpoint's contents were recorded
@@ -97,7 +100,7 @@ class RunFolder:
         a digest of its contents (read once, when the evaluation begins), so that episodes of weights
         rewritten since (a training run's ``best.safetensors``) are neither read back nor mixed with new
         ones. The same for the checkpoints of an ensemble (the agent option ``ensemble``, a list of paths)."""
-        key = self.config.run_key()
+        key = start_behaviours(self.config.run_key(), BEHAVIOURS)
         checkpoint = self.config.checkpoint
         if self._digest is None and checkpoint is not None and Path(checkpoint).is_file():
             self._digest = hashlib.sha256(Path(checkpoint).read_bytes()).hexdigest()
@@ -133,6 +136,18 @@ class RunFolder:
     def write_records(self, records: list[dict[str, Any]]) -> None:
         text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records)
         atomic_write_bytes(self.log, text.encode())
+
+
+def start_behaviours(key: dict[str, Any], defaults: dict[str, Any]) -> dict[str, Any]:
+    """A START run's key with the behaviours around its model (``look_for_sign``, ``explore``, ...) taken
+    out of its agent options and resolved against ``defaults``, so that an option left at its default and
+    the same value given are the same run, and a change of the defaults is another; other keys as they
+    are."""
+    if key.get("agent") != "start" or "behaviours" in key:
+        return key
+    options = dict(key.get("agent_options") or {})
+    behaviours = {name: options.pop(name, default) for name, default in defaults.items()}
+    return {**key, "agent_options": options, "behaviours": behaviours}
 
 
 def read_records(folder: str | Path) -> list[dict[str, Any]]:
