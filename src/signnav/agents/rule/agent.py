@@ -78,7 +78,10 @@ class RuleAgent:
 
     def executed(self, action: int) -> None:
         """Tell the agent that ``action``, not the one :meth:`act` returned, was carried out (a safety layer
-        or another controller chose it), so that its odometry counts the action taken."""
+        or another controller chose it), so that its odometry counts the action taken. Only the odometry:
+        its plans (a look round under way, a directive's patience, the turns of a room search) go on
+        counting the steps as its own, so a controller that drives it part of the time should start a new
+        look round (:meth:`look_round`) when it hands the robot back."""
         self.memory.last_action = Action(action)
 
     def look_round(self) -> None:
