@@ -41,8 +41,9 @@ there.
 ``look_again=N`` turns a full circle in place, looking for a sign, once N of the model's steps in a row have
 had no hint in view (the model sees every frame of it, and its history counts the turns); the circle ends
 as soon as a hint is in view. Default 60, with ``explore``: 0.815 on 400 val_seen episodes against 0.8125
-at 40 (and higher NDTW, SDTW and SPL; 0.810 as the hand-over is now, against 0.772 with neither). Alone, without ``explore``: 0.795 at 40, 0.785 at 60, and 0.700 at
-20, where the circles broke the model's way more often than they found a sign (0.772 without any).
+at 40 (and higher NDTW, SDTW and SPL; 0.810 as the hand-over is now, against 0.772 with neither). Alone,
+without ``explore``: 0.795 at 40, 0.785 at 60, and 0.700 at 20, where the circles broke the model's way
+more often than they found a sign (0.772 without any).
 
 ``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
 most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
