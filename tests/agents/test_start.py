@@ -372,6 +372,49 @@ def test_exploring_and_looking_again_hand_a_lost_robot_to_the_rule_agent(tmp_pat
     assert rule.memory.scan_turns == 0 and agent._explorer.memory.scan_turns == 0
 
 
+def test_hand_over_gives_the_rest_of_an_episode_to_the_rule_agent(tmp_path: Path) -> None:
+    from signnav.agents import make_agent
+
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a model that always wants to drive on
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = tmp_path / "forward.safetensors"
+    save_checkpoint(path, model)
+    rng = np.random.default_rng(5)
+    signs = [_observation(1, rng) for _ in range(6)]
+    blank = _observation(0, rng)
+    stop, forward, left, right = (int(a) for a in Action)
+    agent = make_agent("start", checkpoint=str(path), **{**BARE, "hand_over": 3})
+    stub = agent._explorer = _Scripted(right)  # a rule agent that always turns right
+    steps: list[int] = []
+    real = agent.policy.act
+    agent.policy.act = lambda observation: (steps.append(1), real(observation))[1]
+    agent.reset("Ward 1")
+    got = [agent.act(f) for f in signs]
+    # Three steps are the model's; from the fourth the rule agent drives, after a look round of its own (it
+    # had seen three frames), and the model is no longer run.
+    assert got == [forward] * 3 + [right] * 3
+    assert stub.frames == 6 and stub.look_rounds == [3] and len(steps) == 3
+    assert stub.told == [forward] * 3  # told what was done while the model drove
+    # An override after the hand-over reaches the rule agent, not the model's history.
+    agent.executed(left)
+    assert stub.told[-1] == left and agent.policy._previous == forward
+    # The rule agent's STOP ends the episode; a new episode starts with the model again.
+    stub.action = stop
+    assert agent.act(signs[0]) == stop
+    agent.reset("Ward 1")
+    assert [agent.act(f) for f in signs[:4]] == [forward] * 3 + [stop]
+    # Where the rule agent is driving already (exploring: no sign yet), it goes on without a new look round.
+    agent = make_agent("start", checkpoint=str(path), **{**BARE, "explore": True, "hand_over": 2})
+    stub = agent._explorer = _Scripted(right)
+    agent.reset("Ward 1")
+    assert [agent.act(blank) for _ in range(4)] == [right] * 4 and stub.look_rounds == []
+    for bad in (0, -1, 2.5, True, "300"):
+        with pytest.raises(Exception, match="hand_over must be a whole number of steps >= 1"):
+            make_agent("start", checkpoint=str(path), hand_over=bad)
+
+
 def test_an_action_carried_out_during_the_search_for_a_sign_is_not_the_models(checkpoint) -> None:
     from signnav.agents import make_agent
     from signnav.agents.start import FULL_TURN

@@ -103,6 +103,7 @@ class StartAgent:
         ensemble: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...] | None = None,
         look_again: int | None = 60,
         explore: bool = True,
+        hand_over: int | None = None,
     ) -> None:
         if ensemble is not None and (
             not isinstance(ensemble, (list, tuple))
@@ -127,6 +128,10 @@ class StartAgent:
             isinstance(look_again, bool) or not isinstance(look_again, int) or look_again < 1
         ):
             raise SignnavError(f"look_again must be a whole number of steps >= 1, got {look_again!r}")
+        if hand_over is not None and (
+            isinstance(hand_over, bool) or not isinstance(hand_over, int) or hand_over < 1
+        ):
+            raise SignnavError(f"hand_over must be a whole number of steps >= 1, got {hand_over!r}")
         import torch
 
         from signnav.models import load_checkpoint
@@ -162,8 +167,9 @@ class StartAgent:
         self._searched = False  # the last action was a search turn, not the model's
         self.look_again = look_again
         self.explore = explore
+        self.hand_over = hand_over
         self._explorer = None
-        if explore:
+        if explore or hand_over is not None:
             from signnav.agents.rule import RuleAgent
 
             self._explorer = RuleAgent()
@@ -171,6 +177,7 @@ class StartAgent:
         self._unseen = 0  # the model's steps since a hint was last in view
         self._again_turns = 0  # turns left to make looking again
         self._lost = False  # a look again showed no sign: the rule agent drives until one is in view
+        self._steps = 0  # steps of this episode so far
 
     @property
     def image_width(self) -> int:
@@ -186,25 +193,43 @@ class StartAgent:
         self._searched = False
         if self._explorer is not None:
             self._explorer.reset(destination, seed)
-            self._exploring = True
+        self._exploring = self.explore
         self._unseen = 0
         self._again_turns = 0
         self._lost = False
+        self._steps = 0
 
     def act(self, observation: dict[str, Any]) -> int:
         visible = bool(int(observation["hint_visible"]))
         explorer = self._explorer
         wanted = None
-        if explorer is not None and (self._exploring or self.look_again is not None):
+        steps, self._steps = self._steps, self._steps + 1
+        if self.hand_over is not None and steps >= self.hand_over:  # the rule agent has the rest of it
+            if steps == self.hand_over and self._model_drives():
+                explorer.look_round()  # type: ignore[union-attr]  # its plans are stale: it looks round first
+            self._searched = True
+            return int(explorer.act(observation))  # type: ignore[union-attr]
+        if self._feeding():
             # The rule agent sees every frame while it may drive again, so that its odometry and what it has
             # read keep up; a circle that starts now is its look round too, from this frame on.
             if self._circle_starts(visible):
-                explorer.look_round()
-            wanted = explorer.act(observation)
+                explorer.look_round()  # type: ignore[union-attr]
+            wanted = explorer.act(observation)  # type: ignore[union-attr]
         action = self._act(observation, visible, wanted)
         if wanted is not None:
             explorer.executed(action)  # type: ignore[union-attr]  # what was done, whoever chose it
         return action
+
+    def _feeding(self) -> bool:
+        """Whether the rule agent sees this frame: while it drives, or may drive again later."""
+        return self._explorer is not None and (
+            self._exploring or self.look_again is not None or self.hand_over is not None
+        )
+
+    def _model_drives(self) -> bool:
+        """Whether the model had the robot at the last step: the rule agent was neither driving nor looking
+        round with a circle of ``look_again``."""
+        return not self._exploring and not self._lost and self._again_turns == 0
 
     def _circle_starts(self, visible: bool) -> bool:
         """Whether this step, the model's, starts a circle of ``look_again``."""
@@ -258,7 +283,7 @@ class StartAgent:
         if action == int(Action.STOP):  # the model's own decision to end the episode stands
             return action
         self._again_turns -= 1
-        self._lost = self._again_turns == 0 and self._explorer is not None
+        self._lost = self._again_turns == 0 and self.explore
         return int(Action.TURN_LEFT)
 
     def executed(self, action: int) -> None:
@@ -268,8 +293,8 @@ class StartAgent:
         or the rule agent's exploring) the model has no history yet: nothing to tell it."""
         try:
             Action(action)
-            if self._explorer is not None and (self._exploring or self.look_again is not None):
-                self._explorer.executed(action)
+            if self._feeding():
+                self._explorer.executed(action)  # type: ignore[union-attr]
             if not self._searched:
                 self.policy.executed(action)
         except (RuntimeError, ValueError) as error:
