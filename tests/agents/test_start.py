@@ -15,7 +15,7 @@ from signnav.geometry import Action  # noqa: E402
 from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
 
 # The network alone: every behaviour of the agent around the model off.
-BARE = {"look_for_sign": False, "unstick": False, "explore": False, "look_again": None}
+BARE = {"look_for_sign": False, "unstick": False, "explore": False, "look_again": None, "hand_over": None}
 
 TINY = {
     "image_height": 32,
@@ -289,7 +289,9 @@ def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path
     blanks = [_observation(0, rng) for _ in range(30)]
     sign = _observation(1, rng)
     forward, right = int(Action.MOVE_FORWARD), int(Action.TURN_RIGHT)
-    agent = make_agent("start", checkpoint=str(path), explore=True, unstick=False, look_again=None)
+    agent = make_agent(
+        "start", checkpoint=str(path), explore=True, unstick=False, look_again=None, hand_over=None
+    )
     rule = RuleAgent()
     agent.reset("Ward 1")
     rule.reset("Ward 1")
@@ -305,7 +307,7 @@ def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path
     agent.executed(right)
     assert agent._explorer.memory.last_action == Action.TURN_RIGHT
     assert agent.policy._previous == START_ACTION
-    # Without look_again the rule agent never drives again, so it is not run once the model has the robot.
+    # Without look_again and hand_over the rule agent never drives again: it is not run once the model drives.
     stub = agent._explorer = _Scripted(right)
     agent.reset("Ward 1")
     assert [agent.act(f) for f in (blanks[0], blanks[1], sign, blanks[2])] == [right, right, forward, forward]
@@ -391,7 +393,7 @@ def test_hand_over_gives_the_rest_of_an_episode_to_the_rule_agent(tmp_path: Path
     real = agent.policy.act
     agent.policy.act = lambda observation: (steps.append(1), real(observation))[1]
     agent.reset("Ward 1")
-    got = [agent.act(f) for f in signs]
+    got = [agent.act(f) for f in [signs[0], blank, *signs[1:5]]]  # a frame without a sign, no look_again
     # Three steps are the model's; from the fourth the rule agent drives, after a look round of its own (it
     # had seen three frames), and the model is no longer run.
     assert got == [forward] * 3 + [right] * 3
@@ -458,10 +460,11 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert json.loads((tmp_path / "look" / "config.json").read_text())["agent_options"] == {
         "look_for_sign": True
     }
-    # A folder made before explore and look_again existed ran the defaults of then: the agent of today's
-    # defaults does not resume it, the same agent given those options does.
+    # A folder made before explore, look_again and hand_over existed ran the defaults of then: the agent of
+    # today's defaults does not resume it, the same agent given those options does.
     old = tmp_path / "old"
-    assert run(old, "explore=false", "look_again=null") == 0
+    then = ("explore=false", "look_again=null", "hand_over=null")
+    assert run(old, *then) == 0
     capsys.readouterr()
     record = json.loads((old / "run.json").read_text())
     assert record["key"]["behaviours"] == {
@@ -469,6 +472,7 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
         "unstick": True,
         "explore": False,
         "look_again": None,
+        "hand_over": None,
     }
     del record["key"]["behaviours"]
     record["key"]["agent_options"] = {}
@@ -476,7 +480,19 @@ def test_eval_passes_agent_options_and_refuses_unknown_ones(
     assert run(old) == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "holds another evaluation" in err
-    assert run(old, "explore=false", "look_again=null", "look_for_sign=true") == 0  # nothing left to run
+    assert run(old, *then, "look_for_sign=true") == 0  # nothing left to run
+    # A folder of sessions 30-31, whose key names the behaviours of then but not hand_over (added since):
+    # it ran without it, whether or not hand_over was given as an option.
+    for given, resumes in (({}, ("hand_over=null",)), ({"hand_over": 300}, ())):
+        mid = tmp_path / f"mid{len(given)}"
+        assert run(mid, *[f"{k}={v}" for k, v in given.items()] or ["hand_over=null"]) == 0
+        record = json.loads((mid / "run.json").read_text())
+        del record["key"]["behaviours"]["hand_over"]
+        record["key"]["agent_options"] = given
+        (mid / "run.json").write_text(json.dumps(record))
+        assert run(mid, *resumes) == 0  # nothing left to run
+        assert run(mid, "hand_over=299") == 2
+    capsys.readouterr()
     assert run(tmp_path / "bad", "no_such_option=1") == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "no_such_option" in err
@@ -535,7 +551,7 @@ def test_the_shipped_checkpoint_is_the_default_start_agent(
 
     agent = make_agent("start")  # a robot's behaviours around the model are on unless turned off
     assert agent.look_for_sign and agent.policy.reflex is not None
-    assert agent.explore and agent.look_again == 60
+    assert agent.explore and agent.look_again == 60 and agent.hand_over == 300
     model, extra = load_checkpoint(DEFAULT_CHECKPOINT)
     # the small preset with a memory of the last hint, trained (DAgger, chosen on val_seen)
     assert model.config == start_config("small", hint_memory=True)

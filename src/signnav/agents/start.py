@@ -11,10 +11,10 @@ most likely action (greedy), as the paper's evaluation does. The environment mus
 image size (``image_width``): ``signnav eval`` does so; a hint crop larger than the model's is scaled down
 to it. ``bf16=True`` runs a copy of the model with bfloat16 weights (see :mod:`signnav.models.policy`).
 
-Four behaviours of a robot around the model are on by default, as a deployed robot would have them
-(``look_for_sign=False, unstick=False, explore=False, look_again=None`` gives the bare model, the paper's
-START); each chosen on 400 val_seen episodes with the shipped checkpoint of its time (benchmarks/README.md
-"The wall reflex" and "When no sign is in view"):
+Five behaviours of a robot around the model are on by default, as a deployed robot would have them
+(``look_for_sign=False, unstick=False, explore=False, look_again=None, hand_over=None`` gives the bare
+model, the paper's START); each chosen on val_seen episodes with the shipped checkpoint of its time
+(benchmarks/README.md "The wall reflex", "When no sign is in view" and "When the model has not arrived"):
 
 ``look_for_sign=True`` does what a person does first in a building they do not know: at the start of an
 episode the agent turns left in place until a hint is in view (at most a full turn), and only then hands the
@@ -44,6 +44,15 @@ as soon as a hint is in view. Default 60, with ``explore``: 0.815 on 400 val_see
 at 40 (and higher NDTW, SDTW and SPL; 0.810 as the hand-over is now, against 0.772 with neither). Alone,
 without ``explore``: 0.795 at 40, 0.785 at 60, and 0.700 at 20, where the circles broke the model's way
 more often than they found a sign (0.772 without any).
+
+``hand_over=N`` gives the rest of an episode to the rule agent once N steps have passed without a STOP
+(whoever took them): it has seen every frame and been told every action, so its odometry and the signs it
+has read are up to date; it looks round first where the model had the robot, then drives, and its STOP
+ends the episode. The model is not run after the hand-over. An episode the model has not ended in N steps
+is mostly one it is lost in and would end at the step limit; the rule agent, which searches the building
+instead of guessing, finds the goal in some of them. Default 300 (of the 500-step limit), chosen on 400
+val_seen episodes (0.805 at 150, 0.8175 at 250, 0.84 at 300, 0.83 at 350, 0.825 at 400, 0.810 without) and
+confirmed on 1,600 (0.826 against 0.794: 87 episodes won, 37 lost, exact p 8e-6).
 
 ``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
 most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
@@ -78,9 +87,16 @@ FULL_TURN = round(2 * math.pi / TURN_ANGLE)  # turns in place that make a full t
 
 # The behaviours around the model and their defaults (the constructor's). An evaluation's run key holds
 # them resolved (signnav.evaluation.runfolder), so that a folder is resumed only by the same agent.
-BEHAVIOURS = {"look_for_sign": True, "unstick": True, "explore": True, "look_again": 60}
-# The defaults until 2026-12-24 (session 30 added explore and look_again): what older folders ran.
-EARLIER_BEHAVIOURS = {"look_for_sign": True, "unstick": True, "explore": False, "look_again": None}
+BEHAVIOURS = {"look_for_sign": True, "unstick": True, "explore": True, "look_again": 60, "hand_over": 300}
+# The defaults until 2026-12-24 (session 30 added explore and look_again, session 32 hand_over): what a
+# folder ran whose run key does not name a behaviour.
+EARLIER_BEHAVIOURS = {
+    "look_for_sign": True,
+    "unstick": True,
+    "explore": False,
+    "look_again": None,
+    "hand_over": None,
+}
 
 # The project's trained ``small`` START, shipped inside the package (see its README.md beside it).
 DEFAULT_CHECKPOINT = Path(__file__).resolve().parents[1] / "checkpoints" / "start-small.safetensors"
@@ -103,7 +119,7 @@ class StartAgent:
         ensemble: list[str | os.PathLike[str]] | tuple[str | os.PathLike[str], ...] | None = None,
         look_again: int | None = 60,
         explore: bool = True,
-        hand_over: int | None = None,
+        hand_over: int | None = 300,
     ) -> None:
         if ensemble is not None and (
             not isinstance(ensemble, (list, tuple))
@@ -234,7 +250,8 @@ class StartAgent:
     def _circle_starts(self, visible: bool) -> bool:
         """Whether this step, the model's, starts a circle of ``look_again``."""
         return (
-            not visible
+            self.look_again is not None
+            and not visible
             and not self._exploring
             and not self._lost
             and self._again_turns == 0

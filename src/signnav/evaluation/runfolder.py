@@ -142,11 +142,16 @@ def start_behaviours(key: dict[str, Any], defaults: dict[str, Any]) -> dict[str,
     """A START run's key with the behaviours around its model (``look_for_sign``, ``explore``, ...) taken
     out of its agent options and resolved against ``defaults``, so that an option left at its default and
     the same value given are the same run, and a change of the defaults is another; other keys as they
-    are."""
-    if key.get("agent") != "start" or "behaviours" in key:
+    are. A key resolved already, before a behaviour was added, gets that one from its agent options where it
+    was given (then an option like any other), else from ``defaults``."""
+    if key.get("agent") != "start":
         return key
     options = dict(key.get("agent_options") or {})
-    behaviours = {name: options.pop(name, default) for name, default in defaults.items()}
+    known = dict(key.get("behaviours") or {})
+    behaviours = {
+        name: known[name] if name in known else options.pop(name, default)
+        for name, default in defaults.items()
+    }
     return {**key, "agent_options": options, "behaviours": behaviours}
 
 
