@@ -8,7 +8,8 @@ Usage: .venv/bin/python benchmarks/score_checkpoints.py --data runs/lsi --episod
 One JSON line per checkpoint: its SR, SPL and mean distance left (m), the episodes and the seconds taken.
 The episodes are ``signnav.training.selection.score_policy``'s (the run's own), rendered at each model's
 sizes; the same figures come from ``signnav eval --agent start --agent-set look_for_sign=false --agent-set
-explore=false --agent-set look_again=null [--agent-set unstick=false] --split val_seen --episodes N``.
+explore=false --agent-set look_again=null --agent-set hand_over=null [--agent-set unstick=false] --split
+val_seen --episodes N``.
 """
 
 from __future__ import annotations

@@ -4,7 +4,8 @@ IV).
 Usage: python benchmarks/start_vs_rule.py --data runs/lsi --split val_unseen --workers 2 \
     --start dagger=checkpoints/start-small.safetensors --start teacher=runs/start-small/teacher.safetensors \
     --start bare=checkpoints/start-small.safetensors --agent-set bare:look_for_sign=false \
-    --agent-set bare:unstick=false --agent-set bare:explore=false --agent-set bare:look_again=null
+    --agent-set bare:unstick=false --agent-set bare:explore=false --agent-set bare:look_again=null \
+    --agent-set bare:hand_over=null
 
 Runs ``signnav eval`` through the library (:func:`signnav.evaluation.evaluate`) for the rule agent and for
 each ``--start NAME=CHECKPOINT`` (with agent options ``--agent-set NAME:OPTION=VALUE``), over the same N

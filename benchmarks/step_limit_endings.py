@@ -2,7 +2,7 @@
 
 Usage: .venv/bin/python benchmarks/step_limit_endings.py --eval runs/eval/FOLDER [--limit 40] \
     [--agent-set look_for_sign=false --agent-set unstick=false --agent-set explore=false \
-     --agent-set look_again=null]
+     --agent-set look_again=null --agent-set hand_over=null]
 
 Runs the same agent (the folder's ``config.json``: agent, checkpoint, options, or those given here) again
 through the first ``--limit`` of the folder's episodes that ended at the step limit, in one process, and

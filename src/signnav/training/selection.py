@@ -4,9 +4,9 @@ The episodes run in ``workers`` processes through the parallel episode map (each
 worker one thread of torch and of numba), the policy loaded in each from a checkpoint file of the weights
 being scored; ``workers=1`` runs them here, one thread each as well, so the scores are the same whatever the
 workers. An episode is run as ``signnav eval --agent start --agent-set look_for_sign=false --agent-set
-unstick=false --agent-set explore=false --agent-set look_again=null`` runs it (the bare greedy policy,
-without the agent's behaviours around the model; with ``unstick``, as ``unstick=true`` does; the same
-episode seed), so the SR and SPL are those of that ``signnav eval`` on the
+unstick=false --agent-set explore=false --agent-set look_again=null --agent-set hand_over=null`` runs it
+(the bare greedy policy, without the agent's behaviours around the model; with ``unstick``, as
+``unstick=true`` does; the same episode seed), so the SR and SPL are those of that ``signnav eval`` on the
 same episodes when it renders as the run does (the model's image and crop sizes; the step limit is set by
 the run's expert).
 """
