@@ -162,6 +162,17 @@ def _observation(hint_visible: int, rng) -> dict:
     }
 
 
+def _forward_checkpoint(folder: Path) -> Path:
+    """A tiny checkpoint whose model always wants to drive on, turning left as its second choice."""
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = folder / "forward.safetensors"
+    save_checkpoint(path, model)
+    return path
+
+
 def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> None:
     from signnav.agents import make_agent
     from signnav.agents.start import FULL_TURN
@@ -186,12 +197,7 @@ def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> No
 def test_unstick_turns_away_from_a_wall_the_policy_keeps_driving_into(tmp_path: Path) -> None:
     from signnav.agents import make_agent
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a model that always wants to drive on, turning left as its second choice
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    path = tmp_path / "forward.safetensors"
-    save_checkpoint(path, model)
+    path = _forward_checkpoint(tmp_path)
     rng = np.random.default_rng(1)
     wall, moved, further = _observation(0, rng), _observation(0, rng), _observation(0, rng)
     plain = make_agent("start", checkpoint=str(path), **BARE)
@@ -224,12 +230,7 @@ def test_looking_again_turns_a_full_circle_after_steps_without_a_sign(tmp_path: 
     from signnav.agents import make_agent
     from signnav.agents.start import FULL_TURN
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a model that always wants to drive on
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    path = tmp_path / "forward.safetensors"
-    save_checkpoint(path, model)
+    path = _forward_checkpoint(tmp_path)
     rng = np.random.default_rng(2)
     blank, sign = _observation(0, rng), _observation(1, rng)
     forward, left = int(Action.MOVE_FORWARD), int(Action.TURN_LEFT)
@@ -279,12 +280,7 @@ def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path
     from signnav.agents.rule import RuleAgent
     from signnav.models.inputs import START_ACTION
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a model that always wants to drive on
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    path = tmp_path / "forward.safetensors"
-    save_checkpoint(path, model)
+    path = _forward_checkpoint(tmp_path)
     rng = np.random.default_rng(3)
     blanks = [_observation(0, rng) for _ in range(30)]
     sign = _observation(1, rng)
@@ -321,12 +317,7 @@ def test_exploring_and_looking_again_hand_a_lost_robot_to_the_rule_agent(tmp_pat
     from signnav.agents.rule import RuleAgent
     from signnav.agents.start import FULL_TURN
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a model that always wants to drive on
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    path = tmp_path / "forward.safetensors"
-    save_checkpoint(path, model)
+    path = _forward_checkpoint(tmp_path)
     rng = np.random.default_rng(4)
     sign = _observation(1, rng)
     blanks = [_observation(0, rng) for _ in range(2 + FULL_TURN + 5)]
@@ -377,12 +368,7 @@ def test_exploring_and_looking_again_hand_a_lost_robot_to_the_rule_agent(tmp_pat
 def test_hand_over_gives_the_rest_of_an_episode_to_the_rule_agent(tmp_path: Path) -> None:
     from signnav.agents import make_agent
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a model that always wants to drive on
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    path = tmp_path / "forward.safetensors"
-    save_checkpoint(path, model)
+    path = _forward_checkpoint(tmp_path)
     rng = np.random.default_rng(5)
     signs = [_observation(1, rng) for _ in range(6)]
     blank = _observation(0, rng)
