@@ -77,6 +77,7 @@ file").
 
 from __future__ import annotations
 
+import inspect
 import math
 import os
 from pathlib import Path
@@ -87,9 +88,6 @@ from signnav.geometry import TURN_ANGLE, Action
 
 FULL_TURN = round(2 * math.pi / TURN_ANGLE)  # turns in place that make a full turn (24 of 15 degrees)
 
-# The behaviours around the model and their defaults (the constructor's). An evaluation's run key holds
-# them resolved (signnav.evaluation.runfolder), so that a folder is resumed only by the same agent.
-BEHAVIOURS = {"look_for_sign": True, "unstick": True, "explore": True, "look_again": 60, "hand_over": 300}
 # The defaults until 2026-12-24 (session 30 added explore and look_again, session 32 hand_over): what a
 # folder ran whose run key does not name a behaviour.
 EARLIER_BEHAVIOURS = {
@@ -318,3 +316,11 @@ class StartAgent:
                 self.policy.executed(action)
         except (RuntimeError, ValueError) as error:
             raise SignnavError(f"START agent: {error}") from None
+
+
+# The behaviours around the model and their defaults, read off the constructor. An evaluation's run key
+# holds them resolved (signnav.evaluation.runfolder), so that a folder is resumed only by the same agent.
+BEHAVIOURS = {
+    name: inspect.signature(StartAgent).parameters[name].default
+    for name in ("look_for_sign", "unstick", "explore", "look_again", "hand_over")
+}
