@@ -12,7 +12,7 @@ to the goal and the rule agent's: how far its goal is from where it thinks the r
 the mark it read (``none``: it has read none). It prints one JSON line: the replayed SR (which must equal
 the folder's), the stops by outcome (success or not) and by the rule agent's distance, and, for checks at a
 few distances R, how many of the model's right and wrong STOPs a check "the rule agent puts the goal
-farther than R" would have overruled. 400 episodes in about 4 minutes on 2 workers.
+farther than R" would have overruled. 400 val_seen episodes in about 8 minutes on 2 workers.
 """
 
 from __future__ import annotations
@@ -119,7 +119,8 @@ def tabulate(args: argparse.Namespace) -> dict[str, Any]:
     if make_evaluated_agent(EvalConfig(**fields))._explorer is None:  # noqa: SLF001
         raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
     ids = sorted(records)
-    jobs = [(fields, ids[i :: args.workers]) for i in range(args.workers)]
+    share = -(-len(ids) // args.workers)  # runs of neighbouring ids: one building after another, as eval
+    jobs = [(fields, ids[i : i + share]) for i in range(0, len(ids), share)]
     if args.workers == 1:
         rows = _replay(jobs[0])
     else:

@@ -53,8 +53,10 @@ is mostly one it is lost in and would end at the step limit; the rule agent, whi
 instead of guessing, finds the goal in some of them. Default 300 (of the 500-step limit), chosen on 400
 val_seen episodes (0.805 at 150, 0.8175 at 250, 0.84 at 300, 0.83 at 350, 0.825 at 400, 0.810 without) and
 confirmed on 1,600 (0.826 against 0.794: 87 episodes won, 37 lost, exact p 8e-6). It counts steps, not
-metres: on longer episodes (the long-horizon preset's step limits rise with the path) give a larger N, or
-``hand_over=None``.
+metres, and holds on long episodes too: on the long-horizon preset's 40-200 m episodes (step limits up to
+2,703) 300 gave SR 0.74 on val_seen, 600 0.74, 1,000 0.68 and none 0.54 (the rule agent alone 0.78): there
+the model alone falls behind with every hundred metres, and the rule agent, handed the robot after the
+first 40-60 m, does most of the way (benchmarks/README.md "Checking the model's STOP ... long horizons").
 
 ``stop_threshold=P`` stops only where the model gives STOP a probability of at least P; where STOP is the
 most likely action but less sure than that, the agent takes the most likely other action. STOP ends an
