@@ -29,9 +29,9 @@ import numpy as np
 
 from signnav.agents import make_agent
 from signnav.cli.runs import agent_options
-from signnav.env.config import EnvConfig, sim_config
-from signnav.env.signnav_env import SignNavEnv
 from signnav.errors import SignnavError
+from signnav.evaluation import EvalConfig
+from signnav.evaluation.evaluate import evaluation_env
 from signnav.evaluation.runfolder import read_records
 from signnav.runs.parallel import one_thread_here
 from signnav.runs.rollout import run_episode
@@ -72,15 +72,9 @@ def main() -> None:
     if config.get("checkpoint"):
         options["checkpoint"] = config["checkpoint"]
     agent = make_agent(config["agent"], **options)
-    sim = sim_config(
-        width=config["width"],
-        renderer=config["renderer"],
-        max_steps=config["max_steps"],
-        noise=config["noise"],
-        crop_from=config["crop_from"],
-        arrival_hint=config["arrival_hint"],
-    )
-    env = SignNavEnv(EnvConfig(config["data"], config["split"], max_scenes=2, sim=sim))
+    fields = {k: config[k] for k in ("data", "split", "width", "renderer", "max_steps", "noise")}
+    fields.update(crop_from=config["crop_from"], arrival_hint=config["arrival_hint"])
+    env = evaluation_env(EvalConfig(agent=config["agent"], out=str(args.eval), **fields))
     counts: collections.Counter[str] = collections.Counter()
     rows = []
     with one_thread_here():

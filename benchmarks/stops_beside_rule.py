@@ -50,25 +50,15 @@ def _replay(job: tuple[dict[str, Any], list[int]]) -> list[dict[str, Any]]:
     """Run the folder's agent over ``ids``; one row per episode with the model's STOP, if it made one."""
     import torch
 
-    from signnav.env.config import EnvConfig, sim_config
-    from signnav.env.signnav_env import SignNavEnv
     from signnav.evaluation import EvalConfig
-    from signnav.evaluation.evaluate import make_evaluated_agent
+    from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
     from signnav.runs.rollout import run_episode
 
     torch.set_num_threads(1)
     fields, ids = job
     config = EvalConfig(**fields)
     agent = make_evaluated_agent(config)
-    sim = sim_config(
-        width=agent.image_width,
-        renderer=config.renderer,
-        max_steps=config.max_steps,
-        noise=config.noise,
-        crop_from=config.crop_from,
-        arrival_hint=config.arrival_hint,
-    )
-    env = SignNavEnv(EnvConfig(config.data, config.split, max_scenes=2, sim=sim))
+    env = evaluation_env(config)
     act, rows = agent.act, []
     stops: list[dict[str, Any]] = []  # the model's STOPs of the episode under way
 
@@ -110,7 +100,7 @@ def tabulate(args: argparse.Namespace) -> dict[str, Any]:
         raise SignnavError(f"{folder}: not a START signnav eval folder")
     if args.workers < 1:
         raise SignnavError(f"--workers must be at least 1, got {args.workers}")
-    keep = {"data", "split", "seed", "renderer", "noise", "crop_from", "arrival_hint", "max_steps"}
+    keep = {"data", "split", "seed", "width", "renderer", "noise", "crop_from", "arrival_hint", "max_steps"}
     keep |= {"agent", "checkpoint", "agent_options", "out"}
     fields = {k: v for k, v in fields.items() if k in keep}
     from signnav.evaluation import EvalConfig

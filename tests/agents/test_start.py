@@ -162,15 +162,19 @@ def _observation(hint_visible: int, rng) -> dict:
     }
 
 
-def _forward_checkpoint(folder: Path) -> Path:
-    """A tiny checkpoint whose model always wants to drive on, turning left as its second choice."""
+def biased_checkpoint(path: Path, logits: tuple[float, float, float, float]) -> Path:
+    """A tiny checkpoint at ``path`` whose action head adds ``logits`` (STOP, forward, left, right)."""
     torch.manual_seed(0)
     model = StartModel(start_config("small", **TINY))
     with torch.no_grad():
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    path = folder / "forward.safetensors"
+        model.head[-1].bias.copy_(torch.tensor(logits))
     save_checkpoint(path, model)
     return path
+
+
+def _forward_checkpoint(folder: Path) -> Path:
+    """A tiny checkpoint whose model always wants to drive on, turning left as its second choice."""
+    return biased_checkpoint(folder / "forward.safetensors", (0.0, 50.0, 20.0, 10.0))
 
 
 def test_looking_for_a_sign_turns_left_until_a_hint_is_in_view(checkpoint) -> None:

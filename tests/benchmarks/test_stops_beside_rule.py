@@ -23,18 +23,9 @@ def _run(*args: str) -> subprocess.CompletedProcess:
 
 def _stopping_checkpoint(folder: Path) -> Path:
     """A tiny checkpoint whose model says STOP at its first step."""
-    import torch
+    from tests.agents.test_start import biased_checkpoint
 
-    from signnav.models import StartModel, save_checkpoint, start_config
-    from tests.agents.test_start import TINY
-
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():
-        model.head[-1].bias.copy_(torch.tensor([50.0, 0.0, 0.0, 0.0]))
-    path = folder / "stop.safetensors"
-    save_checkpoint(path, model)
-    return path
+    return biased_checkpoint(folder / "stop.safetensors", (50.0, 0.0, 0.0, 0.0))
 
 
 def _evaluate(data: Path, out: Path, *more: str) -> None:

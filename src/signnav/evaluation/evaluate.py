@@ -124,25 +124,32 @@ def _progress(
 _WORKER: dict[str, Any] = {}
 
 
-def run_chunk(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
-    """Run episodes ``ids`` (one worker's share) and return their records."""
+def evaluation_env(config: EvalConfig) -> Any:
+    """The environment an evaluation runs its episodes in: its data and split, its image side and sensor
+    settings, its step limit (a replay of an evaluation folder makes it from the folder's config)."""
     from signnav.env.config import EnvConfig, sim_config
     from signnav.env.signnav_env import SignNavEnv
+
+    sim = sim_config(
+        width=config.width,
+        renderer=config.renderer,
+        max_steps=config.max_steps,
+        noise=config.noise,
+        crop_from=config.crop_from,
+        arrival_hint=config.arrival_hint,
+    )
+    return SignNavEnv(EnvConfig(config.data, config.split, max_scenes=2, sim=sim))
+
+
+def run_chunk(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
+    """Run episodes ``ids`` (one worker's share) and return their records."""
     from signnav.runs.rollout import run_episode
 
     config, ids = job
     key = (config.data, config.split, config.max_steps, config.width, config.renderer, config.noise)
     key += (config.crop_from, config.arrival_hint)
     if _WORKER.get("key") != key:
-        sim = sim_config(
-            width=config.width,
-            renderer=config.renderer,
-            max_steps=config.max_steps,
-            noise=config.noise,
-            crop_from=config.crop_from,
-            arrival_hint=config.arrival_hint,
-        )
-        _WORKER["env"] = SignNavEnv(EnvConfig(config.data, config.split, max_scenes=2, sim=sim))
+        _WORKER["env"] = evaluation_env(config)
         _WORKER["key"] = key
     env = _WORKER["env"]
     agent = make_evaluated_agent(config)
