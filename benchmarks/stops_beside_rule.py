@@ -28,8 +28,11 @@ from typing import Any
 import numpy as np
 
 from signnav.errors import SignnavError
+from signnav.evaluation import EvalConfig
+from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
 from signnav.evaluation.runfolder import read_records
 from signnav.geometry import Action
+from signnav.runs.rollout import run_episode
 
 BUCKETS = (0.6, 1.0, 1.5, 2.0)  # the rule agent's distances are put in [0, 0.6), [0.6, 1.0), ... [2.0, inf)
 CHECKS = (0.6, 0.9, 1.2, 1.5)
@@ -49,10 +52,6 @@ def _bucket(distance: float | None) -> str:
 def _replay(job: tuple[dict[str, Any], list[int]]) -> list[dict[str, Any]]:
     """Run the folder's agent over ``ids``; one row per episode with the model's STOP, if it made one."""
     import torch
-
-    from signnav.evaluation import EvalConfig
-    from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
-    from signnav.runs.rollout import run_episode
 
     torch.set_num_threads(1)
     fields, ids = job
@@ -103,9 +102,6 @@ def tabulate(args: argparse.Namespace) -> dict[str, Any]:
     keep = {"data", "split", "seed", "width", "renderer", "noise", "crop_from", "arrival_hint", "max_steps"}
     keep |= {"agent", "checkpoint", "agent_options", "out"}
     fields = {k: v for k, v in fields.items() if k in keep}
-    from signnav.evaluation import EvalConfig
-    from signnav.evaluation.evaluate import make_evaluated_agent
-
     if make_evaluated_agent(EvalConfig(**fields))._explorer is None:  # noqa: SLF001
         raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
     ids = sorted(records)
