@@ -30,9 +30,8 @@ import numpy as np
 from signnav.agents import make_agent
 from signnav.cli.runs import agent_options
 from signnav.errors import SignnavError
-from signnav.evaluation import EvalConfig
 from signnav.evaluation.evaluate import evaluation_env
-from signnav.evaluation.runfolder import read_records
+from signnav.evaluation.runfolder import read_config, read_records
 from signnav.runs.parallel import one_thread_here
 from signnav.runs.rollout import run_episode
 
@@ -64,22 +63,20 @@ def main() -> None:
     except SignnavError as error:
         raise SystemExit(str(error)) from None
     try:
-        config = json.loads((args.eval / "config.json").read_text())
-    except (OSError, ValueError) as error:
-        raise SystemExit(f"{args.eval}: no readable config.json ({error})") from None
+        config = read_config(args.eval)
+    except SignnavError as error:
+        raise SystemExit(str(error)) from None
     chosen = [r for r in records if r["end"] == "max_steps"][: args.limit]
-    options = {**config.get("agent_options", {}), **agent_options(args.agent_set)}
-    if config.get("checkpoint"):
-        options["checkpoint"] = config["checkpoint"]
-    agent = make_agent(config["agent"], **options)
-    fields = {k: config[k] for k in ("data", "split", "width", "renderer", "max_steps", "noise")}
-    fields.update(crop_from=config["crop_from"], arrival_hint=config["arrival_hint"])
-    env = evaluation_env(EvalConfig(agent=config["agent"], out=str(args.eval), **fields))
+    options = {**config.agent_options, **agent_options(args.agent_set)}
+    if config.checkpoint:
+        options["checkpoint"] = config.checkpoint
+    agent = make_agent(config.agent, **options)
+    env = evaluation_env(config)
     counts: collections.Counter[str] = collections.Counter()
     rows = []
     with one_thread_here():
         for record in chosen:
-            rollout = run_episode(env, agent, record["episode_id"], seed=config["seed"])
+            rollout = run_episode(env, agent, record["episode_id"], seed=config.seed)
             kind, facts = ending(rollout.positions, rollout.actions, args.tail, args.still_m)
             counts[kind] += 1
             rows.append(

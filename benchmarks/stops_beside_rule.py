@@ -30,7 +30,7 @@ import numpy as np
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig
 from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
-from signnav.evaluation.runfolder import read_records
+from signnav.evaluation.runfolder import read_config, read_records
 from signnav.geometry import Action
 from signnav.runs.rollout import run_episode
 
@@ -49,13 +49,12 @@ def _bucket(distance: float | None) -> str:
     return f"{low:g}+"
 
 
-def _replay(job: tuple[dict[str, Any], list[int]]) -> list[dict[str, Any]]:
+def _replay(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
     """Run the folder's agent over ``ids``; one row per episode with the model's STOP, if it made one."""
     import torch
 
     torch.set_num_threads(1)
-    fields, ids = job
-    config = EvalConfig(**fields)
+    config, ids = job
     agent = make_evaluated_agent(config)
     env = evaluation_env(config)
     act, rows = agent.act, []
@@ -86,58 +85,55 @@ def _replay(job: tuple[dict[str, Any], list[int]]) -> list[dict[str, Any]]:
     return rows
 
 
-def tabulate(args: argparse.Namespace) -> dict[str, Any]:
-    folder = Path(args.eval)
-    records = {int(r["episode_id"]): r for r in read_records(folder)}
-    if not records:
-        raise SignnavError(f"{folder}: no episodes recorded")
-    try:
-        fields = json.loads((folder / "config.json").read_text())
-    except (OSError, ValueError) as error:
-        raise SignnavError(f"{folder}: no readable config.json ({error})") from None
-    if not isinstance(fields, dict) or fields.get("agent") != "start":
-        raise SignnavError(f"{folder}: not a START signnav eval folder")
-    if args.workers < 1:
-        raise SignnavError(f"--workers must be at least 1, got {args.workers}")
-    keep = {"data", "split", "seed", "width", "renderer", "noise", "crop_from", "arrival_hint", "max_steps"}
-    keep |= {"agent", "checkpoint", "agent_options", "out"}
-    fields = {k: v for k, v in fields.items() if k in keep}
-    if make_evaluated_agent(EvalConfig(**fields))._explorer is None:  # noqa: SLF001
-        raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
-    ids = sorted(records)
-    share = -(-len(ids) // args.workers)  # runs of neighbouring ids: one building after another, as eval
-    jobs = [(fields, ids[i : i + share]) for i in range(0, len(ids), share)]
-    if args.workers == 1:
-        rows = _replay(jobs[0])
-    else:
-        with Pool(args.workers) as pool:
-            rows = [row for part in pool.map(_replay, jobs) for row in part]
-    same = sum(bool(records[r["episode_id"]]["success"]) == r["success"] for r in rows)
+def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The model's STOPs of ``rows`` (as :func:`_replay` gives them) by outcome, mount and the rule agent's
+    distance, and what a check at each of ``CHECKS`` would have overruled."""
     table: dict[str, collections.Counter] = {
         "success": collections.Counter(),
         "failure": collections.Counter(),
     }
     checks = {f"{r:g}": {"right_overruled": 0, "wrong_overruled": 0} for r in CHECKS}
-    stops = 0
-    for row in rows:
+    stopped = [row for row in rows if row["stop"] is not None]
+    for row in stopped:
         stop = row["stop"]
-        if stop is None:
-            continue
-        stops += 1
-        outcome = "success" if row["success"] else "failure"
-        table[outcome][f"{stop['mount']} {_bucket(stop['rule_m'])}"] += 1
+        table["success" if row["success"] else "failure"][f"{stop['mount']} {_bucket(stop['rule_m'])}"] += 1
         for radius in CHECKS:
             if stop["rule_m"] is not None and stop["rule_m"] > radius:
                 checks[f"{radius:g}"]["right_overruled" if row["success"] else "wrong_overruled"] += 1
+    return {
+        "model_stops": len(stopped),
+        "stops": {k: dict(sorted(v.items())) for k, v in table.items()},
+        "checks": checks,
+    }
+
+
+def tabulate(args: argparse.Namespace) -> dict[str, Any]:
+    folder = Path(args.eval)
+    records = {int(r["episode_id"]): r for r in read_records(folder)}
+    if not records:
+        raise SignnavError(f"{folder}: no episodes recorded")
+    config = read_config(folder)
+    if config.agent != "start":
+        raise SignnavError(f"{folder}: not a START signnav eval folder")
+    if args.workers < 1:
+        raise SignnavError(f"--workers must be at least 1, got {args.workers}")
+    if make_evaluated_agent(config)._explorer is None:  # noqa: SLF001
+        raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
+    ids = sorted(records)
+    share = -(-len(ids) // args.workers)  # runs of neighbouring ids: one building after another, as eval
+    jobs = [(config, ids[i : i + share]) for i in range(0, len(ids), share)]
+    if args.workers == 1:
+        rows = _replay(jobs[0])
+    else:
+        with Pool(args.workers) as pool:
+            rows = [row for part in pool.map(_replay, jobs) for row in part]
     return {
         "folder": str(folder),
         "episodes": len(rows),
         "replayed_sr": sum(r["success"] for r in rows) / len(rows),
         "folder_sr": sum(bool(r["success"]) for r in records.values()) / len(records),
-        "replayed_as_recorded": same,
-        "model_stops": stops,
-        "stops": {k: dict(sorted(v.items())) for k, v in table.items()},
-        "checks": checks,
+        "replayed_as_recorded": sum(bool(records[r["episode_id"]]["success"]) == r["success"] for r in rows),
+        **summarise(rows),
     }
 
 

@@ -64,3 +64,39 @@ def test_a_folder_without_a_rule_agent_or_not_of_start_is_one_line(
     _evaluate(tiny_dataset, tmp_path / "bare", "--agent", "start", "--checkpoint", str(path), *bare)
     done = _run("--eval", str(tmp_path / "bare"))
     assert done.returncode == 2 and "runs no rule agent beside its model" in done.stderr
+
+
+def test_the_table_sorts_the_models_stops_and_counts_what_each_check_would_overrule() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("stops_beside_rule", SCRIPT)
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+
+    def row(success: bool, rule_m: float | None, mount: str = "wall") -> dict:
+        stop = {"rule_m": rule_m, "mount": mount if rule_m is not None else "none", "true_m": 0.3}
+        return {"episode_id": 0, "success": success, "stop": stop}
+
+    rows = [row(True, 0.2), row(True, 0.7), row(True, 2.5), row(True, None), row(False, 1.3, "hanging")]
+    rows.append({"episode_id": 9, "success": False, "stop": None})  # no STOP of the model's: not counted
+    out = script.summarise(rows)
+    assert out["model_stops"] == 5
+    assert out["stops"]["success"] == {"none none": 1, "wall 0-0.6": 1, "wall 0.6-1": 1, "wall 2+": 1}
+    assert out["stops"]["failure"] == {"hanging 1-1.5": 1}
+    assert out["checks"]["0.6"] == {"right_overruled": 2, "wrong_overruled": 1}
+    assert out["checks"]["1.2"] == {"right_overruled": 1, "wrong_overruled": 1}
+    assert out["checks"]["1.5"] == {"right_overruled": 1, "wrong_overruled": 0}
+
+
+def test_a_folder_config_that_is_not_an_evaluations_is_refused(tmp_path: Path) -> None:
+    from signnav.errors import SignnavError
+    from signnav.evaluation.runfolder import read_config
+
+    with pytest.raises(SignnavError, match="no readable config.json"):
+        read_config(tmp_path)
+    (tmp_path / "config.json").write_text("{")
+    with pytest.raises(SignnavError, match="no readable config.json"):
+        read_config(tmp_path)
+    (tmp_path / "config.json").write_text('{"agent": "rule"}')
+    with pytest.raises(SignnavError, match="is not a signnav eval config"):
+        read_config(tmp_path)

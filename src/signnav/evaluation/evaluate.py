@@ -123,6 +123,10 @@ def _progress(
 
 _WORKER: dict[str, Any] = {}
 
+# What an evaluation's environment is made of (evaluation_env); a worker keeps its environment while they
+# stay the same.
+ENV_FIELDS = ("data", "split", "max_steps", "width", "renderer", "noise", "crop_from", "arrival_hint")
+
 
 def evaluation_env(config: EvalConfig) -> Any:
     """The environment an evaluation runs its episodes in: its data and split, its image side and sensor
@@ -146,8 +150,7 @@ def run_chunk(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
     from signnav.runs.rollout import run_episode
 
     config, ids = job
-    key = (config.data, config.split, config.max_steps, config.width, config.renderer, config.noise)
-    key += (config.crop_from, config.arrival_hint)
+    key = tuple(getattr(config, name) for name in ENV_FIELDS)
     if _WORKER.get("key") != key:
         _WORKER["env"] = evaluation_env(config)
         _WORKER["key"] = key

@@ -9,6 +9,7 @@ always refused.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 from pathlib import Path
@@ -153,6 +154,27 @@ def start_behaviours(key: dict[str, Any], defaults: dict[str, Any]) -> dict[str,
         for name, default in defaults.items()
     }
     return {**key, "agent_options": options, "behaviours": behaviours}
+
+
+def read_config(folder: str | Path) -> EvalConfig:
+    """The configuration an evaluation folder was run with (its ``config.json``), to replay its episodes as
+    it ran them; a key that is not a field of today's :class:`EvalConfig` is passed over.
+
+    Raises:
+        SignnavError: no readable ``config.json``, or one that is not an evaluation's.
+    """
+    path = Path(folder) / "config.json"
+    try:
+        fields = json.loads(path.read_text())
+    except (OSError, ValueError) as error:
+        raise SignnavError(f"{folder}: no readable config.json ({error})") from None
+    names = {field.name for field in dataclasses.fields(EvalConfig)}
+    if not isinstance(fields, dict) or not {"agent", "data", "split"} <= set(fields):
+        raise SignnavError(f"{path} is not a signnav eval config")
+    try:
+        return EvalConfig(**{k: v for k, v in fields.items() if k in names and k != "out"}, out=str(folder))
+    except TypeError as error:
+        raise SignnavError(f"{path} is not a signnav eval config ({error})") from None
 
 
 def read_records(folder: str | Path) -> list[dict[str, Any]]:
