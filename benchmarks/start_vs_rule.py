@@ -52,6 +52,9 @@ def main() -> None:
     parser.add_argument("--data", default="runs/lsi")
     parser.add_argument("--split", default="val_unseen")
     parser.add_argument("--episodes", type=int, default=None, help="N spread over the split (default: all)")
+    parser.add_argument(
+        "--offset", type=int, default=0, help="with --episodes N: each taken this many on (disjoint sets)"
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--start", type=_named, action="append", default=[], metavar="NAME=CHECKPOINT")
@@ -73,7 +76,9 @@ def main() -> None:
             parser.error(f"--agent-set takes NAME:OPTION=VALUE for a run's NAME, got {text!r}")
         options.setdefault(name, []).append(pair)
     lines = [
-        f"`{args.data}` {args.split}, {args.episodes or 'all'} episodes, seed {args.seed}, {args.workers} "
+        f"`{args.data}` {args.split}, {args.episodes or 'all'} episodes"
+        + (f" (offset {args.offset})" if args.offset else "")
+        + f", seed {args.seed}, {args.workers} "
         f"workers ({os.cpu_count()} CPUs, Python {platform.python_version()})",
         "",
         "| agent | episodes | SR | NDTW | SDTW | NDTW 3m | SDTW 3m | SPL | NE (m) | at step limit |",
@@ -88,6 +93,7 @@ def main() -> None:
             split=args.split,  # type: ignore[arg-type]
             out=str(args.out / args.split / name),
             episodes=args.episodes,
+            offset=args.offset,
             checkpoint=checkpoint,
             agent_options=agent_options(options.get(name, [])),
             workers=args.workers,

@@ -19,6 +19,7 @@ from signnav.episodes.format import (
     Goal,
     episodes_path,
     read_episodes,
+    spread_evenly,
     write_episodes,
 )
 from signnav.errors import SignnavError
@@ -178,3 +179,20 @@ def test_splits_have_paths_and_an_unknown_split_lists_them(tmp_path: Path) -> No
 def test_episode_reference_length() -> None:
     path = np.array([[0.0, 0.0, 0.0], [3.0, 4.0, 0.0], [3.0, 5.0, 0.0]])
     assert replace(_episodes(1)[0], reference_path=path).reference_length_m == pytest.approx(6.0)
+
+
+def test_offsets_of_a_spread_give_disjoint_subsets_that_each_sample_the_whole_list() -> None:
+    items = list(range(3200))
+    subsets = [spread_evenly(items, 400, offset) for offset in range(8)]
+    assert all(len(s) == 400 for s in subsets)
+    assert sorted(i for s in subsets for i in s) == items  # disjoint, and together all of them
+    assert subsets[0] == spread_evenly(items, 400)  # offset 0 is the plain spread
+    assert set(subsets[0]) <= set(spread_evenly(items, 1600))  # nested within one offset
+    assert set(subsets[1]).isdisjoint(spread_evenly(items, 1600))  # offset 1's 400 are the other 1,600's
+    uneven = list(range(10))
+    picks = [spread_evenly(uneven, 3, offset) for offset in range(3)]
+    assert all(len(set(p)) == 3 for p in picks) and len({i for p in picks for i in p}) == 9
+    with pytest.raises(ValueError, match="offset 8 is out of range for 400 of 3200 items"):
+        spread_evenly(items, 400, 8)
+    with pytest.raises(ValueError, match="out of range"):
+        spread_evenly(items, 3200, 1)  # all of them: no room to shift

@@ -353,3 +353,34 @@ def test_report_says_per_scene_how_episodes_ended() -> None:
     assert "| kind | episodes |" in report_markdown(by_kind)
     # one kind among the scenes run, or a scene of no known kind, is no split
     assert "by_kind" not in summarize(records, {"airport-01": "airport", "airport-02": "airport"})
+
+
+def test_an_offset_runs_other_episodes_and_a_folder_never_loses_finished_ones(
+    tiny_dataset: Path, tmp_path: Path, capsys
+) -> None:
+    episodes = read_episodes(episodes_path(tiny_dataset, "val_seen"))
+    room = len(episodes) // 3
+    assert room >= 2, "the tiny preset's val_seen must hold at least six episodes"
+    first = evaluate(_options(tiny_dataset, tmp_path / "o0", episodes=3, pictures=0))
+    second = evaluate(_options(tiny_dataset, tmp_path / "o1", episodes=3, offset=1, pictures=0))
+    ids0 = [r["episode_id"] for r in _lines(tmp_path / "o0")]
+    ids1 = [r["episode_id"] for r in _lines(tmp_path / "o1")]
+    assert ids1 == [episodes[(i * len(episodes)) // 3 + 1].episode_id for i in range(3)]
+    assert not set(ids0) & set(ids1) and first["episodes"] == second["episodes"] == 3
+    # The same folder asked for another selection: refused in one line, its records kept as they were.
+    before = (tmp_path / "o0" / "episodes.jsonl").read_bytes()
+    with pytest.raises(SignnavError, match="holds 3 finished episodes outside this selection"):
+        evaluate(_options(tiny_dataset, tmp_path / "o0", episodes=3, offset=1, pictures=0))
+    assert (tmp_path / "o0" / "episodes.jsonl").read_bytes() == before
+    with pytest.raises(SignnavError, match="holds 2 finished episodes outside"):
+        evaluate(_options(tiny_dataset, tmp_path / "o0", episodes=1, pictures=0))
+    assert (tmp_path / "o0" / "episodes.jsonl").read_bytes() == before
+    with pytest.raises(SignnavError, match="offset needs episodes"):
+        _options(tiny_dataset, tmp_path / "x", offset=1)
+    with pytest.raises(SignnavError, match=f"offset {room} is out of range"):
+        evaluate(_options(tiny_dataset, tmp_path / "x", episodes=3, offset=room))
+    assert not (tmp_path / "x").exists()  # refused before anything was written
+    args = ["eval", "--agent", "oracle", "--data", str(tiny_dataset), "--split", "val_seen"]
+    code = main([*args, "--out", str(tmp_path / "y"), "--episodes", "3", "--offset", "-1", "--quiet"])
+    assert code == 2
+    assert "offset must be an integer >= 0" in capsys.readouterr().err

@@ -37,6 +37,13 @@ def add_run_commands(commands, bench, agents) -> None:
     ev.add_argument(
         "--episodes", type=int, default=None, help="N episodes spread evenly over the split (default: all)"
     )
+    ev.add_argument(
+        "--offset",
+        type=int,
+        default=0,
+        help="with --episodes N: each of the N taken this many episodes on (0 to split size // N - 1 give "
+        "disjoint sets)",
+    )
     ev.add_argument("--checkpoint", type=Path, default=None, help="weights for a learned agent")
     ev.add_argument(
         "--agent-set",
@@ -156,6 +163,7 @@ def _eval(args: argparse.Namespace) -> int:
         split=args.split,
         out=str(args.out),
         episodes=args.episodes,
+        offset=args.offset,
         checkpoint=str(args.checkpoint) if args.checkpoint else None,
         agent_options=agent_options(args.agent_set),
         workers=args.workers,

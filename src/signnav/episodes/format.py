@@ -136,9 +136,18 @@ def read_episodes(path: str | Path) -> list[Episode]:
         raise SignnavError(f"{path}: malformed episode ({exc})") from None
 
 
-def spread_evenly(items: Sequence[T], count: int) -> list[T]:
+def spread_evenly(items: Sequence[T], count: int, offset: int = 0) -> list[T]:
     """``count`` of ``items`` spread evenly over them, in order (all of them when ``count`` is not smaller).
 
-    A split's episodes are grouped by scene, so a subset taken this way samples every scene."""
+    A split's episodes are grouped by scene, so a subset taken this way samples every scene. ``offset``
+    shifts every pick that many items on: the subsets of offsets 0, 1, ... up to ``len(items) // count - 1``
+    are disjoint, each spread as evenly (3,200 episodes give eight disjoint 400s), so a choice made on one
+    can be checked on another that nobody chose on. The subsets of one offset are nested (the 400 of offset
+    0 are among its 1,600) when the larger count divides the smaller one's step."""
     n = min(count, len(items))
-    return [items[(i * len(items)) // n] for i in range(n)]
+    room = len(items) // n if n else 0
+    if not 0 <= offset < max(room, 1):
+        raise ValueError(
+            f"offset {offset} is out of range for {n} of {len(items)} items (0 to {max(room, 1) - 1})"
+        )
+    return [items[(i * len(items)) // n + offset] for i in range(n)]

@@ -27,6 +27,9 @@ class EvalConfig:
         split: "train", "val_seen" or "val_unseen".
         out: the folder of results (resumed when it holds this same evaluation).
         episodes: N episodes spread evenly over the split (None: all of them).
+        offset: with ``episodes``, take each of the N that many episodes on
+            (:func:`~signnav.episodes.format.spread_evenly`): offsets 0 to (split size // N) - 1 give
+            disjoint sets of N, so a choice made on offset 0's episodes can be checked on fresh ones.
         checkpoint: weights for a learned agent.
         agent_options: keyword arguments of the agent's constructor (e.g. ``{"look_for_sign": True}`` for
             START); an option the agent does not take is an error when the agent is made.
@@ -53,6 +56,7 @@ class EvalConfig:
     split: Split
     out: str
     episodes: int | None = None
+    offset: int = 0
     checkpoint: str | None = None
     agent_options: dict[str, Any] = field(default_factory=dict)
     workers: int = 1
@@ -86,6 +90,9 @@ class EvalConfig:
         if "checkpoint" in self.agent_options:
             raise SignnavError("give the checkpoint as checkpoint, not as an agent option")
         _at_least("episodes", self.episodes, 1, optional=True)
+        _at_least("offset", self.offset, 0)
+        if self.offset and self.episodes is None:
+            raise SignnavError("offset needs episodes (N of the split, each taken that many episodes on)")
         _at_least("workers", self.workers, 1)
         _at_least("max_steps", self.max_steps, 1, optional=True)
         _at_least("pictures", self.pictures, 0)

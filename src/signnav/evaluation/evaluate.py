@@ -45,9 +45,12 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
     dataset = Dataset(config.data)
     episodes = dataset.episodes(config.split)
     if config.episodes is not None:
-        episodes = spread_evenly(episodes, config.episodes)
+        try:
+            episodes = spread_evenly(episodes, config.episodes, config.offset)
+        except ValueError as error:
+            raise SignnavError(f"{config.split}: {error}") from None
     folder = RunFolder(config)
-    done = folder.prepare()
+    done = folder.prepare(e.episode_id for e in episodes)
     todo = [e for e in episodes if e.episode_id not in done]
     here = describe()  # the machine that drives the run (Ray's workers may be others)
     if todo and here not in folder.machines:  # named before the episodes run, so that a stop keeps it
@@ -69,6 +72,7 @@ def evaluate(config: EvalConfig) -> dict[str, Any]:
     summary.update(
         agent=config.agent,
         split=config.split,
+        offset=config.offset,
         data=config.data,
         checkpoint=config.checkpoint,
         seed=config.seed,

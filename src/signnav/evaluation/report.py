@@ -22,7 +22,9 @@ def report_markdown(summary: dict[str, Any]) -> str:
     lines = [
         f"# {summary.get('agent')} on {summary.get('split')}",
         "",
-        f"Data: `{summary.get('data')}`; {summary['episodes']} episodes, {summary['steps']} steps, "
+        f"Data: `{summary.get('data')}`; {summary['episodes']} episodes"
+        + (f" (each taken {summary['offset']} on)" if summary.get("offset") else "")
+        + f", {summary['steps']} steps, "
         f"{summary.get('seconds')} s ({summary.get('episodes_per_minute')} episodes/min).",
         "",
         *_machines(summary.get("machines") or []),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -40,9 +41,11 @@ class RunFolder:
     def log(self) -> Path:
         return self.path / EPISODES_FILE
 
-    def prepare(self) -> dict[int, dict[str, Any]]:
+    def prepare(self, selected: Iterable[int] | None = None) -> dict[int, dict[str, Any]]:
         """Create the folder, or resume it: the finished episodes' records of an earlier run of the same
-        evaluation, by episode id."""
+        evaluation, by episode id. ``selected``: the episode ids this run is of; a folder holding finished
+        episodes outside them is refused (the records are rewritten as the selection's, so they would be
+        lost), unless ``overwrite``."""
         out = self.path
         if out.exists() and not out.is_dir():
             raise SignnavError(f"{out} exists and is not a folder")
@@ -79,6 +82,15 @@ class RunFolder:
             raise SignnavError(
                 f"{out}: holds files that are not an evaluation; use another folder or overwrite"
             )
+        if earlier and selected is not None and self.log.exists():
+            wanted = set(selected)
+            outside = sum(int(r["episode_id"]) not in wanted for r in read_records(self.path))
+            if outside:
+                raise SignnavError(
+                    f"{out}: holds {outside} finished episodes outside this selection of {len(wanted)} "
+                    "(other --episodes or --offset), which rewriting its records would lose; use another "
+                    "folder or overwrite"
+                )
         make_folder(out, "evaluation folder")
         self.machines = list(earlier.get("machines") or [])
         if earlier and "machines" not in earlier and self.log.exists():  # run before machines were named
