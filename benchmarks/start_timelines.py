@@ -6,16 +6,18 @@ Usage: .venv/bin/python benchmarks/start_timelines.py --eval runs/eval/seen400-o
 The START agent is a model with the rule agent beside it (``explore``, ``look_again``, ``hand_over``): at
 each step one of them drives. This replays a START ``signnav eval`` folder's episodes with its config (as
 ``stops_beside_rule.py`` does; the replay must give the folder's outcome in every episode) and records, at
-every step, who chose the action (``model``; ``explore``: the rule agent before the first hint; ``circle``:
-a look-again circle; ``lost``: the rule agent after a circle that showed no sign; ``hand_over``), whether a
-hint was in view, the model's probability of its choice where it ran, and the geodesic distance to the
-goal after the step. ``--out`` keeps those timelines (one JSON line an episode).
+every step, who chose the action (``model``; ``explore``: the rule agent before the first hint; ``search``:
+``look_for_sign``'s turns, without ``explore``; ``circle``: a look-again circle; ``lost``: the rule agent
+after a circle that showed no sign; ``hand_over``), whether a hint was in view, the model's confidence where
+it chose (its highest softmax probability on the frame, before the wall reflex or a mirror or ensemble
+partner has a say), and the geodesic distance to the goal after the step. ``--out`` keeps those timelines
+(one JSON line an episode).
 
 It prints one JSON line: the replayed SR, and for a few signals the agent could see (a look-again circle
 that found no sign, a second circle, the model unsure over its last 20 steps), how many of the episodes
 still running when the signal first fires before the hand-over step went on to succeed or to fail, and,
 with ``--rule`` (the rule agent's folder of the same episodes), how many of the failures the rule agent
-alone reached: an earlier hand-over on that signal can win at most those and risks the successes. About 8
+alone reached: an earlier hand-over on that signal can win at most those and risks the successes. About 5
 minutes for 400 val_seen episodes on 2 workers.
 """
 
@@ -33,7 +35,10 @@ from signnav.evaluation import EvalConfig
 from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
 from signnav.evaluation.runfolder import read_config, read_records
 from signnav.fileio import atomic_write_bytes
+from signnav.geometry import Action
 from signnav.runs.rollout import run_episode
+
+STOP = int(Action.STOP)
 
 UNSURE_WINDOW = 20  # the model's last steps whose mean probability of its choice is the "unsure" signal
 UNSURE_BELOW = (0.45, 0.5)
@@ -49,6 +54,8 @@ def _who(agent: Any, step: int) -> str:
         return "lost"
     if agent._again_turns > 0:  # noqa: SLF001
         return "circle"
+    if agent._search_turns > 0:  # noqa: SLF001  # look_for_sign without explore
+        return "search"
     return "model"
 
 
@@ -63,11 +70,11 @@ def _replay(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
     model = agent.policy.model
     step_model, act = model.step, agent.act
     steps: list[dict[str, Any]] = []
-    chosen: list[float] = []  # the model's softmax over its last call, when it ran this step
+    chosen: list[float] = []  # the model's highest probability on the frame, when it ran this step
 
     def stepped(state, inputs):
         logits, state = step_model(state, inputs)
-        chosen.append(float(logits.float().softmax(dim=-1).max()))
+        chosen.append(float(logits[0].float().softmax(dim=-1).max()))  # row 0: the frame, not its mirror
         return logits, state
 
     def watched(observation: dict[str, Any]) -> int:
@@ -75,10 +82,10 @@ def _replay(job: tuple[EvalConfig, list[int]]) -> list[dict[str, Any]]:
         chosen.clear()
         action = act(observation)
         hint = bool(int(observation["hint_visible"]))
-        came_into_view = (who == "explore" and not agent._exploring) or (who == "lost" and hint)  # noqa: SLF001
-        if came_into_view:  # a hint came into view: the model had this step
+        # A hint in view gives the model the robot back; and its own STOP stands during a circle.
+        if (who in ("explore", "lost", "circle", "search") and hint) or (who == "circle" and action == STOP):
             who = "model"
-        if who == "model" and agent._again_turns > 0:  # noqa: SLF001  # this step started a circle
+        elif who == "model" and agent._again_turns > 0 and action != STOP:  # noqa: SLF001  # a circle began
             who = "circle"
         steps.append(
             {

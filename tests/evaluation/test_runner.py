@@ -162,20 +162,20 @@ def test_the_machines_that_ran_are_recorded_once_each_and_a_read_back_run_adds_n
     assert "Ran on: " in (out / "report.md").read_text()
     # The same run read back (nothing left to run) and resumed on this machine: still one machine.
     assert evaluate(_options(tiny_dataset, out, episodes=2))["machines"] == [here]
-    assert evaluate(_options(tiny_dataset, out, episodes=3))["machines"] == [here]
+    assert evaluate(_options(tiny_dataset, out, episodes=4))["machines"] == [here]  # 2 of 4: nested
     # Episodes run on another machine are said to be: the run lists both, in order.
     other = dict(here, cpu="another CPU", instruction_sets=["avx2"])
     run = json.loads((out / "run.json").read_text())
     (out / "run.json").write_text(json.dumps(dict(run, machines=[other])))
-    assert evaluate(_options(tiny_dataset, out, episodes=3))["machines"] == [other]  # nothing ran here
-    summary = evaluate(_options(tiny_dataset, out, episodes=4))
+    assert evaluate(_options(tiny_dataset, out, episodes=4))["machines"] == [other]  # nothing ran here
+    summary = evaluate(_options(tiny_dataset, out, episodes=8))
     recorded = json.loads((out / "run.json").read_text())["machines"]
     assert summary["machines"] == recorded == [other, here]
     report = (out / "report.md").read_text()
     assert "Ran on: another CPU " in report and " (avx2), " in report
     # A folder from before machines were named: its earlier episodes' machine is said to be unknown.
     (out / "run.json").write_text(json.dumps({k: v for k, v in run.items() if k != "machines"}))
-    summary = evaluate(_options(tiny_dataset, out, episodes=5))
+    summary = evaluate(_options(tiny_dataset, out))  # all of them
     assert summary["machines"] == [{"cpu": "not recorded"}, here]
     assert "Ran on: a machine not recorded; then " in (out / "report.md").read_text()
 
@@ -375,6 +375,11 @@ def test_an_offset_runs_other_episodes_and_a_folder_never_loses_finished_ones(
     with pytest.raises(SignnavError, match="holds 2 finished episodes outside"):
         evaluate(_options(tiny_dataset, tmp_path / "o0", episodes=1, pictures=0))
     assert (tmp_path / "o0" / "episodes.jsonl").read_bytes() == before
+    # Resumed with its own selection it goes on (nothing to run), and --overwrite starts it again.
+    again = evaluate(_options(tiny_dataset, tmp_path / "o1", episodes=3, offset=1, pictures=0))
+    assert again["sr"] == second["sr"] and [r["episode_id"] for r in _lines(tmp_path / "o1")] == ids1
+    evaluate(_options(tiny_dataset, tmp_path / "o0", episodes=3, offset=1, pictures=0, overwrite=True))
+    assert [r["episode_id"] for r in _lines(tmp_path / "o0")] == ids1
     with pytest.raises(SignnavError, match="offset needs episodes"):
         _options(tiny_dataset, tmp_path / "x", offset=1)
     with pytest.raises(SignnavError, match=f"offset {room} is out of range"):

@@ -142,8 +142,8 @@ def spread_evenly(items: Sequence[T], count: int, offset: int = 0) -> list[T]:
     A split's episodes are grouped by scene, so a subset taken this way samples every scene. ``offset``
     shifts every pick that many items on: the subsets of offsets 0, 1, ... up to ``len(items) // count - 1``
     are disjoint, each spread as evenly (3,200 episodes give eight disjoint 400s), so a choice made on one
-    can be checked on another that nobody chose on. The subsets of one offset are nested (the 400 of offset
-    0 are among its 1,600) when the larger count divides the smaller one's step."""
+    can be checked on another that nobody chose on. Where one count divides another, the smaller subset is
+    inside the larger of the same offset (the 400 of offset 0 are among the 1,600 of offset 0)."""
     n = min(count, len(items))
     room = len(items) // n if n else 0
     if not 0 <= offset < max(room, 1):

@@ -89,7 +89,7 @@ class RunFolder:
                 raise SignnavError(
                     f"{out}: holds {outside} finished episodes outside this selection of {len(wanted)} "
                     "(other --episodes or --offset), which rewriting its records would lose; use another "
-                    "folder or overwrite"
+                    "folder (or overwrite to discard them)"
                 )
         make_folder(out, "evaluation folder")
         self.machines = list(earlier.get("machines") or [])
