@@ -26,14 +26,14 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from multiprocessing import Pool
 from pathlib import Path
 from typing import Any
 
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig
 from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
-from signnav.evaluation.runfolder import read_config, read_records
+from signnav.evaluation.replay import replay_episodes, start_folder_beside_rule
+from signnav.evaluation.runfolder import read_records
 from signnav.fileio import atomic_write_bytes
 from signnav.geometry import Action
 from signnav.runs.rollout import run_episode
@@ -169,33 +169,17 @@ def summarise(rows: list[dict[str, Any]], limit: int, rule: dict[int, bool] | No
 
 def tabulate(args: argparse.Namespace) -> dict[str, Any]:
     folder = Path(args.eval)
-    records = {int(r["episode_id"]): r for r in read_records(folder)}
-    if not records:
-        raise SignnavError(f"{folder}: no episodes recorded")
-    config = read_config(folder)
-    if config.agent != "start":
-        raise SignnavError(f"{folder}: not a START signnav eval folder")
-    if args.workers < 1:
-        raise SignnavError(f"--workers must be at least 1, got {args.workers}")
-    agent = make_evaluated_agent(config)
-    if agent._explorer is None:  # noqa: SLF001
-        raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
+    records, config = start_folder_beside_rule(folder, args.workers)
     rule = None
     if args.rule is not None:
         rule = {int(r["episode_id"]): bool(r["success"]) for r in read_records(args.rule)}
         missing = set(records) - set(rule)
         if missing:
             raise SignnavError(f"{args.rule}: lacks {len(missing)} of the episodes of {folder}")
-    ids = sorted(records)
-    share = -(-len(ids) // args.workers)  # runs of neighbouring ids: one building after another, as eval
-    jobs = [(config, ids[i : i + share]) for i in range(0, len(ids), share)]
-    if args.workers == 1:
-        rows = _replay(jobs[0])
-    else:
-        with Pool(args.workers) as pool:
-            rows = [row for part in pool.map(_replay, jobs) for row in part]
+    rows = replay_episodes(_replay, config, sorted(records), args.workers)
+    hand_over = make_evaluated_agent(config).hand_over  # the folder's agent, as it ran
     same = sum(row["success"] == bool(records[row["episode_id"]]["success"]) for row in rows)
-    limit = agent.hand_over if agent.hand_over is not None else max(len(r["steps"]) for r in rows)
+    limit = hand_over if hand_over is not None else max(len(r["steps"]) for r in rows)
     if args.out is not None:
         text = "".join(json.dumps(row, separators=(",", ":")) + "\n" for row in rows)
         atomic_write_bytes(Path(args.out), text.encode())

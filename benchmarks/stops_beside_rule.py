@@ -21,7 +21,6 @@ import argparse
 import collections
 import json
 import sys
-from multiprocessing import Pool
 from pathlib import Path
 from typing import Any
 
@@ -30,7 +29,7 @@ import numpy as np
 from signnav.errors import SignnavError
 from signnav.evaluation import EvalConfig
 from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
-from signnav.evaluation.runfolder import read_config, read_records
+from signnav.evaluation.replay import replay_episodes, start_folder_beside_rule
 from signnav.geometry import Action
 from signnav.runs.rollout import run_episode
 
@@ -109,24 +108,8 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def tabulate(args: argparse.Namespace) -> dict[str, Any]:
     folder = Path(args.eval)
-    records = {int(r["episode_id"]): r for r in read_records(folder)}
-    if not records:
-        raise SignnavError(f"{folder}: no episodes recorded")
-    config = read_config(folder)
-    if config.agent != "start":
-        raise SignnavError(f"{folder}: not a START signnav eval folder")
-    if args.workers < 1:
-        raise SignnavError(f"--workers must be at least 1, got {args.workers}")
-    if make_evaluated_agent(config)._explorer is None:  # noqa: SLF001
-        raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
-    ids = sorted(records)
-    share = -(-len(ids) // args.workers)  # runs of neighbouring ids: one building after another, as eval
-    jobs = [(config, ids[i : i + share]) for i in range(0, len(ids), share)]
-    if args.workers == 1:
-        rows = _replay(jobs[0])
-    else:
-        with Pool(args.workers) as pool:
-            rows = [row for part in pool.map(_replay, jobs) for row in part]
+    records, config = start_folder_beside_rule(folder, args.workers)
+    rows = replay_episodes(_replay, config, sorted(records), args.workers)
     return {
         "folder": str(folder),
         "episodes": len(rows),
