@@ -169,7 +169,7 @@ def summarise(rows: list[dict[str, Any]], limit: int, rule: dict[int, bool] | No
 
 def tabulate(args: argparse.Namespace) -> dict[str, Any]:
     folder = Path(args.eval)
-    records, config = start_folder_beside_rule(folder, args.workers)
+    records, config, agent = start_folder_beside_rule(folder, args.workers)
     rule = None
     if args.rule is not None:
         rule = {int(r["episode_id"]): bool(r["success"]) for r in read_records(args.rule)}
@@ -177,9 +177,8 @@ def tabulate(args: argparse.Namespace) -> dict[str, Any]:
         if missing:
             raise SignnavError(f"{args.rule}: lacks {len(missing)} of the episodes of {folder}")
     rows = replay_episodes(_replay, config, sorted(records), args.workers)
-    hand_over = make_evaluated_agent(config).hand_over  # the folder's agent, as it ran
     same = sum(row["success"] == bool(records[row["episode_id"]]["success"]) for row in rows)
-    limit = hand_over if hand_over is not None else max(len(r["steps"]) for r in rows)
+    limit = agent.hand_over if agent.hand_over is not None else max(len(r["steps"]) for r in rows)
     if args.out is not None:
         text = "".join(json.dumps(row, separators=(",", ":")) + "\n" for row in rows)
         atomic_write_bytes(Path(args.out), text.encode())

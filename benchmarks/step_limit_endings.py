@@ -22,15 +22,15 @@ from __future__ import annotations
 
 import argparse
 import collections
+import dataclasses
 import json
 from pathlib import Path
 
 import numpy as np
 
-from signnav.agents import make_agent
 from signnav.cli.runs import agent_options
 from signnav.errors import SignnavError
-from signnav.evaluation.evaluate import evaluation_env
+from signnav.evaluation.evaluate import evaluation_env, make_evaluated_agent
 from signnav.evaluation.runfolder import read_config, read_records
 from signnav.runs.parallel import one_thread_here
 from signnav.runs.rollout import run_episode
@@ -60,17 +60,12 @@ def main() -> None:
     args = parser.parse_args()
     try:
         records = read_records(args.eval)
-    except SignnavError as error:
-        raise SystemExit(str(error)) from None
-    try:
         config = read_config(args.eval)
+        options = {**config.agent_options, **agent_options(args.agent_set)}
+        agent = make_evaluated_agent(dataclasses.replace(config, agent_options=options))
     except SignnavError as error:
         raise SystemExit(str(error)) from None
     chosen = [r for r in records if r["end"] == "max_steps"][: args.limit]
-    options = {**config.agent_options, **agent_options(args.agent_set)}
-    if config.checkpoint:
-        options["checkpoint"] = config.checkpoint
-    agent = make_agent(config.agent, **options)
     env = evaluation_env(config)
     counts: collections.Counter[str] = collections.Counter()
     rows = []

@@ -108,7 +108,7 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 def tabulate(args: argparse.Namespace) -> dict[str, Any]:
     folder = Path(args.eval)
-    records, config = start_folder_beside_rule(folder, args.workers)
+    records, config, _ = start_folder_beside_rule(folder, args.workers)
     rows = replay_episodes(_replay, config, sorted(records), args.workers)
     return {
         "folder": str(folder),

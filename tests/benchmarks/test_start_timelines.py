@@ -14,6 +14,7 @@ pytest.importorskip("torch")
 
 from signnav.cli import main as signnav_main  # noqa: E402
 from signnav.evaluation.runfolder import read_records  # noqa: E402
+from signnav.geometry import Action  # noqa: E402
 
 SCRIPT = Path(__file__).resolve().parents[2] / "benchmarks" / "start_timelines.py"
 WHO = {"model", "explore", "search", "circle", "lost", "hand_over"}
@@ -73,7 +74,7 @@ def test_the_replay_gives_every_step_its_driver_and_the_folders_outcomes(
         assert all((s["p"] is not None) == (s["who"] == "model") for s in steps)
         # With a sign in view the model drives (until the hand-over); a circle's steps are turns left.
         assert all(s["who"] in ("model", "hand_over") for s in steps if s["hint"])
-        assert all(s["action"] == 2 for s in steps if s["who"] == "circle")
+        assert all(s["action"] == int(Action.TURN_LEFT) for s in steps if s["who"] == "circle")
         assert steps[-1]["d"] == pytest.approx(record["nav_error_m"], abs=0.01)
     assert sum(out["steps_by_who"].values()) == sum(r["steps"] for r in records.values())
     assert {"model", "circle", "hand_over"} <= set(out["steps_by_who"])  # the model drove, circled, gave up

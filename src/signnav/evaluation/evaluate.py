@@ -127,9 +127,11 @@ def _progress(
 
 _WORKER: dict[str, Any] = {}
 
-# What an evaluation's environment is made of (evaluation_env); a worker keeps its environment while they
-# stay the same.
-ENV_FIELDS = ("data", "split", "max_steps", "width", "renderer", "noise", "crop_from", "arrival_hint")
+# What an evaluation's environment is made of (evaluation_env): its data and split, and the fields of its
+# config that are sim_config's keywords of the same name; a worker keeps its environment while they stay
+# the same.
+SIM_FIELDS = ("max_steps", "width", "renderer", "noise", "crop_from", "arrival_hint")
+ENV_FIELDS = ("data", "split", *SIM_FIELDS)
 
 
 def evaluation_env(config: EvalConfig) -> Any:
@@ -138,14 +140,7 @@ def evaluation_env(config: EvalConfig) -> Any:
     from signnav.env.config import EnvConfig, sim_config
     from signnav.env.signnav_env import SignNavEnv
 
-    sim = sim_config(
-        width=config.width,
-        renderer=config.renderer,
-        max_steps=config.max_steps,
-        noise=config.noise,
-        crop_from=config.crop_from,
-        arrival_hint=config.arrival_hint,
-    )
+    sim = sim_config(**{name: getattr(config, name) for name in SIM_FIELDS})
     return SignNavEnv(EnvConfig(config.data, config.split, max_scenes=2, sim=sim))
 
 

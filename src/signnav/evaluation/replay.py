@@ -1,6 +1,6 @@
 """Replaying a START evaluation folder's episodes as they ran, to look inside the agent at every step.
 
-    records, config = start_folder_beside_rule(folder, workers)
+    records, config, agent = start_folder_beside_rule(folder, workers)
     rows = replay_episodes(my_replay, config, sorted(records), workers)
 
 ``my_replay((config, ids))`` makes the folder's agent
@@ -27,9 +27,9 @@ Job = tuple[EvalConfig, list[int]]
 
 def start_folder_beside_rule(
     folder: str | Path, workers: int
-) -> tuple[dict[int, dict[str, Any]], EvalConfig]:
-    """The records (by episode id) and config of a START eval folder whose agent runs the rule agent beside
-    its model (``explore``, ``look_again`` or ``hand_over``).
+) -> tuple[dict[int, dict[str, Any]], EvalConfig, Any]:
+    """The records (by episode id), config and agent (as it ran) of a START eval folder whose agent runs the
+    rule agent beside its model (``explore``, ``look_again`` or ``hand_over``).
 
     Raises:
         SignnavError: no records, not a START folder, no rule agent beside the model, or ``workers`` < 1.
@@ -42,9 +42,10 @@ def start_folder_beside_rule(
         raise SignnavError(f"{folder}: not a START signnav eval folder")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise SignnavError(f"--workers must be at least 1, got {workers}")
-    if make_evaluated_agent(config)._explorer is None:  # noqa: SLF001
+    agent = make_evaluated_agent(config)
+    if agent._explorer is None:  # noqa: SLF001
         raise SignnavError(f"{folder}: its START agent runs no rule agent beside its model")
-    return records, config
+    return records, config, agent
 
 
 def replay_episodes(

@@ -82,9 +82,11 @@ class RunFolder:
             raise SignnavError(
                 f"{out}: holds files that are not an evaluation; use another folder or overwrite"
             )
-        if earlier and selected is not None and self.log.exists():
+        # A line cut short, or not a whole record, is passed over: that episode runs again.
+        done = {int(r["episode_id"]): r for r in read_records(self.path)} if self.log.exists() else {}
+        if earlier and selected is not None:
             wanted = set(selected)
-            outside = sum(int(r["episode_id"]) not in wanted for r in read_records(self.path))
+            outside = len(done.keys() - wanted)
             if outside:
                 raise SignnavError(
                     f"{out}: holds {outside} finished episodes outside this selection of {len(wanted)} "
@@ -97,7 +99,9 @@ class RunFolder:
             self.machines = [{"cpu": NOT_RECORDED}]
         self.save_run(float(earlier.get("seconds", 0.0)))
         write_json(out / "config.json", self.config.to_dict())
-        return self._read_records()
+        if done:
+            self.write_records(list(done.values()))  # drop the bad lines so that new lines start clean
+        return done
 
     def read_run(self) -> dict[str, Any]:
         path = self.path / RUN_FILE
@@ -137,14 +141,6 @@ class RunFolder:
             "machines": self.machines,
         }
         write_json(self.path / RUN_FILE, run)
-
-    def _read_records(self) -> dict[int, dict[str, Any]]:
-        if not self.log.exists():
-            return {}
-        # A line cut short, or not a whole record, is passed over: that episode runs again.
-        done = {int(record["episode_id"]): record for record in read_records(self.path)}
-        self.write_records(list(done.values()))  # drop the bad lines so that new lines start clean
-        return done
 
     def write_records(self, records: list[dict[str, Any]]) -> None:
         text = "".join(json.dumps(r, separators=(",", ":")) + "\n" for r in records)
