@@ -298,9 +298,10 @@ def test_exploring_lets_the_rule_agent_drive_until_the_first_sign(tmp_path: Path
     # No sign yet: the rule agent's actions (its look round, then its way), whatever the model would do.
     got = [agent.act(f) for f in blanks]
     assert got == [rule.act(f) for f in blanks] and got[0] == int(Action.TURN_LEFT)
+    assert not agent.model_saw_frame and not agent.handed_over
     assert agent.policy._previous == START_ACTION  # the model has not been stepped: no history yet
     # The first sign hands the episode to the model for good, its history starting there.
-    assert agent.act(sign) == forward and agent.policy._previous == forward
+    assert agent.act(sign) == forward and agent.policy._previous == forward and agent.model_saw_frame
     # An action overridden while exploring reaches the rule agent's odometry, not the model's history.
     agent.reset("Ward 1")
     agent.act(blanks[0])
@@ -383,10 +384,14 @@ def test_hand_over_gives_the_rest_of_an_episode_to_the_rule_agent(tmp_path: Path
     real = agent.policy.act
     agent.policy.act = lambda observation: (steps.append(1), real(observation))[1]
     agent.reset("Ward 1")
-    got = [agent.act(f) for f in [signs[0], blank, *signs[1:5]]]  # a frame without a sign, no look_again
+    got, seen = [], []
+    for frame in [signs[0], blank, *signs[1:5]]:  # a frame without a sign, no look_again
+        got.append(agent.act(frame))
+        seen.append((agent.model_saw_frame, agent.handed_over))
     # Three steps are the model's; from the fourth the rule agent drives, after a look round of its own (it
     # had seen three frames), and the model is no longer run.
     assert got == [forward] * 3 + [right] * 3
+    assert seen == [(True, False)] * 3 + [(False, True)] * 3  # what DAgger by the agent records
     assert stub.frames == 6 and stub.look_rounds == [3] and len(steps) == 3
     assert stub.told == [forward] * 3  # told what was done while the model drove
     # An override after the hand-over reaches the rule agent, not the model's history.
@@ -401,7 +406,9 @@ def test_hand_over_gives_the_rest_of_an_episode_to_the_rule_agent(tmp_path: Path
     agent = make_agent("start", checkpoint=str(path), **{**BARE, "explore": True, "hand_over": 2})
     stub = agent._explorer = _Scripted(right)
     agent.reset("Ward 1")
+    assert not agent.handed_over
     assert [agent.act(blank) for _ in range(4)] == [right] * 4 and stub.look_rounds == []
+    assert agent.handed_over and not agent.model_saw_frame
     for bad in (0, -1, 2.5, True, "300"):
         with pytest.raises(Exception, match="hand_over must be a whole number of steps >= 1"):
             make_agent("start", checkpoint=str(path), hand_over=bad)

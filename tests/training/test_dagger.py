@@ -138,3 +138,114 @@ def test_off_path_m_ends_an_episode_at_the_step_that_strays_that_far(tiny_datase
     assert strayed > 0  # some walk does leave the path
     with pytest.raises(SignnavError, match="off_path_m must be"):
         collect_dagger(tiny_dataset, "train", episode_ids[:1], SIM, Factory(), beta=0.0, off_path_m=0.0)
+
+
+@dataclass
+class ScriptedAgent:
+    """A deployed agent's outline (:class:`~signnav.training.data.AgentPolicy`): ``explore`` steps of its
+    own (turning left, the model not fed), then the model's (``action``), the rest another's after
+    ``hand_over`` steps. It logs every action taken, told or its own."""
+
+    explore: int = 2
+    hand_over: int = 12
+    action: int = 1  # MOVE_FORWARD
+    taken: list[list[int]] = field(default_factory=list)
+    told: list[int] = field(default_factory=list)
+    model_saw_frame: bool = False
+    handed_over: bool = False
+    seeds: list[int | None] = field(default_factory=list)
+
+    def reset(self, destination: str, seed: int | None = None) -> None:
+        self.taken.append([])
+        self.seeds.append(seed)
+        self.model_saw_frame = self.handed_over = False
+
+    def act(self, observation) -> int:
+        steps = len(self.taken[-1])
+        self.handed_over = steps >= self.hand_over
+        self.model_saw_frame = self.explore <= steps < self.hand_over
+        action = self.action if self.model_saw_frame else TURN_LEFT
+        self.taken[-1].append(action)
+        return action
+
+    def executed(self, action: int) -> None:
+        self.told.append(action)
+        self.taken[-1][-1] = action
+
+
+@dataclass
+class AgentFactory:
+    made: list[ScriptedAgent] = field(default_factory=list)
+    explore: int = 2
+
+    def __call__(self) -> ScriptedAgent:
+        self.made.append(ScriptedAgent(explore=self.explore))
+        return self.made[-1]
+
+
+def _agent_collection(tiny_dataset, episode_ids, factory, beta, seed=5, workers=1):
+    from signnav.training.data import in_order, iter_sequences
+
+    stream = iter_sequences(
+        tiny_dataset,
+        "train",
+        episode_ids,
+        SIM,
+        workers=workers,
+        seed=seed,
+        beta=beta,
+        policy_factory=factory,
+        agent=True,
+    )
+    return in_order(stream, episode_ids)
+
+
+def test_an_agent_collects_the_models_frames_up_to_the_hand_over(tiny_dataset, episode_ids) -> None:
+    """DAgger by the deployed agent: the episodes run one at a time with the agent's own steps before the
+    model's (not recorded), the model's recorded with the oracle's labels at the states reached, the first
+    with START_ACTION before it; the episode ends at the hand-over."""
+    factory = AgentFactory()
+    sequences = _agent_collection(tiny_dataset, episode_ids, factory, beta=0.0)
+    (agent,) = factory.made  # one chunk: the episodes are of one scene, one agent, reset per episode
+    assert len(agent.taken) == len(sequences) == 3
+    env = SignNavEnv(EnvConfig(str(tiny_dataset), "train", sim=SIM))
+    for sequence, taken, seed in zip(sequences, agent.taken, agent.seeds, strict=True):
+        episode = env.episode_list[env.index_of(sequence.episode_id)]
+        assert seed == episode_seed(5, episode)  # the agent is seeded as signnav eval seeds it
+        _, info = env.reset(seed=seed, options={"episode_id": episode.episode_id})
+        labels, frames, ended = [], [], False
+        for t, action in enumerate(taken):
+            if t >= agent.hand_over:
+                break
+            if t >= agent.explore:
+                labels.append(info["oracle_action"])
+                frames.append(env.sim.frame()[0].copy())
+            observation, _, terminated, truncated, info = env.step(int(action))
+            ended = terminated or truncated
+            if ended:
+                break
+        assert ended or len(taken) == agent.hand_over + 1  # the hand-over's act, then no step
+        assert len(sequence) == len(labels) > 0
+        assert sequence.previous_actions[0] == START_ACTION
+        assert np.array_equal(sequence.previous_actions[1:], sequence.actions[:-1])
+        assert np.all(sequence.actions == 1) and np.array_equal(sequence.oracle_actions, labels)
+        assert np.array_equal(sequence.rgb, np.stack(frames))  # the model's frames, not the explorer's
+    assert agent.told == []  # beta 0: nothing overridden
+
+
+def test_an_agent_collection_mixes_in_the_oracle_and_is_the_same_for_the_same_seed(
+    tiny_dataset, episode_ids
+) -> None:
+    factory = AgentFactory()
+    expert = _agent_collection(tiny_dataset, episode_ids, factory, beta=1.0)
+    for sequence in expert:  # beta 1: every recorded step the oracle's, the agent told where it differs
+        assert np.array_equal(sequence.actions, sequence.oracle_actions)
+    assert 0 < len(factory.made[0].told) <= sum(len(s) for s in expert)
+    one = _agent_collection(tiny_dataset, episode_ids, AgentFactory(), beta=0.5)
+    two = _agent_collection(tiny_dataset, episode_ids, AgentFactory(), beta=0.5, workers=2)
+    assert all(a.same_as(b) for a, b in zip(one, two, strict=True))
+    executed = np.concatenate([s.actions for s in one])
+    oracle = np.concatenate([s.oracle_actions for s in one])
+    assert np.all((executed == oracle) | (executed == 1)) and 0 < np.mean(executed != oracle) < 1
+    # An episode the model saw no frame of (the agent explores to the hand-over) adds nothing.
+    assert _agent_collection(tiny_dataset, episode_ids, AgentFactory(explore=20), beta=0.0) == []

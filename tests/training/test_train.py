@@ -557,6 +557,52 @@ def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
     assert code == 2 and "unstick must be true or false" in err and "\n" not in err
 
 
+def test_deployed_agent_collects_and_scores_with_the_start_agent(
+    tiny_dataset: Path, tmp_path: Path, capsys
+) -> None:
+    """With ``deployed_agent`` DAgger's episodes are the START agent's (the rule agent explores until the
+    first hint, so each recorded episode starts at a frame with a hint in view, START_ACTION before it), and
+    val_seen is scored by it: the same weights end their episodes elsewhere than the bare policy's."""
+    from signnav.models import StartModel, save_checkpoint, start_config
+    from signnav.training.store import FrameStore
+
+    torch.manual_seed(0)
+    init = tmp_path / "init.safetensors"
+    save_checkpoint(init, StartModel(start_config("small", **TINY)))
+    runs = {}
+    for deployed in (False, True):
+        out = tmp_path / f"deployed-{deployed}"
+        config = _config(
+            tiny_dataset,
+            out,
+            init=str(init),
+            teacher_epochs=0,
+            deployed_agent=deployed,
+            dagger_p=0.0,
+            dagger_updates=1,
+            lr=1e-7,
+            dagger_step_limit=2.0,
+        )
+        assert training.train(config)["finished"]
+        store = FrameStore(out / "frames")
+        collected = [store[e.index] for e in store.entries if e.tag == "dagger-1"]
+        scores = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
+        runs[deployed] = (collected, scores[-1])
+    bare, agent = runs[False][0], runs[True][0]
+    assert len(bare) == 3  # every episode, from its first step
+    assert 0 < len(agent) <= 3
+    for sequence in agent:
+        assert sequence.previous_actions[0] == 4 and sequence.hint_visible[0] == 1
+    assert any(not np.all(s.hint_visible) for s in bare)  # the bare policy is recorded from the start
+    left = [runs[deployed][1]["distance_left_m"] for deployed in (False, True)]
+    assert all(np.isfinite(left)) and left[0] != left[1]
+    code = main(
+        ["train", "--data", str(tiny_dataset), "--out", str(tmp_path / "x"), "--set", "deployed_agent=1"]
+    )
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "deployed_agent must be true or false" in err and "\n" not in err
+
+
 def test_train_episodes_limits_teacher_forcing_when_the_store_holds_more(
     tiny_dataset: Path, tmp_path: Path, monkeypatch
 ) -> None:

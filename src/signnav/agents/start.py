@@ -205,6 +205,18 @@ class StartAgent:
     def image_height(self) -> int:
         return int(self.model.config.image_height)
 
+    @property
+    def model_saw_frame(self) -> bool:
+        """Whether the frame the last :meth:`act` was given went into the model's history: False while the
+        agent looked for a sign or the rule agent explored before the first hint, and after the hand-over
+        (DAgger collected by this agent records just those frames, :mod:`signnav.training.data`)."""
+        return not self._searched
+
+    @property
+    def handed_over(self) -> bool:
+        """Whether the rule agent has the rest of the episode (``hand_over`` steps have passed)."""
+        return self.hand_over is not None and self._steps > self.hand_over
+
     def reset(self, destination: str, seed: int | None = None) -> None:
         self.policy.reset(destination, seed)
         self._search_turns = FULL_TURN if self.look_for_sign and not self.explore else 0

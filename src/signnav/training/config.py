@@ -118,6 +118,14 @@ class TrainConfig:
             ``unstick``) wherever the policy drives: in DAgger's collection and in the val_seen scoring, so
             that the policy visits, and is chosen on, the states the deployed agent does (not the loops at a
             wall of a model that never learnt to leave one). False: the bare model, as the paper's.
+        deployed_agent: collect DAgger's episodes, and score val_seen, with the START agent as ``signnav
+            eval --agent start`` runs it (:class:`~signnav.agents.start.StartAgent`, its behaviours around
+            the model at their defaults: the rule agent exploring until the first hint, looking again, the
+            wall reflex, the hand-over), not the bare policy: DAgger then learns at the states the deployed
+            robot visits. Each episode records only the frames that went into the model's history, up to the
+            hand-over (:func:`~signnav.training.data.run_agent_episode`); an episode the model saw no frame of
+            adds nothing. ``unstick`` is then the agent's (on). Episodes run one at a time (the model is not
+            batched), so collection is slower than the batched policy's.
         alternative_labels: count the expert's second opinion (:meth:`~signnav.sim.oracle.Oracle.alternative`,
             recorded at every step of the run's store) as right too: a step where it differs from the
             expert's action costs -log(p(a*) + p(a')) (:func:`~signnav.models.action_loss`). The default
@@ -185,6 +193,7 @@ class TrainConfig:
     inflection_coefficient: float | None = None
     ema_decay: float | None = None
     unstick: bool = False
+    deployed_agent: bool = False
     alternative_labels: bool = False
     mirror: float = 0.0
     train_only: tuple[str, ...] = ()
@@ -232,7 +241,7 @@ class TrainConfig:
         ):
             if not (_number(getattr(self, name)) and low <= getattr(self, name) <= high):
                 raise SignnavError(f"{name} must be in [{low}, {high}], got {getattr(self, name)}")
-        for name in ("unstick", "alternative_labels"):
+        for name in ("unstick", "deployed_agent", "alternative_labels"):
             if not isinstance(getattr(self, name), bool):
                 raise SignnavError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if self.bf16 is not None and not isinstance(self.bf16, bool):

@@ -121,6 +121,24 @@ class Policy(Protocol):
         whose episode has ended is given its last observation again; its action is not used."""
 
 
+@runtime_checkable
+class AgentPolicy(Protocol):
+    """What DAgger runs when the deployed agent collects (:class:`~signnav.agents.start.StartAgent`): one
+    episode at a time, with the behaviours around the model it has on a robot."""
+
+    model_saw_frame: bool  # the frame the last act() was given went into the model's history
+    handed_over: bool  # the rest of the episode is another agent's (the model is not run again)
+
+    def reset(self, destination: str, seed: int | None = None) -> None:
+        """Start an episode towards ``destination``."""
+
+    def act(self, observation: Observation) -> int:
+        """The action for one observation (the environment's layout)."""
+
+    def executed(self, action: int) -> None:
+        """``action``, not the one :meth:`act` returned, was carried out."""
+
+
 @dataclass(frozen=True)
 class CollectJob:
     """One chunk of episodes of one scene to run (picklable: it goes to a worker process).
@@ -137,6 +155,9 @@ class CollectJob:
             runs the oracle alone (beta must be 1).
         off_path_m: an episode ends (as at its step limit) after the step that takes the agent more than
             this many metres from the reference path (None: never); the step that did is the last one kept.
+        agent: ``policy_factory`` makes a deployed agent, not a batched policy (:class:`AgentPolicy`):
+            the episodes run one at a time as ``signnav eval`` runs them, and only the frames that went into
+            the model's history are recorded, up to the hand-over (see :func:`run_agent_episode`).
     """
 
     data: str
@@ -145,8 +166,9 @@ class CollectJob:
     sim: SimConfig
     seed: int = 0
     beta: float = 1.0
-    policy_factory: Callable[[], Policy] | None = None
+    policy_factory: Callable[[], Policy] | Callable[[], AgentPolicy] | None = None
     off_path_m: float | None = None
+    agent: bool = False
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.beta <= 1.0:
@@ -155,6 +177,8 @@ class CollectJob:
             raise SignnavError(f"off_path_m must be > 0 m or None, got {self.off_path_m}")
         if self.policy_factory is None and self.beta < 1.0:
             raise SignnavError(f"beta {self.beta} < 1 needs a policy_factory")
+        if self.agent and self.policy_factory is None:
+            raise SignnavError("a collection by an agent needs a policy_factory")
 
 
 def collect_expert(
@@ -187,10 +211,12 @@ def iter_sequences(
     ray: str | None = None,
     chunk_episodes: int = CHUNK_EPISODES,
     off_path_m: float | None = None,
+    agent: bool = False,
 ) -> Iterator[EpisodeSequence]:
     """The sequences of ``episode_ids`` as their chunks finish (in no fixed order when ``workers > 1``), so
     that a long collection can go to a :class:`~signnav.training.store.FrameStore` chunk by chunk;
-    ``off_path_m``: as :class:`CollectJob`'s."""
+    ``off_path_m`` and ``agent``: as :class:`CollectJob`'s (with ``agent``, an episode the model saw no
+    frame of is left out)."""
     dataset = Dataset(data, max_scenes=1)
     by_id = {e.episode_id: e for e in dataset.episodes(split)}
     missing = [i for i in episode_ids if i not in by_id]
@@ -201,7 +227,7 @@ def iter_sequences(
     chunks = scene_chunks([by_id[i] for i in episode_ids], size=chunk_episodes)
     jobs = [
         CollectJob(
-            str(Path(data)), split, tuple(ids), sim, int(seed), float(beta), policy_factory, off_path_m
+            str(Path(data)), split, tuple(ids), sim, int(seed), float(beta), policy_factory, off_path_m, agent
         )
         for ids in chunks
     ]
@@ -209,9 +235,9 @@ def iter_sequences(
 
 
 def in_order(sequences: Iterator[EpisodeSequence], episode_ids: Sequence[int]) -> list[EpisodeSequence]:
-    """The sequences in the order of ``episode_ids``."""
+    """The sequences in the order of ``episode_ids`` (those an agent's collection left out skipped)."""
     by_id = {s.episode_id: s for s in sequences}
-    return [by_id[i] for i in episode_ids]
+    return [by_id[i] for i in episode_ids if i in by_id]
 
 
 _WORKER: dict[str, Any] = {}
@@ -226,6 +252,25 @@ def collect_chunk(job: CollectJob) -> list[EpisodeSequence]:
     if len(scenes) != 1:
         raise SignnavError(f"a collection chunk holds episodes of one scene, got {sorted(scenes)}")
     assets = dataset.assets(episodes[0].scene_id, job.sim)
+    if job.agent:
+        agent = job.policy_factory()  # type: ignore[misc]
+        sequences = []
+        for episode, mixer in zip(episodes, _mixing_rngs(job.seed, episodes), strict=True):
+            recorder = _Recorder()
+            run_agent_episode(
+                Simulator(job.sim, fields),
+                assets,
+                episode,
+                agent,
+                recorder,
+                mixer,
+                job.beta,
+                job.seed,
+                job.off_path_m,
+            )
+            if recorder.steps["actions"]:
+                sequences.append(recorder.sequence(episode))
+        return sequences
     sims = []
     for episode in episodes:
         sim = Simulator(job.sim, fields)
@@ -281,6 +326,46 @@ def _run_lockstep(
             previous[i] = executed[k]
             strayed = off_path_m is not None and sims[i].distance_to_path() > off_path_m
             running[i] = not (outcome.stopped or outcome.truncated or strayed)
+
+
+def run_agent_episode(
+    sim: Simulator,
+    assets: SceneAssets,
+    episode: Episode,
+    agent: AgentPolicy,
+    recorder: _Recorder,
+    mixer: np.random.Generator,
+    beta: float,
+    seed: int = 0,
+    off_path_m: float | None = None,
+) -> None:
+    """Run ``episode`` with the deployed ``agent`` as ``signnav eval`` would (the same episode seed for the
+    simulator and the agent), recording the steps whose frame went into the model's history: from the
+    model's first frame (after a look for a sign, or the rule agent's exploring, before the first hint) to the
+    hand-over, when the episode ends. At each recorded step the oracle's action is the target, and is the
+    one executed with probability ``beta`` (the agent is told); the model's first recorded step has
+    ``START_ACTION`` before it, as its history has. The episode also ends at STOP, at the step limit, and
+    with ``off_path_m`` as :class:`CollectJob` says."""
+    this_seed = episode_seed(seed, episode)
+    sim.reset(assets, episode, np.random.default_rng(this_seed))
+    agent.reset(episode.goal.place, seed=this_seed)
+    previous = START_ACTION
+    while True:
+        observation = {key: value[0] for key, value in _observe([sim], assets).items()}
+        action = int(agent.act(observation))
+        if agent.handed_over:
+            return
+        if agent.model_saw_frame:
+            oracle, alternative = sim.oracle_actions()
+            if mixer.random() < beta and int(oracle) != action:
+                action = int(oracle)
+                agent.executed(action)
+            recorder.add(observation, int(oracle), int(alternative), action, previous)
+            previous = action
+        outcome = sim.step(action)
+        strayed = off_path_m is not None and sim.distance_to_path() > off_path_m
+        if outcome.stopped or outcome.truncated or strayed:
+            return
 
 
 def _observe(sims: list[Simulator], assets: SceneAssets) -> Observation:

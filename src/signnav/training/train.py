@@ -443,13 +443,16 @@ def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: flo
 
     expert = tag == "expert"
     factory = None
-    if mixing < 1.0:
+    agent = config.deployed_agent and not expert
+    if mixing < 1.0 or agent:
         from signnav.models import save_checkpoint
 
         policy_path = out / f"policy-{tag}.safetensors"
         if not policy_path.exists():  # the policy of this iteration: the weights as it starts
             save_checkpoint(policy_path, model)
-        factory = CheckpointPolicy(str(policy_path), config.unstick)
+        factory = (
+            CheckpointAgent(str(policy_path)) if agent else CheckpointPolicy(str(policy_path), config.unstick)
+        )
     stream = iter_sequences(
         config.data,
         "train",
@@ -460,6 +463,7 @@ def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: flo
         beta=mixing,
         policy_factory=factory,
         off_path_m=None if expert else config.dagger_off_path_m,
+        agent=agent,
     )
     store.add(stream, tag=tag)
 
@@ -486,6 +490,19 @@ class CheckpointPolicy:
         from signnav.models.policy import BatchStartPolicy
 
         return BatchStartPolicy(load_checkpoint(self.path)[0], unstick=self.unstick)
+
+
+@dataclass(frozen=True)
+class CheckpointAgent:
+    """Makes, in a worker, the START agent of a checkpoint with its behaviours at their defaults, as
+    ``signnav eval --agent start --checkpoint PATH`` runs it (picklable)."""
+
+    path: str
+
+    def __call__(self):
+        from signnav.agents.start import StartAgent
+
+        return StartAgent(self.path)
 
 
 def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any], replica: tuple[int, int]):
@@ -583,6 +600,7 @@ def _finish_phase(
         config.workers,
         out,
         unstick=config.unstick,
+        agent=config.deployed_agent,
     )
     record = {
         "phase": phase.name,
