@@ -8,7 +8,9 @@ unstick=false --agent-set explore=false --agent-set look_again=null --agent-set 
 (the bare greedy policy, without the agent's behaviours around the model; with ``unstick``, as
 ``unstick=true`` does; the same episode seed), so the SR and SPL are those of that ``signnav eval`` on the
 same episodes when it renders as the run does (the model's image and crop sizes; the step limit is set by
-the run's expert).
+the run's expert). With ``agent`` (a run's ``deployed_agent``) the episodes are the START agent's with its
+behaviours at their defaults, as plain ``signnav eval --agent start`` runs them (on 200 lsi val_seen
+episodes the shipped file scored 0.845 both ways).
 """
 
 from __future__ import annotations
