@@ -173,6 +173,28 @@ def test_a_wall_arrival_marks_the_middle_of_its_room_or_the_start_of_a_dead_end(
     assert np.allclose(arrival_goal(hanging, room, None, config), [2.0, config.hanging_goal_m])
 
 
+def test_wall_goal_rise_decides_how_slow_a_rise_still_leads_into_the_room() -> None:
+    """A mark on the end wall of a room whose side wall runs off at a slant: along the mark's normal the
+    clearance rises by about 0.29 m a metre until the far wall. At the default (0.5 a metre) that is no
+    rise, and the goal is put at the near end of the range; at 0.1 the rise is followed into the room."""
+    mark = Sighting(np.array([0.0, 0.0]), 0.0, "wall", "arrival", 0)  # on the wall x = 0, facing +x
+    xs = np.arange(0.0, 8.0, 0.05)
+    walls = np.concatenate(
+        [
+            np.stack([np.zeros(60), np.linspace(-3.0, 3.0, 60)], 1),  # the mark's own wall
+            np.stack([xs, 0.6 + 0.3 * xs], 1),  # the slanted side wall
+            np.stack([np.full(60, 6.0), np.linspace(-3.0, 3.0, 60)], 1),  # the far wall
+        ]
+    )
+    low, high = RuleAgentConfig().wall_goal_range_m
+    default = arrival_goal(mark, walls, None, RuleAgentConfig())
+    slow = arrival_goal(mark, walls, None, RuleAgentConfig(wall_goal_rise=0.1))
+    assert default[0] == pytest.approx(low) and abs(default[1]) < 1e-9
+    assert 2.5 < slow[0] <= high and abs(slow[1]) < 1e-9
+    with pytest.raises(ValueError, match="wall_goal_rise must be in"):
+        RuleAgentConfig(wall_goal_rise=-0.1)
+
+
 def test_is_registered_and_not_privileged() -> None:
     agent = make_agent("rule")
     assert isinstance(agent, RuleAgent) and agent.privileged is False

@@ -69,6 +69,10 @@ the action of their mean (:class:`~signnav.models.policy.StartPolicy`). Off by d
 episodes with the stage-4 checkpoint it gave SR 0.7225 against 0.7375 (benchmarks/README.md "The frame and
 its mirror image").
 
+``rule_options={"field": value, ...}`` sets fields of the rule agent's config
+(:class:`~signnav.agents.rule.RuleAgentConfig`) for the rule agent that explores and takes the hand-over
+(default: its defaults).
+
 ``ensemble=["other.safetensors", ...]`` runs those checkpoints beside the main one, each with its own
 history, and takes the action of the mean of all the models' log-probabilities (an ensemble; the models
 must take the same image and hint sizes; not with ``mirror=True``). With an ensemble, ``stop_threshold`` is
@@ -122,6 +126,7 @@ class StartAgent:
         look_again: int | None = 60,
         explore: bool = True,
         hand_over: int | None = 300,
+        rule_options: dict[str, Any] | None = None,
     ) -> None:
         if ensemble is not None and (
             not isinstance(ensemble, (list, tuple))
@@ -187,10 +192,15 @@ class StartAgent:
         self.explore = explore
         self.hand_over = hand_over
         self._explorer = None
+        if rule_options is not None and not isinstance(rule_options, dict):
+            raise SignnavError(f"rule_options must be a dict of RuleAgentConfig fields, got {rule_options!r}")
         if explore or hand_over is not None:
             from signnav.agents.rule import RuleAgent
 
-            self._explorer = RuleAgent()
+            try:
+                self._explorer = RuleAgent(**(rule_options or {}))
+            except (TypeError, ValueError) as error:
+                raise SignnavError(f"rule_options: {error}") from None
         self._exploring = False  # the rule agent drives: no hint has been in view yet this episode
         self._unseen = 0  # the model's steps since a hint was last in view
         self._again_turns = 0  # turns left to make looking again

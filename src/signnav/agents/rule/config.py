@@ -32,7 +32,7 @@ class RuleAgentConfig:
       ``max_reading_angle_deg``.
     - **Set by hand when the agent was written, not measured**: ``min_read_score``,
       ``min_clipped_read_score``, ``stop_radius`` (inside the 1 m success radius with room for the 0.25 m
-      step).
+      step), ``wall_goal_rise``.
 
     Attributes:
         hfov_deg: the camera's horizontal field of view, degrees.
@@ -47,6 +47,11 @@ class RuleAgentConfig:
         hanging_goal_m: a hanging arrival mark hangs this far beyond its goal.
         wall_goal_range_m: (least, most) distance of a goal from its wall-mounted arrival mark, as the agent
             assumes it (the signage puts them 1.2 to 3.9 m apart; at most 3.3 m is within 1 m of nearly all).
+        wall_goal_rise: along a wall mark's normal, the clearance from the walls counts as still rising
+            while it grows by more than this per metre; where it stops rising the plateau, and the goal's
+            estimate, begins (:func:`~signnav.agents.rule.geometry.arrival_goal`). Set by hand (0.5); along a
+            corridor seen at a slant the clearance rises more slowly than that, and the goal is put at the
+            near end of the range (benchmarks/README.md "The rule agent's wall-mark goals").
         wall_turn_m: a wall face's decision point is this far in front of it.
         hanging_turn_m: a hanging face's decision point is this far beyond it.
         stop_radius: STOP when the estimated goal is this near.
@@ -73,6 +78,7 @@ class RuleAgentConfig:
     min_clipped_read_score: float = 0.75
     hanging_goal_m: float = 1.5
     wall_goal_range_m: tuple[float, float] = (1.15, 3.3)
+    wall_goal_rise: float = 0.5
     wall_turn_m: float = 1.4
     hanging_turn_m: float = 1.1
     stop_radius: float = 0.45
@@ -91,6 +97,8 @@ class RuleAgentConfig:
             raise ValueError(f"RuleAgentConfig.hfov_deg must be in [10, 170], got {self.hfov_deg}")
         if self.body_radius <= 0 or self.stop_radius <= 0:
             raise ValueError("RuleAgentConfig.body_radius and stop_radius must be positive")
+        if not 0.0 <= self.wall_goal_rise <= 10.0:
+            raise ValueError(f"RuleAgentConfig.wall_goal_rise must be in [0, 10], got {self.wall_goal_rise}")
         if not 0 < self.wall_goal_range_m[0] <= self.wall_goal_range_m[1]:
             raise ValueError(
                 f"RuleAgentConfig.wall_goal_range_m must be (least, most) > 0, got {self.wall_goal_range_m}"

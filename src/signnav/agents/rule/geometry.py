@@ -127,6 +127,9 @@ def free_distances(scan: np.ndarray, offsets: np.ndarray, radius: float, limit: 
     return np.clip(reach.min(axis=1), 0.0, limit)
 
 
+STEP_M = 0.1  # the spacing of the points along a wall mark's normal where arrival_goal looks for the goal
+
+
 def arrival_goal(
     sign: Sighting, walls: np.ndarray, here: np.ndarray | None, config: RuleAgentConfig
 ) -> np.ndarray:
@@ -141,7 +144,7 @@ def arrival_goal(
     reach = 2.0 * high  # the line is followed beyond the goals' range, to see whether the room ends there
     if here is not None:
         reach = max(low, min(reach, float(np.linalg.norm(here - sign.position)) - 0.25))
-    steps = np.arange(low, reach + 1e-9, 0.1)
+    steps = np.arange(low, reach + 1e-9, STEP_M)
     candidates = sign.position + steps[:, None] * facing
     points = walls[np.isfinite(walls[:, 0])]
     points = points[np.abs(points - sign.position).max(axis=1) < reach + 4.0]
@@ -153,7 +156,7 @@ def arrival_goal(
     clearance = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
     # Away from the wall the clearance rises to a plateau (as high as the room is wide from the line): the
     # goal is the plateau's middle where a wall ends it (a room), its start where it does not (a corridor).
-    rising = np.flatnonzero(np.diff(clearance) < 0.05)
+    rising = np.flatnonzero(np.diff(clearance) < config.wall_goal_rise * STEP_M)
     first = int(rising[0]) if len(rising) else len(clearance) - 1
     level, last = clearance[first], first
     while last + 1 < len(clearance) and abs(clearance[last + 1] - level) <= 0.08:
