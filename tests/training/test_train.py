@@ -516,11 +516,33 @@ def _held_forward_pairs(sequence) -> int:
     return sum(a and b for a, b in zip(held[:-1], held[1:], strict=True))
 
 
+def _one_dagger_iteration(data: Path, out: Path, init: Path, **changes):
+    """One DAgger iteration from ``init`` with the policy driving (a tiny step, so the weights stay): the
+    episodes it collected and its val_seen score."""
+    from signnav.training.store import FrameStore
+
+    config = _config(
+        data,
+        out,
+        init=str(init),
+        teacher_epochs=0,
+        dagger_p=0.0,
+        dagger_updates=1,
+        lr=1e-7,
+        dagger_step_limit=2.0,
+        **changes,
+    )
+    assert training.train(config)["finished"]
+    store = FrameStore(out / "frames")
+    collected = [store[e.index] for e in store.entries if e.tag == "dagger-1"]
+    scores = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
+    return collected, scores[-1]
+
+
 def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
     tiny_dataset: Path, tmp_path: Path, capsys
 ) -> None:
     from signnav.models import StartModel, save_checkpoint, start_config
-    from signnav.training.store import FrameStore
 
     torch.manual_seed(0)
     model = StartModel(start_config("small", **TINY))
@@ -530,23 +552,10 @@ def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
     save_checkpoint(init, model)
     runs = {}
     for unstick in (False, True):
-        out = tmp_path / f"unstick-{unstick}"
-        config = _config(
-            tiny_dataset,
-            out,
-            init=str(init),
-            teacher_epochs=0,
-            unstick=unstick,
-            dagger_p=0.0,
-            dagger_updates=1,
-            lr=1e-7,
-            dagger_step_limit=2.0,
+        collected, score = _one_dagger_iteration(
+            tiny_dataset, tmp_path / f"unstick-{unstick}", init, unstick=unstick
         )
-        assert training.train(config)["finished"]
-        store = FrameStore(out / "frames")
-        collected = [store[e.index] for e in store.entries if e.tag == "dagger-1"]
-        scores = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
-        runs[unstick] = (sum(_held_forward_pairs(s) for s in collected), scores[-1])
+        runs[unstick] = (sum(_held_forward_pairs(s) for s in collected), score)
     # DAgger's own episodes: the bare policy presses on into a wall; the reflex never drives into one twice.
     assert runs[False][0] > 0 and runs[True][0] == 0
     # The val_seen scoring runs the reflex too: the same weights end their episodes elsewhere.
@@ -564,30 +573,16 @@ def test_deployed_agent_collects_and_scores_with_the_start_agent(
     first hint, so each recorded episode starts at a frame with a hint in view, START_ACTION before it), and
     val_seen is scored by it: the same weights end their episodes elsewhere than the bare policy's."""
     from signnav.models import StartModel, save_checkpoint, start_config
-    from signnav.training.store import FrameStore
 
     torch.manual_seed(0)
     init = tmp_path / "init.safetensors"
     save_checkpoint(init, StartModel(start_config("small", **TINY)))
-    runs = {}
-    for deployed in (False, True):
-        out = tmp_path / f"deployed-{deployed}"
-        config = _config(
-            tiny_dataset,
-            out,
-            init=str(init),
-            teacher_epochs=0,
-            deployed_agent=deployed,
-            dagger_p=0.0,
-            dagger_updates=1,
-            lr=1e-7,
-            dagger_step_limit=2.0,
+    runs = {
+        deployed: _one_dagger_iteration(
+            tiny_dataset, tmp_path / f"deployed-{deployed}", init, deployed_agent=deployed
         )
-        assert training.train(config)["finished"]
-        store = FrameStore(out / "frames")
-        collected = [store[e.index] for e in store.entries if e.tag == "dagger-1"]
-        scores = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
-        runs[deployed] = (collected, scores[-1])
+        for deployed in (False, True)
+    }
     bare, agent = runs[False][0], runs[True][0]
     assert len(bare) == 3  # every episode, from its first step
     assert 0 < len(agent) <= 3
