@@ -183,8 +183,9 @@ class AgentFactory:
         return self.made[-1]
 
 
-def _agent_collection(tiny_dataset, episode_ids, factory, beta, seed=5, workers=1):
-    from signnav.training.data import in_order, iter_sequences
+def _agent_collection(tiny_dataset, episode_ids, factory, beta, seed=5, workers=1, chunk_episodes=16):
+    """An agent's collection's sequences in the order of ``episode_ids`` (those it left out absent)."""
+    from signnav.training.data import iter_sequences
 
     stream = iter_sequences(
         tiny_dataset,
@@ -196,8 +197,10 @@ def _agent_collection(tiny_dataset, episode_ids, factory, beta, seed=5, workers=
         beta=beta,
         policy_factory=factory,
         agent=True,
+        chunk_episodes=chunk_episodes,
     )
-    return in_order(stream, episode_ids)
+    by_id = {s.episode_id: s for s in stream}
+    return [by_id[i] for i in episode_ids if i in by_id]
 
 
 def test_an_agent_collects_the_models_frames_up_to_the_hand_over(tiny_dataset, episode_ids) -> None:
@@ -240,12 +243,80 @@ def test_an_agent_collection_mixes_in_the_oracle_and_is_the_same_for_the_same_se
     expert = _agent_collection(tiny_dataset, episode_ids, factory, beta=1.0)
     for sequence in expert:  # beta 1: every recorded step the oracle's, the agent told where it differs
         assert np.array_equal(sequence.actions, sequence.oracle_actions)
-    assert 0 < len(factory.made[0].told) <= sum(len(s) for s in expert)
+    told = factory.made[0].told  # in the episodes' order: the oracle's action at each step that differed
+    assert 0 < len(told) <= sum(len(s) for s in expert)
+    assert told == [
+        int(s.oracle_actions[t]) for s in expert for t in range(len(s)) if s.oracle_actions[t] != 1
+    ]
     one = _agent_collection(tiny_dataset, episode_ids, AgentFactory(), beta=0.5)
-    two = _agent_collection(tiny_dataset, episode_ids, AgentFactory(), beta=0.5, workers=2)
+    two = _agent_collection(tiny_dataset, episode_ids, AgentFactory(), beta=0.5, workers=2, chunk_episodes=1)
     assert all(a.same_as(b) for a, b in zip(one, two, strict=True))
     executed = np.concatenate([s.actions for s in one])
     oracle = np.concatenate([s.oracle_actions for s in one])
     assert np.all((executed == oracle) | (executed == 1)) and 0 < np.mean(executed != oracle) < 1
     # An episode the model saw no frame of (the agent explores to the hand-over) adds nothing.
     assert _agent_collection(tiny_dataset, episode_ids, AgentFactory(explore=20), beta=0.0) == []
+
+
+@dataclass
+class WatchedStartAgent:
+    """Makes the real START agent (tiny random model) with short look-again and hand-over, and logs what its
+    model is fed at every step: the previous action and the frame (picklable only for one worker)."""
+
+    checkpoint: str
+    fed: list[list[tuple[int, np.ndarray]]] = field(default_factory=list)
+
+    def __call__(self):
+        from signnav.agents.start import StartAgent
+
+        agent = StartAgent(self.checkpoint, look_again=2, hand_over=10)
+        policy, real_act, real_reset = agent.policy, agent.policy.act, agent.reset
+
+        def act(observation):
+            self.fed[-1].append((int(policy._previous), observation["rgb"].copy()))
+            return real_act(observation)
+
+        def reset(destination, seed=None):
+            self.fed.append([])
+            real_reset(destination, seed)
+
+        policy.act, agent.reset = act, reset
+        return agent
+
+
+def test_a_start_agent_collection_records_what_its_model_was_fed(tiny_dataset, episode_ids, tmp_path) -> None:
+    """With the real agent (the rule agent exploring, look-again circles, the wall reflex, the hand-over and
+    the oracle mixed in), each recorded step is a frame the model was fed, with the previous action it was
+    fed, and no other: the sequences are the model's own histories."""
+    torch = pytest.importorskip("torch")
+    from signnav.models import StartModel, save_checkpoint, start_config
+
+    tiny = dict(
+        image_height=32,
+        image_width=32,
+        cnn_channels=(8, 16),
+        patch_cells=2,
+        hidden_size=32,
+        spatial_depth=1,
+        spatial_heads=2,
+        temporal_depth=1,
+        temporal_heads=2,
+        history_length=3,
+        hint_channels=(8, 16),
+        hint_size=16,
+    )
+    torch.manual_seed(0)
+    path = tmp_path / "tiny.safetensors"
+    save_checkpoint(path, StartModel(start_config("small", **tiny)))
+    ids = [e.episode_id for e in Dataset(tiny_dataset).episodes("train")][:6]
+    factory = WatchedStartAgent(str(path))
+    sequences = {s.episode_id: s for s in _agent_collection(tiny_dataset, ids, factory, beta=0.5)}
+    assert sequences and len(factory.fed) == len(ids)
+    for episode_id, fed in zip(ids, factory.fed, strict=True):
+        if episode_id not in sequences:
+            assert fed == []  # the model saw no frame of it
+            continue
+        sequence = sequences[episode_id]
+        assert len(sequence) == len(fed) <= 10
+        assert [p for p, _ in fed] == sequence.previous_actions.tolist()
+        assert np.array_equal(np.stack([f for _, f in fed]), sequence.rgb)

@@ -570,13 +570,17 @@ def test_deployed_agent_collects_and_scores_with_the_start_agent(
     tiny_dataset: Path, tmp_path: Path, capsys
 ) -> None:
     """With ``deployed_agent`` DAgger's episodes are the START agent's (the rule agent explores until the
-    first hint, so each recorded episode starts at a frame with a hint in view, START_ACTION before it), and
-    val_seen is scored by it: the same weights end their episodes elsewhere than the bare policy's."""
+    first hint, so each recorded episode starts at a frame with a hint in view, START_ACTION before it; its
+    wall reflex leaves a wall the bare policy presses on into), and val_seen is scored by it: the same
+    weights end their episodes elsewhere than the bare policy's."""
     from signnav.models import StartModel, save_checkpoint, start_config
 
     torch.manual_seed(0)
-    init = tmp_path / "init.safetensors"
-    save_checkpoint(init, StartModel(start_config("small", **TINY)))
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():  # a policy that always drives on, turning left as its second choice
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    init = tmp_path / "forward.safetensors"
+    save_checkpoint(init, model)
     runs = {
         deployed: _one_dagger_iteration(
             tiny_dataset, tmp_path / f"deployed-{deployed}", init, deployed_agent=deployed
@@ -588,7 +592,12 @@ def test_deployed_agent_collects_and_scores_with_the_start_agent(
     assert 0 < len(agent) <= 3
     for sequence in agent:
         assert sequence.previous_actions[0] == 4 and sequence.hint_visible[0] == 1
-    assert any(not np.all(s.hint_visible) for s in bare)  # the bare policy is recorded from the start
+    # The agent's wall reflex drives: it never presses on into a wall, as the bare policy does.
+    assert sum(_held_forward_pairs(s) for s in bare) > 0
+    assert sum(_held_forward_pairs(s) for s in agent) == 0
+    # The episodes the model saw no frame of are written down, so that a resumed run does not run them again.
+    empty = json.loads((tmp_path / "deployed-True" / "empty-dagger-1.json").read_text())["episode_ids"]
+    assert sorted([s.episode_id for s in agent] + empty) == sorted(s.episode_id for s in bare)
     left = [runs[deployed][1]["distance_left_m"] for deployed in (False, True)]
     assert all(np.isfinite(left)) and left[0] != left[1]
     code = main(

@@ -194,6 +194,8 @@ class StartAgent:
         self._explorer = None
         if rule_options is not None and not isinstance(rule_options, dict):
             raise SignnavError(f"rule_options must be a dict of RuleAgentConfig fields, got {rule_options!r}")
+        if rule_options and not explore and hand_over is None:
+            raise SignnavError("rule_options needs a rule agent beside the model (explore or hand_over)")
         if explore or hand_over is not None:
             from signnav.agents.rule import RuleAgent
 
@@ -224,7 +226,8 @@ class StartAgent:
 
     @property
     def handed_over(self) -> bool:
-        """Whether the rule agent has the rest of the episode (``hand_over`` steps have passed)."""
+        """Whether the last :meth:`act` gave the robot to the rule agent for the rest of the episode
+        (``hand_over`` steps had passed before it)."""
         return self.hand_over is not None and self._steps > self.hand_over
 
     def reset(self, destination: str, seed: int | None = None) -> None:

@@ -235,9 +235,9 @@ def iter_sequences(
 
 
 def in_order(sequences: Iterator[EpisodeSequence], episode_ids: Sequence[int]) -> list[EpisodeSequence]:
-    """The sequences in the order of ``episode_ids`` (those an agent's collection left out skipped)."""
+    """The sequences in the order of ``episode_ids``."""
     by_id = {s.episode_id: s for s in sequences}
-    return [by_id[i] for i in episode_ids if i in by_id]
+    return [by_id[i] for i in episode_ids]
 
 
 _WORKER: dict[str, Any] = {}
@@ -345,7 +345,9 @@ def run_agent_episode(
     hand-over, when the episode ends. At each recorded step the oracle's action is the target, and is the
     one executed with probability ``beta`` (the agent is told); the model's first recorded step has
     ``START_ACTION`` before it, as its history has. The episode also ends at STOP, at the step limit, and
-    with ``off_path_m`` as :class:`CollectJob` says."""
+    with ``off_path_m`` as :class:`CollectJob` says (also while the rule agent explores, before the model's
+    first frame). Beta applies to the model's frames only: at beta 1 the steps before the first hint are
+    still the agent's."""
     this_seed = episode_seed(seed, episode)
     sim.reset(assets, episode, np.random.default_rng(this_seed))
     agent.reset(episode.goal.place, seed=this_seed)

@@ -420,10 +420,21 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
         )
         collections.append((f"dagger-{phase.iteration}", ids, beta(phase.iteration, config.dagger_p)))
     for tag, ids, mixing in collections:
-        have = store.episode_ids(tag)
+        have = store.episode_ids(tag) | _empty_episodes(out, tag)
         todo = [i for i in ids if i not in have]
         if todo:
             _render(store, config, phase, tag, todo, mixing, out, model)
+            if config.deployed_agent and tag != "expert":  # so that a resumed run does not run them again
+                empty = sorted(set(todo) - store.episode_ids(tag))
+                write_json(out / f"empty-{tag}.json", {"episode_ids": empty})
+
+
+def _empty_episodes(out: Path, tag: str) -> set[int]:
+    """The episodes of collection ``tag`` that recorded no frame (the deployed agent's model saw none)."""
+    path = out / f"empty-{tag}.json"
+    if not path.is_file():
+        return set()
+    return {int(i) for i in read_json_object(path, "empty episodes").get("episode_ids", [])}
 
 
 def _expert_share(config: TrainConfig, phase: Phase, train_ids: list[int]) -> list[int]:

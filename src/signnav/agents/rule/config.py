@@ -48,7 +48,7 @@ class RuleAgentConfig:
         wall_goal_range_m: (least, most) distance of a goal from its wall-mounted arrival mark, as the agent
             assumes it (the signage puts them 1.2 to 3.9 m apart; at most 3.3 m is within 1 m of nearly all).
         wall_goal_rise: along a wall mark's normal, the clearance from the walls counts as still rising
-            while it grows by more than this per metre; where it stops rising the plateau, and the goal's
+            while it grows by at least this per metre; where it stops rising the plateau, and the goal's
             estimate, begins (:func:`~signnav.agents.rule.geometry.arrival_goal`). Set by hand (0.5); along a
             corridor seen at a slant the clearance rises more slowly than that, and the goal is put at the
             near end of the range (benchmarks/README.md "The rule agent's wall-mark goals").
