@@ -516,7 +516,7 @@ def _held_forward_pairs(sequence) -> int:
     return sum(a and b for a, b in zip(held[:-1], held[1:], strict=True))
 
 
-def _one_dagger_iteration(data: Path, out: Path, init: Path, **changes):
+def _one_dagger_iteration(data: Path, out: Path, init: Path, agent=None, **changes):
     """One DAgger iteration from ``init`` with the policy driving (a tiny step, so the weights stay): the
     episodes it collected and its val_seen score."""
     from signnav.training.store import FrameStore
@@ -532,7 +532,7 @@ def _one_dagger_iteration(data: Path, out: Path, init: Path, **changes):
         dagger_step_limit=2.0,
         **changes,
     )
-    assert training.train(config)["finished"]
+    assert training.train(config, agent=agent)["finished"]
     store = FrameStore(out / "frames")
     collected = [store[e.index] for e in store.entries if e.tag == "dagger-1"]
     scores = [json.loads(line) for line in (out / "history.jsonl").read_text().splitlines()]
@@ -581,9 +581,17 @@ def test_deployed_agent_collects_and_scores_with_the_start_agent(
         model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
     init = tmp_path / "forward.safetensors"
     save_checkpoint(init, model)
+    from signnav.agents.start import StartAgent
+
+    with pytest.raises(SignnavError, match="deployed_agent needs the agent that collects"):
+        _one_dagger_iteration(tiny_dataset, tmp_path / "no-agent", init, deployed_agent=True)
     runs = {
         deployed: _one_dagger_iteration(
-            tiny_dataset, tmp_path / f"deployed-{deployed}", init, deployed_agent=deployed
+            tiny_dataset,
+            tmp_path / f"deployed-{deployed}",
+            init,
+            agent=StartAgent if deployed else None,
+            deployed_agent=deployed,
         )
         for deployed in (False, True)
     }

@@ -110,7 +110,12 @@ def _train(args: argparse.Namespace) -> int:
             "model_overrides": {**fields.get("model_overrides", {}), **model},
         }
     )
-    summary = train(config)
+    agent = None
+    if config.deployed_agent:
+        from signnav.agents.start import StartAgent
+
+        agent = StartAgent  # made in each worker from the checkpoint it collects or is scored with
+    summary = train(config, agent=agent)
     print(json.dumps(summary, indent=1))
     if not summary["finished"] and args.stage != "teacher":
         print("signnav: the run stopped part way; run the same command again to go on", file=sys.stderr)

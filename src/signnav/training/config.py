@@ -125,7 +125,9 @@ class TrainConfig:
             robot visits. Each episode records only the frames that went into the model's history, up to the
             hand-over (:func:`~signnav.training.data.run_agent_episode`); an episode the model saw no frame of
             adds nothing. ``unstick`` is then the agent's (on). Episodes run one at a time (the model is not
-            batched); 800 lsi train episodes took about 6 minutes on 2 workers, as the batched policy's.
+            batched); 800 lsi train episodes took about 6 minutes on 2 workers, as the batched policy's. The
+            agents are a stage above training: ``signnav train`` hands the run the START agent; from Python,
+            ``train(config, agent=StartAgent)``.
         alternative_labels: count the expert's second opinion (:meth:`~signnav.sim.oracle.Oracle.alternative`,
             recorded at every step of the run's store) as right too: a step where it differs from the
             expert's action costs -log(p(a*) + p(a')) (:func:`~signnav.models.action_loss`). The default

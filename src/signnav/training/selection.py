@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +40,7 @@ class ScoreJob:
     seed: int
     episode_ids: tuple[int, ...]
     unstick: bool = False
-    agent: bool = False
+    agent: Callable[[str], Any] | None = None
 
 
 def score_policy(
@@ -52,14 +53,15 @@ def score_policy(
     workers: int = 1,
     scratch: str | os.PathLike[str] | None = None,
     unstick: bool = False,
-    agent: bool = False,
+    agent: Callable[[str], Any] | None = None,
 ) -> dict[str, Any]:
     """SR, SPL and the mean distance left of ``model`` run greedily on ``episodes`` episodes of ``split``
     (spread over it), in ``workers`` processes. The weights are written to a temporary checkpoint in
     ``scratch`` (a folder; the system's temporary folder by default) for the workers to load. ``unstick``:
-    with the wall reflex (:class:`~signnav.models.policy.WallReflex`). ``agent``: run the START agent with
-    its behaviours around the model at their defaults instead (as ``signnav eval --agent start`` does;
-    ``unstick`` is then the agent's)."""
+    with the wall reflex (:class:`~signnav.models.policy.WallReflex`). ``agent``: run the agent it makes from
+    the checkpoint's path instead (picklable, e.g. :class:`signnav.agents.start.StartAgent`: its behaviours
+    around the model at their defaults, as ``signnav eval --agent start`` runs it; ``unstick`` is then the
+    agent's)."""
     from signnav.env.data import Dataset
     from signnav.models import save_checkpoint
 
@@ -71,7 +73,7 @@ def score_policy(
         path = str(Path(folder) / "policy.safetensors")
         save_checkpoint(path, model)
         jobs = [
-            ScoreJob(str(data), split, sim, path, int(seed), tuple(ids), bool(unstick), bool(agent))
+            ScoreJob(str(data), split, sim, path, int(seed), tuple(ids), bool(unstick), agent)
             for ids in scene_chunks(chosen)
         ]
         rows = {row[0]: row[1:] for row in map_chunks(score_chunk, jobs, workers=workers)}
@@ -95,10 +97,8 @@ def score_chunk(job: ScoreJob) -> list[tuple[int, float, float, float]]:
 
     env = SignNavEnv(EnvConfig(job.data, job.split, max_scenes=1, sim=job.sim))  # type: ignore[arg-type]
     by_id = {e.episode_id: e for e in env.episode_list}
-    if job.agent:
-        from signnav.agents.start import StartAgent
-
-        policy = StartAgent(job.checkpoint)
+    if job.agent is not None:
+        policy = job.agent(job.checkpoint)
     else:
         policy = StartPolicy(load_checkpoint(job.checkpoint)[0], unstick=job.unstick)
     rows = []

@@ -29,6 +29,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -92,8 +93,12 @@ def learning_rate(update: int, phase: Phase, config: TrainConfig, updates_in_sta
     return config.lr * (0.1 + 0.9 * 0.5 * (1.0 + math.cos(math.pi * progress)))
 
 
-def train(config: TrainConfig) -> dict[str, Any]:
+def train(config: TrainConfig, agent: Callable[[str], Any] | None = None) -> dict[str, Any]:
     """Run (or resume) the training of ``config``; returns the run's summary (see the module).
+
+    ``agent`` makes the deployed agent from a checkpoint's path, for ``config.deployed_agent`` (a picklable
+    callable, e.g. the class :class:`signnav.agents.start.StartAgent`, which ``signnav train`` passes; the
+    agents are a stage above training, so the run is handed it).
 
     ``stage="teacher"`` stops after the teacher-forcing phases; ``"dagger"`` goes on from there (the run
     folder must have finished them); ``"all"`` runs both. Under ``torchrun`` (``WORLD_SIZE`` > 1) every
@@ -105,6 +110,11 @@ def train(config: TrainConfig) -> dict[str, Any]:
     from signnav.models.precision import use_bf16
     from signnav.training.store import FrameStore
 
+    if config.deployed_agent and not callable(agent):
+        raise SignnavError(
+            "deployed_agent needs the agent that collects: train(config, agent=StartAgent) "
+            "(signnav train passes it)"
+        )
     keep_freed_memory()
     torch.set_num_threads(config.threads)
     bf16 = use_bf16(config.bf16)  # None: as the CPU allows (signnav.models.precision)
@@ -170,6 +180,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 train_ids,
                 out,
                 policy,
+                agent,
             )
         group.barrier()
         store = FrameStore(out / "frames", data=config.data, split="train", sim=_sim(config))
@@ -210,7 +221,7 @@ def train(config: TrainConfig) -> dict[str, Any]:
                 break
         release_freed_memory()  # before the scoring and the next phase's collection, which hold no batches
         if group.first:
-            _finish_phase(out, config, phase, policy, progress, writer)
+            _finish_phase(out, config, phase, policy, progress, writer, agent)
         progress["phase"] += 1
         progress["batches"] = None
         if phases[min(progress["phase"], len(phases) - 1)].kind != phase.kind:
@@ -402,7 +413,9 @@ def _trained_parameters(
     return chosen
 
 
-def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out: Path, model) -> None:
+def _collect(
+    store, config: TrainConfig, phase: Phase, train_ids: list[int], out: Path, model, agent=None
+) -> None:
     """Collect what the phase trains on, if the store lacks it (so a resumed run does not collect again)."""
     from signnav.training.dagger import beta
 
@@ -423,7 +436,7 @@ def _collect(store, config: TrainConfig, phase: Phase, train_ids: list[int], out
         have = store.episode_ids(tag) | _empty_episodes(out, tag)
         todo = [i for i in ids if i not in have]
         if todo:
-            _render(store, config, phase, tag, todo, mixing, out, model)
+            _render(store, config, phase, tag, todo, mixing, out, model, agent)
             if config.deployed_agent and tag != "expert":  # so that a resumed run does not run them again
                 empty = sorted(set(todo) - store.episode_ids(tag))
                 write_json(out / f"empty-{tag}.json", {"episode_ids": empty})
@@ -447,22 +460,26 @@ def _expert_share(config: TrainConfig, phase: Phase, train_ids: list[int]) -> li
     return sorted((order + order)[start : start + n])
 
 
-def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: float, out: Path, model) -> None:
+def _render(
+    store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: float, out: Path, model, agent=None
+) -> None:
     """Run the episodes ``ids`` (the expert's for the "expert" tag, else beta ``mixing`` of the policy
     ``model``) and add them to the store under ``tag``."""
     from signnav.training.data import iter_sequences
 
     expert = tag == "expert"
     factory = None
-    agent = config.deployed_agent and not expert
-    if mixing < 1.0 or agent:
+    deployed = config.deployed_agent and not expert
+    if mixing < 1.0 or deployed:
         from signnav.models import save_checkpoint
 
         policy_path = out / f"policy-{tag}.safetensors"
         if not policy_path.exists():  # the policy of this iteration: the weights as it starts
             save_checkpoint(policy_path, model)
         factory = (
-            CheckpointAgent(str(policy_path)) if agent else CheckpointPolicy(str(policy_path), config.unstick)
+            CheckpointAgent(str(policy_path), agent)
+            if deployed
+            else CheckpointPolicy(str(policy_path), config.unstick)
         )
     stream = iter_sequences(
         config.data,
@@ -474,7 +491,7 @@ def _render(store, config: TrainConfig, phase: Phase, tag: str, ids, mixing: flo
         beta=mixing,
         policy_factory=factory,
         off_path_m=None if expert else config.dagger_off_path_m,
-        agent=agent,
+        agent=deployed,
     )
     store.add(stream, tag=tag)
 
@@ -505,15 +522,14 @@ class CheckpointPolicy:
 
 @dataclass(frozen=True)
 class CheckpointAgent:
-    """Makes, in a worker, the START agent of a checkpoint with its behaviours at their defaults, as
-    ``signnav eval --agent start --checkpoint PATH`` runs it (picklable)."""
+    """Makes, in a worker, the deployed agent of a checkpoint (``make(path)``: the START agent with its
+    behaviours at their defaults, as ``signnav eval --agent start --checkpoint PATH`` runs it; picklable)."""
 
     path: str
+    make: Callable[[str], Any]
 
     def __call__(self):
-        from signnav.agents.start import StartAgent
-
-        return StartAgent(self.path)
+        return self.make(self.path)
 
 
 def _batches(store, config: TrainConfig, phase: Phase, progress: dict[str, Any], replica: tuple[int, int]):
@@ -595,7 +611,7 @@ def _update(
 
 
 def _finish_phase(
-    out: Path, config: TrainConfig, phase: Phase, model, progress: dict[str, Any], writer
+    out: Path, config: TrainConfig, phase: Phase, model, progress: dict[str, Any], writer, agent=None
 ) -> None:
     """Score the policy on val_seen; keep it if it is the best so far (and the best of teacher forcing)."""
     from signnav.models import save_checkpoint
@@ -611,7 +627,7 @@ def _finish_phase(
         config.workers,
         out,
         unstick=config.unstick,
-        agent=config.deployed_agent,
+        agent=agent if config.deployed_agent else None,
     )
     record = {
         "phase": phase.name,
