@@ -516,6 +516,19 @@ def _held_forward_pairs(sequence) -> int:
     return sum(a and b for a, b in zip(held[:-1], held[1:], strict=True))
 
 
+def _forward_checkpoint(folder: Path) -> Path:
+    """A tiny START that always drives on, turning left as its second choice."""
+    from signnav.models import StartModel, save_checkpoint, start_config
+
+    torch.manual_seed(0)
+    model = StartModel(start_config("small", **TINY))
+    with torch.no_grad():
+        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
+    path = folder / "forward.safetensors"
+    save_checkpoint(path, model)
+    return path
+
+
 def _one_dagger_iteration(data: Path, out: Path, init: Path, agent=None, **changes):
     """One DAgger iteration from ``init`` with the policy driving (a tiny step, so the weights stay): the
     episodes it collected and its val_seen score."""
@@ -542,14 +555,8 @@ def _one_dagger_iteration(data: Path, out: Path, init: Path, agent=None, **chang
 def test_unstick_runs_the_wall_reflex_in_daggers_collection_and_in_scoring(
     tiny_dataset: Path, tmp_path: Path, capsys
 ) -> None:
-    from signnav.models import StartModel, save_checkpoint, start_config
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a policy that always drives on, turning left as its second choice
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    init = tmp_path / "forward.safetensors"
-    save_checkpoint(init, model)
+    init = _forward_checkpoint(tmp_path)
     runs = {}
     for unstick in (False, True):
         collected, score = _one_dagger_iteration(
@@ -573,14 +580,8 @@ def test_deployed_agent_collects_and_scores_with_the_start_agent(
     first hint, so each recorded episode starts at a frame with a hint in view, START_ACTION before it; its
     wall reflex leaves a wall the bare policy presses on into), and val_seen is scored by it: the same
     weights end their episodes elsewhere than the bare policy's."""
-    from signnav.models import StartModel, save_checkpoint, start_config
 
-    torch.manual_seed(0)
-    model = StartModel(start_config("small", **TINY))
-    with torch.no_grad():  # a policy that always drives on, turning left as its second choice
-        model.head[-1].bias.copy_(torch.tensor([0.0, 50.0, 20.0, 10.0]))
-    init = tmp_path / "forward.safetensors"
-    save_checkpoint(init, model)
+    init = _forward_checkpoint(tmp_path)
     from signnav.agents.start import StartAgent
 
     with pytest.raises(SignnavError, match="deployed_agent needs the agent that collects"):
