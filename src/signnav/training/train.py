@@ -438,7 +438,7 @@ def _collect(
         if todo:
             _render(store, config, phase, tag, todo, mixing, out, model, agent)
             if config.deployed_agent and tag != "expert":  # so that a resumed run does not run them again
-                empty = sorted(set(todo) - store.episode_ids(tag))
+                empty = sorted((set(todo) - store.episode_ids(tag)) | _empty_episodes(out, tag))
                 write_json(out / f"empty-{tag}.json", {"episode_ids": empty})
 
 
