@@ -173,10 +173,24 @@ def test_a_wall_arrival_marks_the_middle_of_its_room_or_the_start_of_a_dead_end(
     assert np.allclose(arrival_goal(hanging, room, None, config), [2.0, config.hanging_goal_m])
 
 
+def test_a_dead_end_read_a_few_degrees_off_its_normal_is_still_a_dead_end() -> None:
+    """The mark's normal read 1-5 degrees off (as the agent reads it) drifts towards a side wall, and the
+    clearance along it falls slowly from the plateau: that is no far wall, and the goal stays at the
+    plateau's start, not the middle of a room that is not there."""
+    corridor = _outline(0.8, 0.0, 3.2, 30.0)
+    corridor = corridor[corridor[:, 1] < 12.0]  # a dead end 2.4 m wide, seen for 12 m
+    for rise in (0.1, 0.5):
+        for degrees in (-5, -3, -1, 1, 2, 3, 5):
+            mark = Sighting(np.array([2.0, 0.0]), math.pi / 2 + math.radians(degrees), "wall", "arrival", 0)
+            goal = arrival_goal(mark, corridor, None, RuleAgentConfig(wall_goal_rise=rise))
+            assert 1.1 < goal[1] < 1.3, (rise, degrees, goal)
+
+
 def test_wall_goal_rise_decides_how_slow_a_rise_still_leads_into_the_room() -> None:
     """A mark on the end wall of a room whose side wall runs off at a slant: along the mark's normal the
-    clearance rises by about 0.29 m a metre until the far wall. At the default (0.5 a metre) that is no
-    rise, and the goal is put at the near end of the range; at 0.1 the rise is followed into the room."""
+    clearance rises by about 0.29 m a metre until the far wall. At 0.5 a metre (the default before
+    session 36) that is no rise, and the goal is put at the near end of the range; at the default (0.1)
+    the rise is followed into the room."""
     mark = Sighting(np.array([0.0, 0.0]), 0.0, "wall", "arrival", 0)  # on the wall x = 0, facing +x
     xs = np.arange(0.0, 8.0, 0.05)
     walls = np.concatenate(
@@ -187,10 +201,10 @@ def test_wall_goal_rise_decides_how_slow_a_rise_still_leads_into_the_room() -> N
         ]
     )
     low, high = RuleAgentConfig().wall_goal_range_m
+    steep = arrival_goal(mark, walls, None, RuleAgentConfig(wall_goal_rise=0.5))
     default = arrival_goal(mark, walls, None, RuleAgentConfig())
-    slow = arrival_goal(mark, walls, None, RuleAgentConfig(wall_goal_rise=0.1))
-    assert default[0] == pytest.approx(low) and abs(default[1]) < 1e-9
-    assert 2.5 < slow[0] <= high and abs(slow[1]) < 1e-9
+    assert steep[0] == pytest.approx(low) and abs(steep[1]) < 1e-9
+    assert 2.5 < default[0] <= high and abs(default[1]) < 1e-9
     with pytest.raises(ValueError, match="wall_goal_rise must be in"):
         RuleAgentConfig(wall_goal_rise=-0.1)
 

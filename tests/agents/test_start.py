@@ -417,9 +417,9 @@ def test_hand_over_gives_the_rest_of_an_episode_to_the_rule_agent(tmp_path: Path
 def test_rule_options_configure_the_rule_agent_the_start_agent_hands_over_to(checkpoint) -> None:
     from signnav.agents import make_agent
 
-    agent = make_agent("start", checkpoint=str(checkpoint), rule_options={"wall_goal_rise": 0.1})
-    assert agent._explorer.config.wall_goal_rise == 0.1
-    assert make_agent("start", checkpoint=str(checkpoint))._explorer.config.wall_goal_rise == 0.5
+    agent = make_agent("start", checkpoint=str(checkpoint), rule_options={"wall_goal_rise": 0.5})
+    assert agent._explorer.config.wall_goal_rise == 0.5
+    assert make_agent("start", checkpoint=str(checkpoint))._explorer.config.wall_goal_rise == 0.1
     for bad, message in (
         ({"nope": 1}, "rule_options: .*nope"),
         ({"wall_goal_rise": -1}, "rule_options: .*wall_goal_rise must be in"),

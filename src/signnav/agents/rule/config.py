@@ -49,9 +49,10 @@ class RuleAgentConfig:
             assumes it (the signage puts them 1.2 to 3.9 m apart; at most 3.3 m is within 1 m of nearly all).
         wall_goal_rise: along a wall mark's normal, the clearance from the walls counts as still rising
             while it grows by at least this per metre; where it stops rising the plateau, and the goal's
-            estimate, begins (:func:`~signnav.agents.rule.geometry.arrival_goal`). Set by hand (0.5); along a
-            corridor seen at a slant the clearance rises more slowly than that, and the goal is put at the
-            near end of the range (benchmarks/README.md "The rule agent's wall-mark goals").
+            estimate, begins (:func:`~signnav.agents.rule.geometry.arrival_goal`). 0.1, chosen on val_seen
+            (session 36; 0.5 before, set by hand, under which a room seen at a slant, whose clearance rises
+            more slowly, had its goal put at the near end of the range; benchmarks/README.md "The rule
+            agent's wall-mark goals").
         wall_turn_m: a wall face's decision point is this far in front of it.
         hanging_turn_m: a hanging face's decision point is this far beyond it.
         stop_radius: STOP when the estimated goal is this near.
@@ -78,7 +79,7 @@ class RuleAgentConfig:
     min_clipped_read_score: float = 0.75
     hanging_goal_m: float = 1.5
     wall_goal_range_m: tuple[float, float] = (1.15, 3.3)
-    wall_goal_rise: float = 0.5
+    wall_goal_rise: float = 0.1
     wall_turn_m: float = 1.4
     hanging_turn_m: float = 1.1
     stop_radius: float = 0.45

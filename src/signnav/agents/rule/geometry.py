@@ -156,12 +156,19 @@ def arrival_goal(
     clearance = np.sqrt(np.maximum(squared.min(axis=1), 0.0))
     # Away from the wall the clearance rises to a plateau (as high as the room is wide from the line): the
     # goal is the plateau's middle where a wall ends it (a room), its start where it does not (a corridor).
-    rising = np.flatnonzero(np.diff(clearance) < config.wall_goal_rise * STEP_M)
+    # A wall ends it where the clearance falls at least as steeply as it had to rise; a slow fall is the
+    # line drifting towards a side wall (a corridor's mark read a few degrees off its normal).
+    slope = config.wall_goal_rise * STEP_M
+    rising = np.flatnonzero(np.diff(clearance) < slope)
     first = int(rising[0]) if len(rising) else len(clearance) - 1
     level, last = clearance[first], first
     while last + 1 < len(clearance) and abs(clearance[last + 1] - level) <= 0.08:
         last += 1
-    closed = last + 1 < len(clearance) and clearance[last + 1] < level
+    closed = (
+        last + 1 < len(clearance)
+        and clearance[last + 1] < level
+        and clearance[last + 1] - clearance[last] <= -slope
+    )
     chosen = (first + last) // 2 if closed else first
     return sign.position + min(float(steps[chosen]), high) * facing
 
