@@ -30,9 +30,12 @@ class RuleAgentConfig:
       ``give_up_steps``, ``detour_steps``, ``corner_cut_m``, ``explore_rescan_m``, ``novelty_weight``,
       ``corridor_weight`` (0: off, so ``corridor_radius_m`` has no effect), ``arrow_prior`` (0: off) and
       ``max_reading_angle_deg``.
+    - **Measured on val_seen in session 36** (2026-12-25, with the rule agent's records of all 3,200):
+      ``wall_goal_rise`` (0.5 -> 0.1: SR 0.754 -> 0.763, then the steep-fall test of a room's far wall
+      0.766) and ``stop_radius`` (0.45 -> 0.15, chosen from 0.15-0.45 on 800, confirmed on the other 2,400:
+      0.769 -> 0.779; benchmarks/README.md "The rule agent's goals and stops").
     - **Set by hand when the agent was written, not measured**: ``min_read_score``,
-      ``min_clipped_read_score``, ``stop_radius`` (inside the 1 m success radius with room for the 0.25 m
-      step), ``wall_goal_rise``.
+      ``min_clipped_read_score``.
 
     Attributes:
         hfov_deg: the camera's horizontal field of view, degrees.
@@ -49,13 +52,14 @@ class RuleAgentConfig:
             assumes it (the signage puts them 1.2 to 3.9 m apart; at most 3.3 m is within 1 m of nearly all).
         wall_goal_rise: along a wall mark's normal, the clearance from the walls counts as still rising
             while it grows by at least this per metre; where it stops rising the plateau, and the goal's
-            estimate, begins (:func:`~signnav.agents.rule.geometry.arrival_goal`). 0.1, chosen on val_seen
-            (session 36; 0.5 before, set by hand, under which a room seen at a slant, whose clearance rises
-            more slowly, had its goal put at the near end of the range; benchmarks/README.md "The rule
-            agent's wall-mark goals").
+            estimate, begins (:func:`~signnav.agents.rule.geometry.arrival_goal`); a wall ends it where the
+            clearance falls at least as steeply. 0.1, chosen on val_seen (0.5 before, set by hand, under
+            which a room seen at a slant, whose clearance rises more slowly, had its goal put at the near
+            end of the range).
         wall_turn_m: a wall face's decision point is this far in front of it.
         hanging_turn_m: a hanging face's decision point is this far beyond it.
-        stop_radius: STOP when the estimated goal is this near.
+        stop_radius: STOP when the estimated goal is this near (or twice this near and more than 45
+            degrees off the heading).
         explore_rescan_m: without a sign, look around again after walking this far.
         give_up_steps: a turn point not come nearer to in this many steps is taken as reached.
         detour_steps: a goal not come nearer to in this many steps is made for round what is in the way.
@@ -82,7 +86,7 @@ class RuleAgentConfig:
     wall_goal_rise: float = 0.1
     wall_turn_m: float = 1.4
     hanging_turn_m: float = 1.1
-    stop_radius: float = 0.45
+    stop_radius: float = 0.15
     explore_rescan_m: float = 4.0
     give_up_steps: int = 40
     detour_steps: int = 30
