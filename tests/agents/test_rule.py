@@ -253,10 +253,13 @@ def building_sim(small_building_world) -> tuple[Simulator, list]:
 @pytest.mark.parametrize("index", range(8))
 def test_follows_the_signs_to_the_goal(building_sim, index: int) -> None:
     """Episodes 5 to 15 m long to the stairs at the end of a stub, the room behind a door and the dead end of
-    the north corridor; each takes the agent 100 to 220 steps."""
+    the north corridor; each takes the agent 100 to 220 steps, and it stops within 0.5 m of the goal (its
+    estimate of the goal within ``stop_radius``, 0.15 m; at 0.45 m, the radius before session 36, seven
+    of the eight stops are farther)."""
     sim, episodes = building_sim
     success, steps = _run(sim, make_agent("rule"), episodes[index])
     assert success, (episodes[index].goal.place, steps)
+    assert sim.distance_to_goal() < 0.5, (episodes[index].goal.place, sim.distance_to_goal())
 
 
 def test_does_not_stop_without_an_arrival_mark() -> None:
