@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
+from tests.training.conftest import TINY_MODEL
 
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.data import Dataset
@@ -291,23 +292,9 @@ def test_a_start_agent_collection_records_what_its_model_was_fed(tiny_dataset, e
     torch = pytest.importorskip("torch")
     from signnav.models import StartModel, save_checkpoint, start_config
 
-    tiny = dict(
-        image_height=32,
-        image_width=32,
-        cnn_channels=(8, 16),
-        patch_cells=2,
-        hidden_size=32,
-        spatial_depth=1,
-        spatial_heads=2,
-        temporal_depth=1,
-        temporal_heads=2,
-        history_length=3,
-        hint_channels=(8, 16),
-        hint_size=16,
-    )
     torch.manual_seed(0)
     path = tmp_path / "tiny.safetensors"
-    save_checkpoint(path, StartModel(start_config("small", **tiny)))
+    save_checkpoint(path, StartModel(start_config("small", **TINY_MODEL)))
     ids = [e.episode_id for e in Dataset(tiny_dataset).episodes("train")][:6]
     factory = WatchedStartAgent(str(path))
     sequences = {s.episode_id: s for s in _agent_collection(tiny_dataset, ids, factory, beta=0.5)}

@@ -11,20 +11,8 @@ import pytest
 
 pytest.importorskip("torch")  # the learning stage's extra
 
-TINY_MODEL = [
-    "image_height=32",
-    "image_width=32",
-    "cnn_channels=[8,16]",
-    "patch_cells=2",
-    "hidden_size=32",
-    "spatial_depth=1",
-    "spatial_heads=2",
-    "temporal_depth=1",
-    "temporal_heads=2",
-    "history_length=3",
-    "hint_channels=[8,16]",
-    "hint_size=16",
-]
+from tests.training.conftest import TINY_MODEL  # noqa: E402
+
 RUN = [
     "train_episodes=6",
     "teacher_epochs=1",
@@ -60,8 +48,8 @@ def test_two_replicas_stay_equal(tiny_dataset: Path, tmp_path: Path) -> None:
     ]
     for item in RUN:
         argv += ["--set", item]
-    for item in TINY_MODEL:
-        argv += ["--model-set", item]
+    for name, value in TINY_MODEL.items():
+        argv += ["--model-set", f"{name}={json.dumps(value)}"]
     done = subprocess.run(argv, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     digests = [json.loads((out / "replicas" / f"rank-{r}.json").read_text())["sha256"] for r in (0, 1)]

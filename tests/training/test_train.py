@@ -14,27 +14,14 @@ import pytest
 
 torch = pytest.importorskip("torch")  # the learning stage's extra
 
+from tests.training.conftest import TINY_MODEL as TINY  # noqa: E402
+
 from signnav.cli import main  # noqa: E402
 from signnav.errors import SignnavError  # noqa: E402
 from signnav.models import load_checkpoint  # noqa: E402
 from signnav.training import train as training  # noqa: E402
 from signnav.training.config import TrainConfig  # noqa: E402
 from signnav.training.dagger import beta  # noqa: E402
-
-TINY = {
-    "image_height": 32,
-    "image_width": 32,
-    "cnn_channels": [8, 16],
-    "patch_cells": 2,
-    "hidden_size": 32,
-    "spatial_depth": 1,
-    "spatial_heads": 2,
-    "temporal_depth": 1,
-    "temporal_heads": 2,
-    "history_length": 3,
-    "hint_channels": [8, 16],
-    "hint_size": 16,
-}
 
 
 def _config(data: Path, out: Path, **changes) -> TrainConfig:
