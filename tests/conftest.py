@@ -24,6 +24,24 @@ DOOR_WIDTH = 1.0
 HALF = CORRIDOR_WIDTH / 2
 
 
+# The tiny START that the training and agent tests train, run and score (32 x 32 frames, D = 32, k = 3): a
+# plain dict of model config fields, so that tests without torch can import it too.
+TINY_MODEL = {
+    "image_height": 32,
+    "image_width": 32,
+    "cnn_channels": [8, 16],
+    "patch_cells": 2,
+    "hidden_size": 32,
+    "spatial_depth": 1,
+    "spatial_heads": 2,
+    "temporal_depth": 1,
+    "temporal_heads": 2,
+    "history_length": 3,
+    "hint_channels": [8, 16],
+    "hint_size": 16,
+}
+
+
 def _plan(name: str, parts: list, places: tuple[Place, ...], **fields) -> FloorPlan:
     return FloorPlan(name=name, kind="office", free_space=shapely.union_all(parts), places=places, **fields)
 

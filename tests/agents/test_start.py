@@ -10,27 +10,14 @@ import pytest
 
 torch = pytest.importorskip("torch")  # the learning stage's extra
 
+from tests.conftest import TINY_MODEL as TINY  # noqa: E402
+
 from signnav.cli import main  # noqa: E402
 from signnav.geometry import Action  # noqa: E402
 from signnav.models import StartModel, save_checkpoint, start_config  # noqa: E402
 
 # The network alone: every behaviour of the agent around the model off.
 BARE = {"look_for_sign": False, "unstick": False, "explore": False, "look_again": None, "hand_over": None}
-
-TINY = {
-    "image_height": 32,
-    "image_width": 32,
-    "cnn_channels": (8, 16),
-    "patch_cells": 2,
-    "hidden_size": 32,
-    "spatial_depth": 1,
-    "spatial_heads": 2,
-    "temporal_depth": 1,
-    "temporal_heads": 2,
-    "history_length": 3,
-    "hint_channels": (8, 16),
-    "hint_size": 16,
-}
 
 
 @pytest.fixture(scope="module")

@@ -13,23 +13,6 @@ from signnav.training.data import START_ACTION, EpisodeSequence
 
 SYNTHETIC_SIZE = 8  # frames and hint crops of synthetic sequences are 8 x 8
 
-# The tiny START the training tests train, collect and score with (32 x 32 frames, D = 32, k = 3): a plain
-# dict of model config fields, so that tests without torch can import it too.
-TINY_MODEL = {
-    "image_height": 32,
-    "image_width": 32,
-    "cnn_channels": [8, 16],
-    "patch_cells": 2,
-    "hidden_size": 32,
-    "spatial_depth": 1,
-    "spatial_heads": 2,
-    "temporal_depth": 1,
-    "temporal_heads": 2,
-    "history_length": 3,
-    "hint_channels": [8, 16],
-    "hint_size": 16,
-}
-
 
 @pytest.fixture(scope="session")
 def synthetic_sim() -> SimConfig:

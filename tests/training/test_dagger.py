@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
-from tests.training.conftest import TINY_MODEL
+from tests.conftest import TINY_MODEL
 
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.data import Dataset

@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("torch")  # the learning stage's extra
 
-from tests.training.conftest import TINY_MODEL  # noqa: E402
+from tests.conftest import TINY_MODEL  # noqa: E402
 
 RUN = [
     "train_episodes=6",

@@ -8,7 +8,7 @@ import pytest
 
 torch = pytest.importorskip("torch")  # the learning stage's extra
 
-from tests.training.conftest import TINY_MODEL  # noqa: E402
+from tests.conftest import TINY_MODEL  # noqa: E402
 
 from signnav.env.config import sim_config  # noqa: E402
 from signnav.models import StartModel, start_config  # noqa: E402

@@ -14,7 +14,7 @@ import pytest
 
 torch = pytest.importorskip("torch")  # the learning stage's extra
 
-from tests.training.conftest import TINY_MODEL as TINY  # noqa: E402
+from tests.conftest import TINY_MODEL as TINY  # noqa: E402
 
 from signnav.cli import main  # noqa: E402
 from signnav.errors import SignnavError  # noqa: E402
