@@ -205,8 +205,10 @@ def test_wall_goal_rise_decides_how_slow_a_rise_still_leads_into_the_room() -> N
     default = arrival_goal(mark, walls, None, RuleAgentConfig())
     assert steep[0] == pytest.approx(low) and abs(steep[1]) < 1e-9
     assert 2.5 < default[0] <= high and abs(default[1]) < 1e-9
-    with pytest.raises(ValueError, match="wall_goal_rise must be in"):
+    with pytest.raises(ValueError, match="wall_goal_rise must be"):
         RuleAgentConfig(wall_goal_rise=-0.1)
+    with pytest.raises(ValueError, match="wall_goal_rise must be in"):
+        RuleAgentConfig(wall_goal_rise=11.0)
 
 
 def test_is_registered_and_not_privileged() -> None:
@@ -215,6 +217,26 @@ def test_is_registered_and_not_privileged() -> None:
     assert make_agent("rule", stop_radius=0.3).config.stop_radius == 0.3
     with pytest.raises(ValueError, match="hfov_deg"):
         RuleAgentConfig(hfov_deg=5.0)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("stop_radius", True),  # a bool is not a number, though Python counts it as an int
+        ("stop_radius", "0.3"),
+        ("min_read_score", float("nan")),
+        ("novelty_weight", -1.0),
+        ("give_up_steps", 2.5),
+        ("detour_steps", False),
+        ("wall_goal_range_m", 3.0),
+        ("wall_goal_range_m", (1.0, "far")),
+    ],
+)
+def test_config_refuses_values_of_the_wrong_kind(field: str, value) -> None:
+    with pytest.raises(ValueError, match=f"RuleAgentConfig.{field} must be"):
+        RuleAgentConfig(**{field: value})
+    with pytest.raises(ValueError, match=f"{field} must be"):
+        make_agent("rule", **{field: value})
 
 
 def _run(sim: Simulator, agent, episode, max_steps: int = 500) -> tuple[bool, int]:

@@ -405,11 +405,14 @@ def test_rule_options_configure_the_rule_agent_the_start_agent_hands_over_to(che
     from signnav.agents import make_agent
 
     agent = make_agent("start", checkpoint=str(checkpoint), rule_options={"wall_goal_rise": 0.5})
-    assert agent._explorer.config.wall_goal_rise == 0.5
-    assert make_agent("start", checkpoint=str(checkpoint))._explorer.config.wall_goal_rise == 0.1
+    assert agent.rule_agent.config.wall_goal_rise == 0.5
+    assert make_agent("start", checkpoint=str(checkpoint)).rule_agent.config.wall_goal_rise == 0.1
+    bare = make_agent("start", checkpoint=str(checkpoint), explore=False, hand_over=None, look_again=None)
+    assert bare.rule_agent is None
     for bad, message in (
         ({"nope": 1}, "rule_options: .*nope"),
-        ({"wall_goal_rise": -1}, "rule_options: .*wall_goal_rise must be in"),
+        ({"wall_goal_rise": -1}, "rule_options: .*wall_goal_rise must be"),
+        ({"stop_radius": True}, "rule_options: .*stop_radius must be a number"),
         ("wall_goal_rise=0.1", "rule_options must be a dict"),
     ):
         with pytest.raises(Exception, match=message):

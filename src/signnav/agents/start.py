@@ -218,6 +218,13 @@ class StartAgent:
         return int(self.model.config.image_height)
 
     @property
+    def rule_agent(self) -> Any:
+        """The :class:`~signnav.agents.rule.RuleAgent` beside the model (it explores and takes the
+        hand-over; its ``config`` and ``memory`` can be read), or None when neither ``explore`` nor
+        ``hand_over`` asks for one."""
+        return self._explorer
+
+    @property
     def model_saw_frame(self) -> bool:
         """Whether the frame the last :meth:`act` was given went into the model's history: False while the
         agent looked for a sign or the rule agent explored before the first hint, and after the hand-over

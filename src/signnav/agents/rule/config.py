@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 
 
 @dataclass(frozen=True)
@@ -34,8 +35,12 @@ class RuleAgentConfig:
       ``wall_goal_rise`` (0.5 -> 0.1: SR 0.754 -> 0.763, then the steep-fall test of a room's far wall
       0.766) and ``stop_radius`` (0.45 -> 0.15, chosen from 0.15-0.45 on 800, confirmed on the other 2,400:
       0.769 -> 0.779; benchmarks/README.md "The rule agent's goals and stops").
-    - **Set by hand when the agent was written, not measured**: ``min_read_score``,
-      ``min_clipped_read_score``.
+    - **Measured on val_seen in session 37** (2026-12-25): ``min_read_score`` 0.5, set by hand when the
+      agent was written, kept: 0.6, 0.7 and 0.8 on 800 episodes gave SR 0.7975, 0.7875 and 0.780 against
+      0.795, and 0.6 on the other 2,400 0.769 against 0.770 (13 won, 14 lost). Reads scored 0.5-0.6 are
+      right about two times in three (0.8-0.9: 99 %), yet trusting fewer of them costs more than it saves
+      (benchmarks/README.md "The rule agent's reading threshold").
+    - **Set by hand when the agent was written, not measured**: ``min_clipped_read_score``.
 
     Attributes:
         hfov_deg: the camera's horizontal field of view, degrees.
@@ -98,6 +103,20 @@ class RuleAgentConfig:
     max_reading_angle_deg: float = 90.0
 
     def __post_init__(self) -> None:
+        for item in fields(self):
+            value = getattr(self, item.name)
+            if item.type == "int":
+                if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                    raise ValueError(
+                        f"RuleAgentConfig.{item.name} must be a whole number >= 0, got {value!r}"
+                    )
+            elif item.type == "float":
+                if not _is_real(value) or value < 0:
+                    raise ValueError(f"RuleAgentConfig.{item.name} must be a number >= 0, got {value!r}")
+            elif not (
+                isinstance(value, (tuple, list)) and len(value) == 2 and all(_is_real(v) for v in value)
+            ):
+                raise ValueError(f"RuleAgentConfig.{item.name} must be a pair of numbers, got {value!r}")
         if not 10.0 <= self.hfov_deg <= 170.0:
             raise ValueError(f"RuleAgentConfig.hfov_deg must be in [10, 170], got {self.hfov_deg}")
         if self.body_radius <= 0 or self.stop_radius <= 0:
@@ -108,3 +127,8 @@ class RuleAgentConfig:
             raise ValueError(
                 f"RuleAgentConfig.wall_goal_range_m must be (least, most) > 0, got {self.wall_goal_range_m}"
             )
+
+
+def _is_real(value: object) -> bool:
+    """A finite int or float, not a bool."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
