@@ -40,7 +40,8 @@ class RuleAgentConfig:
       0.795, and 0.6 on the other 2,400 0.769 against 0.770 (13 won, 14 lost). Reads scored 0.5-0.6 are
       right about two times in three (0.8-0.9: 99 %), yet trusting fewer of them costs more than it saves
       (benchmarks/README.md "The rule agent's reading threshold").
-    - **Set by hand when the agent was written, not measured**: ``min_clipped_read_score``.
+      ``min_clipped_read_score`` 0.75, set by hand, kept: 0.6 and 0.9 changed no episode's success of the
+      800.
 
     Attributes:
         hfov_deg: the camera's horizontal field of view, degrees.
