@@ -182,6 +182,22 @@ def test_eval_refuses_a_users_folder_and_the_dataset_folder(capsys, tiny_dataset
     assert sorted(p.name for p in tiny_dataset.iterdir()) == before
 
 
+@pytest.mark.parametrize(
+    ("option", "expected"),
+    [
+        ("stop_radius=true", "rule agent: RuleAgentConfig.stop_radius must be a number"),
+        ("stop_radius=-1", "RuleAgentConfig.stop_radius must be a number >= 0"),
+        ("give_up_steps=2.5", "give_up_steps must be a whole number"),
+        ("no_such_option=1", "rule agent: "),
+    ],
+)
+def test_eval_names_a_bad_option_of_the_rule_agent(capsys, tiny_dataset, tmp_path, option, expected) -> None:
+    argv = _eval(tiny_dataset, tmp_path / "e")
+    argv[argv.index("oracle")] = "rule"
+    fails(capsys, *argv, "--agent-set", option, expected=expected)
+    assert not (tmp_path / "e").exists()
+
+
 def test_eval_resumes_over_records_that_lack_fields_and_refuses_a_bad_run_file(
     capsys, tiny_dataset, tmp_path
 ) -> None:

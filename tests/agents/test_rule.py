@@ -18,6 +18,7 @@ from signnav.agents.rule.arrows import read_arrow
 from signnav.agents.rule.geometry import DepthGeometry, arrival_goal
 from signnav.agents.rule.memory import Sighting
 from signnav.episodes.sampling import EpisodeSampler, EpisodeSamplingConfig
+from signnav.errors import SignnavError
 from signnav.geometry import heading_vector, wrap_angle
 from signnav.scenes.floorplan import FloorPlan, Place
 from signnav.scenes.semantics import ARROW_CLASSES
@@ -235,7 +236,7 @@ def test_is_registered_and_not_privileged() -> None:
 def test_config_refuses_values_of_the_wrong_kind(field: str, value) -> None:
     with pytest.raises(ValueError, match=f"RuleAgentConfig.{field} must be"):
         RuleAgentConfig(**{field: value})
-    with pytest.raises(ValueError, match=f"{field} must be"):
+    with pytest.raises(SignnavError, match=f"rule agent: RuleAgentConfig.{field} must be"):
         make_agent("rule", **{field: value})
 
 

@@ -201,7 +201,7 @@ class StartAgent:
 
             try:
                 self._explorer = RuleAgent(**(rule_options or {}))
-            except (TypeError, ValueError) as error:
+            except (SignnavError, TypeError, ValueError) as error:
                 raise SignnavError(f"rule_options: {error}") from None
         self._exploring = False  # the rule agent drives: no hint has been in view yet this episode
         self._unseen = 0  # the model's steps since a hint was last in view

@@ -21,6 +21,7 @@ from signnav.agents.rule.geometry import (
     wrap_heading,
 )
 from signnav.agents.rule.memory import BINS, WALL_POINTS, WALL_SCANS, Directive, Memory, Sighting
+from signnav.errors import SignnavError
 from signnav.geometry import FORWARD_STEP_M, TURN_ANGLE, Action
 from signnav.observation import depth_thumbnail, held_still
 
@@ -35,7 +36,10 @@ class RuleAgent:
 
     def __init__(self, config: RuleAgentConfig | None = None, **overrides: Any) -> None:
         base = config or RuleAgentConfig()
-        self.config = replace(base, **overrides) if overrides else base
+        try:
+            self.config = replace(base, **overrides) if overrides else base
+        except (TypeError, ValueError) as error:  # an option it does not have, or a bad value of one
+            raise SignnavError(f"rule agent: {error}") from None
         self._geometry: DepthGeometry | None = None
         self.memory = Memory()
         self.destination = ""
