@@ -41,7 +41,8 @@ class RuleAgentConfig:
       right about two times in three (0.8-0.9: 99 %), yet trusting fewer of them costs more than it saves
       (benchmarks/README.md "The rule agent's reading threshold").
       ``min_clipped_read_score`` 0.75, set by hand, kept: 0.6 and 0.9 changed no episode's success of the
-      800.
+      800. ``novelty_weight``, ``explore_rescan_m`` and ``arrow_prior`` measured again on the same 800 and
+      kept (1.0 / 4.0: 0.796 / 0.794; 3.0 / 6.0: 0.770 / 0.781; 1.0: 0.7975; against 0.795).
 
     Attributes:
         hfov_deg: the camera's horizontal field of view, degrees.
