@@ -17,7 +17,9 @@ simulated sensor (``min_sensor_pixels``, ``reading_distance``, ``sensor_width_px
 do with a camera that reads signs from farther away. The truth is used only to score the reads, never by
 the agent, except with ``--true-reads``, an ablation in which the agent's reader is replaced by the truth
 (score 1): what the agent would do if it never misread a sign it is shown (the reads printed are still its
-reader's). Seeded as ``signnav eval`` is (``--seed``), so the same arguments give the same figures.
+reader's). The agent still drops an arrow whose glyph the image border cuts and one on a face seen more than
+``max_reading_angle_deg`` off its normal, as it does with its own reads. Seeded as ``signnav eval`` is
+(``--seed``), so the same arguments give the same figures.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import collections
 import json
+from dataclasses import fields
 from typing import Any
 
 import numpy as np
@@ -32,6 +35,7 @@ import numpy as np
 import signnav.agents.rule.agent as rule_module
 from signnav.agents import make_agent
 from signnav.agents.rule.arrows import read_arrow
+from signnav.datasets.build import check_seed
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.data import Dataset
 from signnav.env.signnav_env import SignNavEnv
@@ -40,6 +44,7 @@ from signnav.errors import SignnavError
 from signnav.metrics import clean_path, ndtw
 from signnav.runs.parallel import map_chunks, scene_chunks
 from signnav.runs.rollout import run_episode
+from signnav.sim.hints import HintConfig
 
 BINS = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001)
 
@@ -67,37 +72,42 @@ def run_episodes(job: tuple[dict[str, Any], list[int]]) -> list[dict[str, Any]]:
     env = SignNavEnv(EnvConfig(setup["data"], setup["split"], sim=sim_config(width=128, **setup["sensor"])))
     agent = make_agent("rule", **setup["agent"])
     truth_now: list[str | None] = [None]  # the truth of the frame the agent is about to read
+    reader = rule_module.read_arrow
     if setup["true_reads"]:  # an ablation: the agent reads every hint right, sure of it
         rule_module.read_arrow = lambda _crop, _margin=0.1: (truth_now[0], 1.0)  # type: ignore[assignment]
-    results = []
-    for episode_id in ids:
-        reads: list[tuple[str | None, float, str]] = []
+    try:
+        return [_episode(env, agent, episode_id, setup["seed"], truth_now) for episode_id in ids]
+    finally:
+        rule_module.read_arrow = reader
 
-        def look(observation: dict[str, Any], _info: dict[str, Any], reads: list = reads) -> None:
-            truth_now[0] = None
-            if not int(observation["hint_visible"]):
-                return
-            hint = env.sim.frame()[2]
-            face = env.sim.assets.scene.sign_faces[hint.face]
-            truth = "arrival" if face.decision_point is None else face.rows[hint.row].arrow
-            truth_now[0] = truth
-            arrow, score = read_arrow(observation["hint"], agent.config.crop_margin)
-            reads.append((arrow, float(score), truth))
 
-        rollout = run_episode(env, agent, episode_id, on_step=look, seed=setup["seed"])
-        episode = env.episode
-        path = clean_path(rollout.positions[:, :2])
-        results.append(
-            {
-                "episode_id": int(episode_id),
-                "scene_id": rollout.scene_id,
-                "success": bool(env.sim.succeeded()),
-                "stopped": bool(rollout.stopped),
-                "ndtw": ndtw(path, np.asarray(episode.reference_path)[:, :2]),
-                "reads": reads,
-            }
-        )
-    return results
+def _episode(
+    env: SignNavEnv, agent: Any, episode_id: int, seed: int, truth_now: list[str | None]
+) -> dict[str, Any]:
+    """One episode's reads (the agent's reader's, with the truth) and its outcome."""
+    reads: list[tuple[str | None, float, str]] = []
+
+    def look(observation: dict[str, Any], _info: dict[str, Any]) -> None:
+        truth_now[0] = None
+        if not int(observation["hint_visible"]):
+            return
+        hint = env.sim.frame()[2]
+        face = env.sim.assets.scene.sign_faces[hint.face]
+        truth = "arrival" if face.decision_point is None else face.rows[hint.row].arrow
+        truth_now[0] = truth
+        arrow, score = read_arrow(observation["hint"], agent.config.crop_margin)
+        reads.append((arrow, float(score), truth))
+
+    rollout = run_episode(env, agent, episode_id, on_step=look, seed=seed)
+    path = clean_path(rollout.positions[:, :2])
+    return {
+        "episode_id": int(episode_id),
+        "scene_id": rollout.scene_id,
+        "success": bool(env.sim.succeeded()),
+        "stopped": bool(rollout.stopped),
+        "ndtw": ndtw(path, np.asarray(env.episode.reference_path)[:, :2]),
+        "reads": reads,
+    }
 
 
 def summarise(results: list[dict[str, Any]], kinds: dict[str, str], min_score: float) -> dict[str, Any]:
@@ -140,7 +150,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--data", default="runs/lsi")
     parser.add_argument("--split", default="val_seen")
-    parser.add_argument("--episodes", type=int, default=400, help="N spread evenly over the split")
+    parser.add_argument("--episodes", type=int, help="N spread evenly over the split (default 400)")
     parser.add_argument("--kind", help="instead: the episodes of this kind of building (airport, ...)")
     parser.add_argument("--every", type=int, default=1, help="with --kind: every k-th of them")
     parser.add_argument("--agent-set", action="append", default=[], metavar="NAME=VALUE")
@@ -151,10 +161,22 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=1)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
+    if args.kind is not None and args.episodes is not None:
+        raise SystemExit("rule_reads: give --episodes or --kind (with --every), not both")
+    if args.kind is None and args.every != 1:
+        raise SystemExit("rule_reads: --every goes with --kind")
+    args.episodes = 400 if args.episodes is None else args.episodes
     if args.episodes < 1 or args.every < 1 or args.workers < 1:
         raise SystemExit("rule_reads: --episodes, --every and --workers must be >= 1")
     agent_options, sensor = _pairs(args.agent_set, "--agent-set"), _pairs(args.sensor, "--sensor")
+    hint_fields = {f.name for f in fields(HintConfig)}
+    for name in sensor:  # the camera is the agent's too: its config would have to change with it
+        if name not in hint_fields:
+            raise SystemExit(
+                f"rule_reads: --sensor {name}: not a HintConfig field ({', '.join(sorted(hint_fields))})"
+            )
     try:  # every mistake named in one line before any work starts
+        check_seed(args.seed)
         dataset = Dataset(args.data)
         split = dataset.episodes(args.split)
         sim_config(width=128, **sensor)

@@ -188,7 +188,7 @@ def test_eval_refuses_a_users_folder_and_the_dataset_folder(capsys, tiny_dataset
         ("stop_radius=true", "rule agent: RuleAgentConfig.stop_radius must be a number"),
         ("stop_radius=-1", "RuleAgentConfig.stop_radius must be a number >= 0"),
         ("give_up_steps=2.5", "give_up_steps must be a whole number"),
-        ("no_such_option=1", "rule agent: "),
+        ("no_such_option=1", "no_such_option"),
     ],
 )
 def test_eval_names_a_bad_option_of_the_rule_agent(capsys, tiny_dataset, tmp_path, option, expected) -> None:

@@ -228,6 +228,7 @@ def test_is_registered_and_not_privileged() -> None:
         ("min_read_score", float("nan")),
         ("novelty_weight", -1.0),
         ("give_up_steps", 2.5),
+        ("give_up_steps", -1),
         ("detour_steps", False),
         ("wall_goal_range_m", 3.0),
         ("wall_goal_range_m", (1.0, "far")),
@@ -238,6 +239,14 @@ def test_config_refuses_values_of_the_wrong_kind(field: str, value) -> None:
         RuleAgentConfig(**{field: value})
     with pytest.raises(SignnavError, match=f"rule agent: RuleAgentConfig.{field} must be"):
         make_agent("rule", **{field: value})
+
+
+def test_config_takes_a_json_list_as_a_pair_and_numpy_numbers() -> None:
+    listed = RuleAgentConfig(wall_goal_range_m=[1.0, 3.0])  # what --agent-set's JSON gives
+    assert listed.wall_goal_range_m == (1.0, 3.0) and listed == RuleAgentConfig(wall_goal_range_m=(1.0, 3.0))
+    assert hash(listed) == hash(RuleAgentConfig(wall_goal_range_m=(1.0, 3.0)))
+    config = RuleAgentConfig(stop_radius=np.float32(0.2), give_up_steps=np.int64(30))
+    assert config.stop_radius == pytest.approx(0.2) and config.give_up_steps == 30
 
 
 def _run(sim: Simulator, agent, episode, max_steps: int = 500) -> tuple[bool, int]:

@@ -201,8 +201,8 @@ class StartAgent:
 
             try:
                 self._explorer = RuleAgent(**(rule_options or {}))
-            except (SignnavError, TypeError, ValueError) as error:
-                raise SignnavError(f"rule_options: {error}") from None
+            except SignnavError as error:  # the rule agent names the option or value
+                raise SignnavError(f"rule_options: {str(error).removeprefix('rule agent: ')}") from None
         self._exploring = False  # the rule agent drives: no hint has been in view yet this episode
         self._unseen = 0  # the model's steps since a hint was last in view
         self._again_turns = 0  # turns left to make looking again

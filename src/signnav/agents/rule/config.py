@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, fields
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -108,17 +111,19 @@ class RuleAgentConfig:
         for item in fields(self):
             value = getattr(self, item.name)
             if item.type == "int":
-                if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+                if not _is_whole(value) or value < 0:
                     raise ValueError(
                         f"RuleAgentConfig.{item.name} must be a whole number >= 0, got {value!r}"
                     )
             elif item.type == "float":
                 if not _is_real(value) or value < 0:
                     raise ValueError(f"RuleAgentConfig.{item.name} must be a number >= 0, got {value!r}")
-            elif not (
-                isinstance(value, (tuple, list)) and len(value) == 2 and all(_is_real(v) for v in value)
-            ):
-                raise ValueError(f"RuleAgentConfig.{item.name} must be a pair of numbers, got {value!r}")
+            elif item.type.startswith("tuple"):
+                if not (
+                    isinstance(value, (tuple, list)) and len(value) == 2 and all(_is_real(v) for v in value)
+                ):
+                    raise ValueError(f"RuleAgentConfig.{item.name} must be a pair of numbers, got {value!r}")
+                object.__setattr__(self, item.name, tuple(float(v) for v in value))  # JSON gives a list
         if not 10.0 <= self.hfov_deg <= 170.0:
             raise ValueError(f"RuleAgentConfig.hfov_deg must be in [10, 170], got {self.hfov_deg}")
         if self.body_radius <= 0 or self.stop_radius <= 0:
@@ -132,5 +137,10 @@ class RuleAgentConfig:
 
 
 def _is_real(value: object) -> bool:
-    """A finite int or float, not a bool."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+    """A finite real number (numpy's too), not a bool."""
+    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
+
+
+def _is_whole(value: object) -> bool:
+    """An integer (numpy's too), not a bool."""
+    return isinstance(value, numbers.Integral) and not isinstance(value, (bool, np.bool_))
