@@ -138,7 +138,8 @@ class RuleAgentConfig:
 
 def _is_real(value: object) -> bool:
     """A finite real number (numpy's too), not a bool."""
-    return isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_)) and math.isfinite(value)
+    real = isinstance(value, numbers.Real) and not isinstance(value, (bool, np.bool_))
+    return real and math.isfinite(value)
 
 
 def _is_whole(value: object) -> bool:
