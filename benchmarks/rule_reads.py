@@ -35,35 +35,19 @@ import numpy as np
 import signnav.agents.rule.agent as rule_module
 from signnav.agents import make_agent
 from signnav.agents.rule.arrows import read_arrow
+from signnav.cli.learning import parse_assignments
 from signnav.datasets.build import check_seed
 from signnav.env.config import EnvConfig, sim_config
 from signnav.env.data import Dataset
 from signnav.env.signnav_env import SignNavEnv
 from signnav.episodes.format import spread_evenly
 from signnav.errors import SignnavError
-from signnav.metrics import clean_path, ndtw
+from signnav.evaluation.records import episode_record
 from signnav.runs.parallel import map_chunks, scene_chunks
 from signnav.runs.rollout import run_episode
 from signnav.sim.hints import HintConfig
 
 BINS = (0.0, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0001)
-
-
-def _value(text: str) -> Any:
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError:
-        return text
-
-
-def _pairs(items: list[str], what: str) -> dict[str, Any]:
-    out = {}
-    for item in items:
-        name, sep, value = item.partition("=")
-        if not sep or not name:
-            raise SystemExit(f"rule_reads: {what} takes NAME=VALUE, got {item!r}")
-        out[name] = _value(value)
-    return out
 
 
 def run_episodes(job: tuple[dict[str, Any], list[int]]) -> list[dict[str, Any]]:
@@ -99,13 +83,9 @@ def _episode(
         reads.append((arrow, float(score), truth))
 
     rollout = run_episode(env, agent, episode_id, on_step=look, seed=seed)
-    path = clean_path(rollout.positions[:, :2])
+    record = episode_record(env.episode, rollout, 0.0)  # scored as signnav eval scores it
     return {
-        "episode_id": int(episode_id),
-        "scene_id": rollout.scene_id,
-        "success": bool(env.sim.succeeded()),
-        "stopped": bool(rollout.stopped),
-        "ndtw": ndtw(path, np.asarray(env.episode.reference_path)[:, :2]),
+        **{key: record[key] for key in ("episode_id", "scene_id", "success", "ndtw", "end")},
         "reads": reads,
     }
 
@@ -133,7 +113,7 @@ def summarise(results: list[dict[str, Any]], kinds: dict[str, str], min_score: f
             "episodes": len(mine),
             "sr": round(float(np.mean([r["success"] for r in mine])), 4),
             "ndtw": round(float(np.mean([r["ndtw"] for r in mine])), 4),
-            "at_step_limit": sum(not r["stopped"] for r in mine),
+            "at_step_limit": sum(r["end"] != "stop" for r in mine),
         }
     trusted = [r for r in reads if r[1] >= min_score]
     return {
@@ -168,7 +148,11 @@ def main() -> None:
     args.episodes = 400 if args.episodes is None else args.episodes
     if args.episodes < 1 or args.every < 1 or args.workers < 1:
         raise SystemExit("rule_reads: --episodes, --every and --workers must be >= 1")
-    agent_options, sensor = _pairs(args.agent_set, "--agent-set"), _pairs(args.sensor, "--sensor")
+    try:
+        agent_options = parse_assignments(args.agent_set, "--agent-set")
+        sensor = parse_assignments(args.sensor, "--sensor")
+    except SignnavError as error:
+        raise SystemExit(f"rule_reads: {error}") from None
     hint_fields = {f.name for f in fields(HintConfig)}
     for name in sensor:  # the camera is the agent's too: its config would have to change with it
         if name not in hint_fields:

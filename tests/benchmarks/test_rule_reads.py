@@ -76,7 +76,7 @@ def test_true_reads_stand_in_for_the_agents_reader(tiny_dataset: Path) -> None:
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (["--sensor", "min_sensor_pixels"], "--sensor takes NAME=VALUE"),
+        (["--sensor", "min_sensor_pixels"], "--sensor takes FIELD=VALUE"),
         (["--sensor", "no_such_knob=1"], "no_such_knob: not a HintConfig field"),
         (["--sensor", "min_sensor_pixels=-5"], "min_sensor_pixels"),
         (["--agent-set", "stop_radius=true"], "stop_radius must be a number"),

@@ -197,12 +197,13 @@ class StartAgent:
         if rule_options and not explore and hand_over is None:
             raise SignnavError("rule_options needs a rule agent beside the model (explore or hand_over)")
         if explore or hand_over is not None:
-            from signnav.agents.rule import RuleAgent
+            from signnav.agents.rule import RuleAgent, RuleAgentConfig
 
             try:
-                self._explorer = RuleAgent(**(rule_options or {}))
-            except SignnavError as error:  # the rule agent names the option or value
-                raise SignnavError(f"rule_options: {str(error).removeprefix('rule agent: ')}") from None
+                rule_config = RuleAgentConfig(**(rule_options or {}))
+            except (TypeError, ValueError) as error:  # a field it does not have, or a bad value of one
+                raise SignnavError(f"rule_options: {error}") from None
+            self._explorer = RuleAgent(rule_config)
         self._exploring = False  # the rule agent drives: no hint has been in view yet this episode
         self._unseen = 0  # the model's steps since a hint was last in view
         self._again_turns = 0  # turns left to make looking again
